@@ -1,0 +1,165 @@
+"""The ``carote`` command-line interface.
+
+Commands:
+    carote info youbot               model table and home-pose kinematics of the youBot
+    carote info --urdf FILE ...      the same for any URDF arm on a chosen base
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from carote import __version__
+from carote.errors import CaroteError
+from carote.kinematics import evaluate_manipulability, inverse_condition, jacobian, manipulability
+from carote.robots import MobileManipulator, youbot
+
+BUILTIN_ROBOTS = ("youbot",)
+
+
+def _load_robot(args: argparse.Namespace) -> MobileManipulator:
+    if args.urdf is not None:
+        joints = args.arm_joints.split(",") if args.arm_joints else None
+        return MobileManipulator.from_urdf(
+            args.urdf, base=args.base or "holonomic", ee_frame=args.ee_frame, arm_joints=joints
+        )
+    if args.robot is None:
+        raise CaroteError(f"name a robot ({', '.join(BUILTIN_ROBOTS)}) or pass --urdf FILE")
+    if args.robot not in BUILTIN_ROBOTS:
+        raise CaroteError(
+            f"unknown robot {args.robot!r}; built-in robots are: {', '.join(BUILTIN_ROBOTS)}"
+        )
+    return youbot(base=args.base or "holonomic")
+
+
+def model_summary(robot: MobileManipulator) -> dict[str, Any]:
+    """Model table and kinematics at the home configuration, as plain data."""
+    q = robot.home()
+    frame = robot.ee_frame
+    evaluation = evaluate_manipulability(robot, q, frame, "position")
+    sigma = np.linalg.svd(jacobian(robot, q, frame), compute_uv=False)
+    joints = [
+        {
+            "name": name,
+            "lower": float(robot.position_lower[i]),
+            "upper": float(robot.position_upper[i]),
+            "velocity_limit": float(robot.velocity_limit[i]) if i < robot.n_a else None,
+        }
+        for i, name in enumerate(robot.joint_names)
+    ]
+    commands = [
+        {"name": name, "velocity_limit": float(robot.velocity_limit[i])}
+        for i, name in enumerate(robot.command_names)
+    ]
+    return {
+        "name": robot.name,
+        "base": robot.base.kind,
+        "n_a": robot.n_a,
+        "n": robot.n,
+        "n_u": robot.n_u,
+        "ee_frame": frame,
+        "joints": joints,
+        "commands": commands,
+        "frames": list(robot.frame_names),
+        "home": {
+            "q": q.tolist(),
+            "ee_pose": evaluation.pose.tolist(),
+            "manipulability_position": evaluation.w,
+            "manipulability_full": manipulability(robot, q, frame, "full"),
+            "inverse_condition_position": inverse_condition(robot, q, frame, "position"),
+            "jacobian_singular_values": sigma.tolist(),
+        },
+    }
+
+
+def _print_summary(summary: dict[str, Any], console: Console) -> None:
+    console.print(
+        f"[bold]{summary['name']}[/bold]: {summary['base']} base, n_a = {summary['n_a']}, "
+        f"n = {summary['n']}, n_u = {summary['n_u']}, end effector {summary['ee_frame']!r}"
+    )
+    table = Table(title="Generalized coordinates q = (q_a, q_b)")
+    for column in ("#", "coordinate", "lower", "upper", "command", "|u| max"):
+        table.add_column(column, justify="right" if column != "coordinate" else "left")
+    commands = summary["commands"]
+    for i in range(max(len(summary["joints"]), len(commands))):
+        joint = summary["joints"][i] if i < len(summary["joints"]) else None
+        command = commands[i] if i < len(commands) else None
+        table.add_row(
+            str(i),
+            joint["name"] if joint else "",
+            f"{joint['lower']:.4f}" if joint else "",
+            f"{joint['upper']:.4f}" if joint else "",
+            command["name"] if command else "",
+            f"{command['velocity_limit']:.4f}" if command else "",
+        )
+    console.print(table)
+    console.print(f"Frames ({len(summary['frames'])}): " + ", ".join(summary["frames"]))
+    home = summary["home"]
+    pose = np.array(home["ee_pose"])
+    console.print("\n[bold]At the home configuration[/bold] q = " + np.array2string(
+        np.array(home["q"]), precision=4, max_line_width=200))
+    console.print("world_T_ee =\n" + np.array2string(pose, precision=4, suppress_small=True))
+    console.print(f"manipulability w (position rows) = {home['manipulability_position']:.6g}")
+    console.print(f"manipulability w (all six rows)  = {home['manipulability_full']:.6g}")
+    console.print(f"inverse condition (position)     = {home['inverse_condition_position']:.6g}")
+    console.print(
+        "singular values of J (6 x n_u)   = "
+        + ", ".join(f"{s:.4g}" for s in home["jacobian_singular_values"])
+    )
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    summary = model_summary(_load_robot(args))
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        _print_summary(summary, Console())
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``carote`` command (one sub-command per task)."""
+    parser = argparse.ArgumentParser(
+        prog="carote",
+        description="Contact-aware, robust, semi-autonomous teleoperation of mobile manipulators.",
+    )
+    parser.add_argument("--version", action="version", version=f"carote {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    info = sub.add_parser(
+        "info",
+        help="show a robot model and its kinematics at the home configuration",
+        description="Table of joints, limits and frames, then the end-effector pose, manipulability "
+        "and the singular values of the Jacobian at the home configuration.",
+    )
+    info.add_argument("robot", nargs="?", help=f"built-in robot: {', '.join(BUILTIN_ROBOTS)}")
+    info.add_argument("--urdf", help="path of a URDF to load instead of a built-in robot")
+    info.add_argument(
+        "--base", choices=("fixed", "holonomic", "unicycle"), help="mobile base type"
+    )
+    info.add_argument("--ee-frame", help="end-effector frame (with --urdf)")
+    info.add_argument("--arm-joints", help="comma-separated joints that move (with --urdf)")
+    info.add_argument("--json", action="store_true", help="print JSON instead of tables")
+    info.set_defaults(func=_cmd_info)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``carote`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except CaroteError as exc:
+        print(f"carote: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
