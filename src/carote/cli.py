@@ -104,8 +104,10 @@ def _print_summary(summary: dict[str, Any], console: Console) -> None:
     console.print(f"Frames ({len(summary['frames'])}): " + ", ".join(summary["frames"]))
     home = summary["home"]
     pose = np.array(home["ee_pose"])
-    console.print("\n[bold]At the home configuration[/bold] q = " + np.array2string(
-        np.array(home["q"]), precision=4, max_line_width=200))
+    console.print(
+        "\n[bold]At the home configuration[/bold] q = "
+        + np.array2string(np.array(home["q"]), precision=4, max_line_width=200)
+    )
     console.print("world_T_ee =\n" + np.array2string(pose, precision=4, suppress_small=True))
     console.print(f"manipulability w (position rows) = {home['manipulability_position']:.6g}")
     console.print(f"manipulability w (all six rows)  = {home['manipulability_full']:.6g}")
@@ -141,9 +143,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     info.add_argument("robot", nargs="?", help=f"built-in robot: {', '.join(BUILTIN_ROBOTS)}")
     info.add_argument("--urdf", help="path of a URDF to load instead of a built-in robot")
-    info.add_argument(
-        "--base", choices=("fixed", "holonomic", "unicycle"), help="mobile base type"
-    )
+    info.add_argument("--base", choices=("fixed", "holonomic", "unicycle"), help="mobile base type")
     info.add_argument("--ee-frame", help="end-effector frame (with --urdf)")
     info.add_argument("--arm-joints", help="comma-separated joints that move (with --urdf)")
     info.add_argument("--json", action="store_true", help="print JSON instead of tables")

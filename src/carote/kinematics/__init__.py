@@ -25,8 +25,8 @@ from carote.kinematics.rcm import (
     RCMState,
     alpha_for_distance,
     closest_line_parameter,
-    rcm_beyond,
     rcm_between,
+    rcm_beyond,
 )
 
 __all__ = [
@@ -48,8 +48,8 @@ __all__ = [
     "manipulability_gradient",
     "point_jacobian",
     "point_position",
-    "rcm_beyond",
     "rcm_between",
+    "rcm_beyond",
     "skew",
     "task_rows",
 ]

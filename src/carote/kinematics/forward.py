@@ -66,9 +66,10 @@ def skew(vector: FloatArray) -> FloatArray:
 def _frame_jacobian_pin(model: MobileManipulator, q: FloatArray, frame: str) -> FloatArray:
     """Pinocchio's frame Jacobian (6, nv) at a validated ``q``; also updates the frame placement."""
     fid = model.frame_id(frame)
-    return pin.computeFrameJacobian(
+    J: FloatArray = pin.computeFrameJacobian(
         model.pinocchio_model, model.pinocchio_data, model.to_pinocchio(q), fid, _LWA
     )
+    return J
 
 
 def command_jacobian_from_pinocchio(

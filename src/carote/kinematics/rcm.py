@@ -29,8 +29,8 @@ __all__ = [
     "RCMState",
     "alpha_for_distance",
     "closest_line_parameter",
-    "rcm_beyond",
     "rcm_between",
+    "rcm_beyond",
 ]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED

@@ -7,10 +7,9 @@ origin in the world's horizontal plane and its heading [rad] about the world z a
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from typing import ClassVar
-
-import math
 
 import numpy as np
 

@@ -128,7 +128,9 @@ class MobileManipulator:
         # ordering puts the arm first. velocity_columns[j] is the Pinocchio velocity index of the
         # public coordinate j.
         if [joint.idx_v for joint in self._arm] != list(range(self.n_b, self.n_b + self.n_a)):
-            raise ModelError("internal: arm joints must follow the base joints in Pinocchio's model")
+            raise ModelError(
+                "internal: arm joints must follow the base joints in Pinocchio's model"
+            )
         self.velocity_columns = np.array(
             [joint.idx_v for joint in self._arm] + list(range(self.n_b)), dtype=np.intp
         )
@@ -248,7 +250,9 @@ class MobileManipulator:
                 elif joint.nq == 1:
                     reference[joint.idx_q] = value
                 else:
-                    raise ModelError(f"joint {joint_name!r} has several coordinates; cannot lock it")
+                    raise ModelError(
+                        f"joint {joint_name!r} has several coordinates; cannot lock it"
+                    )
         lower, upper = full.lowerPositionLimit, full.upperPositionLimit
         finite = np.isfinite(lower) & np.isfinite(upper) & (lower <= upper)
         reference[finite] = np.clip(reference[finite], lower[finite], upper[finite])
@@ -263,7 +267,9 @@ class MobileManipulator:
                 continue
             joint = model.joints[jid]
             arm.append(
-                _ArmJoint(joint_name, jid, joint.idx_q, joint.idx_v, joint.nq == 2 and joint.nv == 1)
+                _ArmJoint(
+                    joint_name, jid, joint.idx_q, joint.idx_v, joint.nq == 2 and joint.nv == 1
+                )
             )
         frames = [str(f.name) for f in model.frames]
         frame_name = ee_frame if ee_frame is not None else frames[-1]
