@@ -7,6 +7,7 @@ set of task rows: ``"position"`` (linear velocity rows), ``"orientation"`` (angu
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -17,7 +18,7 @@ import pinocchio as pin
 from carote import _validation as check
 from carote._validation import FloatArray
 from carote.errors import ConfigurationError
-from carote.kinematics.forward import jacobian
+from carote.kinematics.forward import command_jacobian_from_pinocchio, jacobian
 from carote.robots.mobile_manipulator import MobileManipulator
 
 __all__ = [
@@ -173,41 +174,42 @@ def evaluate_manipulability(
     q = model.check_configuration(q)
     fid = model.frame_id(frame)
     pm, pd = model.pinocchio_model, model.pinocchio_data
-    pin.computeJointJacobians(pm, pd, model.to_pinocchio(q))
-    pose = np.asarray(pin.updateFramePlacement(pm, pd, fid).homogeneous)
-    Jp = pin.getFrameJacobian(pm, pd, fid, _LWA)  # (6, nv), base columns first
-    pin.computeJointKinematicHessians(pm, pd)
+    pin.computeJointKinematicHessians(pm, pd, model.to_pinocchio(q))  # also the joint Jacobians
+    pose = pin.updateFramePlacement(pm, pd, fid).homogeneous
+    Jp = pin.getFrameJacobian(pm, pd, fid, _LWA)  # (6, nv) w.r.t. dq, base columns first
     # Column-major data in a C-ordered (6, nv, nv) array: as a C-ordered (nv, 6 nv) matrix, row k
     # holds dJ/dq_k with J flattened column by column.
     H_rows = pin.getFrameKinematicHessian(pm, pd, fid, _LWA).reshape(pm.nv, -1)
     n_b, n_ub = model.n_b, model.n_ub
-    if n_b:
+    J = command_jacobian_from_pinocchio(model, Jp, q)  # (6, n_u), public order
+    if model.base.orthonormal_map:
+        # G G^T = I: J J^T = Jp Jp^T, and H0 depends on q only through Jp.
+        Js = _select(Jp, selection)  # (m, nv)
+        adjugate, h0 = _adjugate_and_det(Js @ Js.T)
+        Bp = adjugate @ Js  # (m, nv)
+    else:
         G = model.base.command_map(q[model.n_a :])
         Jcmd = np.concatenate([Jp[:, :n_b] @ G, Jp[:, n_b:]], axis=1)  # base commands first
-    else:
-        Jcmd = Jp
-    Js = _select(Jcmd, selection)  # (m, n_u)
-    adjugate, h0 = _adjugate_and_det(Js @ Js.T)
-    B = adjugate @ Js  # (m, n_u)
-    # dH0/dq_k = 2 sum_ij B_ij dJs_ij,k with dJs_k = S (dJp_k M + Jp dM_k), M = diag(G, I).
-    Bp = np.concatenate([B[:, :n_ub] @ G.T, B[:, n_ub:]], axis=1) if n_b else B  # B M^T
+        Js = _select(Jcmd, selection)  # (m, n_u)
+        adjugate, h0 = _adjugate_and_det(Js @ Js.T)
+        B = adjugate @ Js  # (m, n_u)
+        Bp = np.concatenate([B[:, :n_ub] @ G.T, B[:, n_ub:]], axis=1)  # B M^T, M = diag(G, I)
+    # dH0/dq_k = 2 sum_ij Bp_ij (S dJp_k)_ij (+ the dG/dtheta term below).
     if isinstance(selection, slice):
         B6 = np.zeros((6, pm.nv))
         B6[selection] = Bp
     else:
         B6 = selection.T @ Bp
-    gradient_pin = 2.0 * (H_rows @ B6.reshape(-1, order="F"))
-    if n_b:
+    gradient_pin = H_rows @ B6.reshape(-1, order="F")
+    gradient_pin *= 2.0
+    if not model.base.orthonormal_map:
         dG = model.base.command_map_derivative(q[model.n_a :])
         dJ_heading = _select(Jp[:, :n_b] @ dG, selection)  # (m, n_ub)
         gradient_pin[n_b - 1] += 2.0 * float(np.sum(B[:, :n_ub] * dJ_heading))
-        J = np.concatenate([Jcmd[:, n_ub:], Jcmd[:, :n_ub]], axis=1)
-    else:
-        J = Jcmd
     return ManipulabilityEvaluation(
         pose=pose,
         jacobian=J,
-        w=float(np.sqrt(h0)),
+        w=math.sqrt(h0),
         h0=h0,
         gradient=gradient_pin[model.velocity_columns],
     )

@@ -30,6 +30,8 @@ class MobileBase(ABC):
     kind: ClassVar[str]
     coordinate_names: ClassVar[tuple[str, ...]]
     command_names: ClassVar[tuple[str, ...]]
+    #: Whether ``G G^T = I`` (then ``J J^T`` of the command Jacobian does not depend on ``G``).
+    orthonormal_map: ClassVar[bool]
 
     @property
     def n_coordinates(self) -> int:
@@ -64,6 +66,7 @@ class FixedBase(MobileBase):
     kind = "fixed"
     coordinate_names = ()
     command_names = ()
+    orthonormal_map = True
 
     def command_map(self, q_b: FloatArray) -> FloatArray:
         return np.zeros((0, 0))
@@ -88,6 +91,7 @@ class HolonomicBase(MobileBase):
     kind = "holonomic"
     coordinate_names = ("base_x", "base_y", "base_yaw")
     command_names = ("base_vx", "base_vy", "base_omega")
+    orthonormal_map = True
 
     def command_map(self, q_b: FloatArray) -> FloatArray:
         theta = float(q_b[2])
@@ -125,6 +129,7 @@ class UnicycleBase(MobileBase):
     kind = "unicycle"
     coordinate_names = ("base_x", "base_y", "base_yaw")
     command_names = ("base_v", "base_omega")
+    orthonormal_map = False
 
     def command_map(self, q_b: FloatArray) -> FloatArray:
         theta = float(q_b[2])
