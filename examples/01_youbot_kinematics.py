@@ -30,7 +30,9 @@ def main() -> None:
         u = np.clip(u, -robot.velocity_limit, robot.velocity_limit)
         if step % 50 == 0:
             drift = np.linalg.norm(evaluation.pose[:3, 3] - start)
-            print(f"t = {step * dt:4.2f} s   w = {evaluation.w:.4f}   gripper drift = {drift:.2e} m")
+            print(
+                f"t = {step * dt:4.2f} s   w = {evaluation.w:.4f}   gripper drift = {drift:.2e} m"
+            )
         q = robot.integrate(q, u, dt)
         q[: robot.n_a] = np.clip(
             q[: robot.n_a], robot.position_lower[: robot.n_a], robot.position_upper[: robot.n_a]
