@@ -1,0 +1,81 @@
+"""Box bounds on joint velocities from position, velocity and acceleration limits."""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from carote import _validation as check
+from carote._validation import FloatArray
+from carote.errors import ConfigurationError, NonFiniteError, ShapeError
+
+__all__ = ["joint_velocity_bounds"]
+
+
+def joint_velocity_bounds(
+    q: npt.ArrayLike,
+    q_min: npt.ArrayLike,
+    q_max: npt.ArrayLike,
+    dq_max: npt.ArrayLike,
+    dt: float,
+    ddq_max: npt.ArrayLike | None = None,
+    dq_current: npt.ArrayLike | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """Velocity box for the next sample that respects every joint limit (as used with SNS).
+
+    Upper bound (the lower one is symmetric):
+
+    .. math:: \\dot Q_{max} = \\min\\Big(\\frac{q_{max} - q}{T},\\; \\dot q_{max},\\;
+              \\sqrt{2 \\ddot q_{max} (q_{max} - q)},\\; \\dot q_{cur} + \\ddot q_{max} T\\Big)
+
+    The square-root term keeps the joint able to brake before its position limit; the last term
+    bounds the change of velocity over one sample. Position and velocity limits take precedence:
+    where the acceleration terms would empty the box, the box shrinks towards them instead, and
+    zero always stays inside (commanding a stop is always allowed).
+
+    Args:
+        q: Joint positions ``(n,)`` [rad or m].
+        q_min, q_max: Position limits ``(n,)`` (``+-inf`` allowed).
+        dq_max: Velocity limits ``(n,)``, positive.
+        dt: Sample time ``T > 0`` [s].
+        ddq_max: Acceleration limits ``(n,)``, positive; omitted: no acceleration terms.
+        dq_current: Current joint velocities ``(n,)``; needed for the velocity-change term.
+
+    Returns:
+        ``(dq_lower, dq_upper)``.
+    """
+    position = check.vector("q", q, np.size(q))
+    n = position.size
+    lower_limit = np.asarray(q_min, dtype=np.float64)
+    upper_limit = np.asarray(q_max, dtype=np.float64)
+    if lower_limit.shape != (n,) or upper_limit.shape != (n,):
+        raise ShapeError("q_min/q_max", f"({n},)", lower_limit.shape)
+    if np.isnan(lower_limit).any() or np.isnan(upper_limit).any():
+        raise NonFiniteError("q_min/q_max", np.flatnonzero(np.isnan(lower_limit)).tolist())
+    speed = check.vector("dq_max", dq_max, n)
+    if np.any(speed <= 0.0):
+        raise ConfigurationError("dq_max must be positive for every joint")
+    T = check.scalar("dt", dt, minimum=0.0, strict=True)
+    outside = np.flatnonzero((position < lower_limit) | (position > upper_limit))
+    if outside.size:
+        raise ConfigurationError(
+            f"joints {outside.tolist()} are outside their position limits; bring them back "
+            "before asking for a velocity box"
+        )
+    with np.errstate(invalid="ignore"):
+        upper = np.minimum((upper_limit - position) / T, speed)
+        lower = np.maximum((lower_limit - position) / T, -speed)
+    if ddq_max is None:
+        return lower, upper
+    acceleration = check.vector("ddq_max", ddq_max, n)
+    if np.any(acceleration <= 0.0):
+        raise ConfigurationError("ddq_max must be positive for every joint")
+    upper_a = np.sqrt(2.0 * acceleration * (upper_limit - position))
+    lower_a = -np.sqrt(2.0 * acceleration * (position - lower_limit))
+    if dq_current is not None:
+        velocity = check.vector("dq_current", dq_current, n)
+        upper_a = np.minimum(upper_a, velocity + acceleration * T)
+        lower_a = np.maximum(lower_a, velocity - acceleration * T)
+    new_upper = np.maximum(np.minimum(upper, upper_a), np.maximum(lower, 0.0))
+    new_lower = np.minimum(np.maximum(lower, lower_a), np.minimum(new_upper, 0.0))
+    return new_lower, new_upper

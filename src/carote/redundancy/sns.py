@@ -1,0 +1,412 @@
+"""Saturation in the Null Space (SNS): joint-velocity bounds as hard constraints.
+
+After Flacco, Kroeger, De Luca and Khatib (thesis ref. [36], used in section 3.2.3). When the
+least-norm solution of a task would exceed a joint's velocity bound, that joint is *saturated*
+(held at its bound) and the task is re-solved with the remaining joints; when even that fails the
+task is *scaled*: ``J dq = s dx`` with the largest ``s`` found in ``[0, 1]``, so that the direction of
+the task is preserved.
+
+Three variants:
+
+* :func:`sns` with ``variant="basic"``: the original greedy algorithm (saturate the most critical
+  joint, keep the best scaling met on the way);
+* :func:`sns` with ``variant="optimal"``: the largest feasible scale ``s*`` (a linear programme
+  solved by HiGHS) and then, at ``s*``, the solution closest to ``dq_null`` (an active-set loop
+  that saturates and releases joints by the sign of their Lagrange multipliers);
+* :func:`sns_stack`: the prioritized multi-task version; each level is the basic algorithm
+  solved without changing what the higher levels achieved.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+from scipy.linalg import lapack
+from scipy.optimize import linprog
+
+from carote._validation import FloatArray
+from carote.errors import ConfigurationError
+from carote.redundancy import _checks as check
+from carote.redundancy.inverses import DEFAULT_RCOND, svd
+
+__all__ = ["SNSResult", "SNSStackResult", "sns", "sns_stack"]
+
+BoolArray = npt.NDArray[np.bool_]
+#: Slack [same unit as dq] allowed when testing a candidate against its bounds.
+_BOUND_TOLERANCE = 1e-12
+#: Largest relative residual accepted from the normal-equation solve before the SVD path is used.
+_FAST_PATH_TOLERANCE = 1e-12
+
+
+@dataclass(frozen=True)
+class SNSResult:
+    """Result of :func:`sns`.
+
+    Attributes:
+        dq: Joint velocity ``(n,)`` within ``[dq_min, dq_max]``.
+        scale: Task scale ``s`` in ``[0, 1]``: ``J dq = s dx``.
+        saturated: Joints held at a bound ``(n,)``.
+        iterations: Number of saturation (or active-set) iterations.
+    """
+
+    dq: FloatArray
+    scale: float
+    saturated: BoolArray
+    iterations: int
+
+
+@dataclass(frozen=True)
+class SNSStackResult:
+    """Result of :func:`sns_stack`.
+
+    Attributes:
+        dq: Joint velocity ``(n,)`` within the bounds.
+        scales: Scale of each task, highest priority first.
+        saturated: Joints held at a bound ``(n,)``.
+        iterations: Total number of saturation iterations.
+    """
+
+    dq: FloatArray
+    scales: tuple[float, ...]
+    saturated: BoolArray
+    iterations: int
+
+
+def _pinv_rank(A: FloatArray, rcond: float, scale: float) -> tuple[FloatArray, int]:
+    """Pseudo-inverse and rank of ``A``; singular values below ``rcond * scale`` are dropped."""
+    if A.shape[0] == 0 or A.shape[1] == 0:
+        return np.zeros((A.shape[1], A.shape[0])), 0
+    U, s, Vt = svd(A)
+    keep = s > rcond * scale
+    inverse = np.zeros_like(s)
+    inverse[keep] = 1.0 / s[keep]
+    return (Vt.T * inverse) @ U.T, int(np.count_nonzero(keep))
+
+
+@dataclass(frozen=True)
+class _Affine:
+    """The candidate ``dq(s) = a s + b`` for one saturation set."""
+
+    a: FloatArray
+    b: FloatArray
+    rank: int
+    consistent: bool  # the higher-priority equalities can still be met
+
+
+def _affine_solution(
+    J: FloatArray,
+    dx: FloatArray,
+    E: FloatArray,
+    f: FloatArray,
+    saturated: BoolArray,
+    values: FloatArray,
+    dq_null: FloatArray,
+    rcond: float,
+    scale: float,
+) -> _Affine:
+    """Least-norm (closest to ``dq_null``) solution with saturated joints fixed.
+
+    Free joints solve ``E_F x_F = f - E_S x_S`` exactly (higher levels) and
+    ``J_F x_F = s dx - J_S x_S`` in the least-squares sense inside that constraint.
+    """
+    free = ~saturated
+    z = np.where(saturated, values, dq_null)  # fixed values, and dq_null on the free joints
+    # Fast path: the stack M of the higher tasks and this one has full row rank, so both hold
+    # exactly and x_F = d_F + M^+ (target - M z) is the point closest to dq_null.
+    M = np.concatenate([E, J]) if E.shape[0] else J
+    M_F = M[:, free]
+    rows = M.shape[0]
+    if rows <= M_F.shape[1]:
+        rhs = np.zeros((rows, 2))
+        rhs[rows - J.shape[0] :, 0] = dx
+        rhs[:, 1] = -(M @ z)
+        if E.shape[0]:
+            rhs[: E.shape[0], 1] += f
+        factor, solution, info = lapack.dposv(M_F @ M_F.T, rhs)
+        if info == 0:
+            result = M_F.T @ solution
+            # Normal equations square the condition number: accept only an accurate solve.
+            residual = np.abs(M_F @ result - rhs).max()
+            if residual <= _FAST_PATH_TOLERANCE * (1.0 + np.abs(rhs).max()):
+                a = np.zeros(J.shape[1])
+                a[free] = result[:, 0]
+                z[free] += result[:, 1]
+                return _Affine(a, z, J.shape[0], True)
+    # General path: exact higher levels through projectors, this level in least squares.
+    x_S = values[saturated]
+    d_F = dq_null[free]
+    a = np.zeros(J.shape[1])
+    b = np.where(saturated, values, 0.0)
+    E_F, J_F = E[:, free], J[:, free]
+    target_E = f - E[:, saturated] @ x_S
+    E_pinv, _ = _pinv_rank(E_F, rcond, scale)
+    x0 = E_pinv @ target_E
+    consistent = bool(np.linalg.norm(E_F @ x0 - target_E) <= 1e-9 * (1.0 + np.linalg.norm(f)))
+    P = np.eye(int(free.sum())) - E_pinv @ E_F
+    J_tilde = J_F @ P
+    J_pinv, rank = _pinv_rank(J_tilde, rcond, scale)
+    a[free] = J_pinv @ dx
+    x_part = x0 + J_pinv @ (-J[:, saturated] @ x_S - J_F @ x0)
+    P_rest = P - J_pinv @ J_tilde
+    b[free] = x_part + P_rest @ d_F
+    return _Affine(a, b, rank, consistent)
+
+
+def _scaling(
+    candidate: _Affine, lower: FloatArray, upper: FloatArray, free: BoolArray
+) -> tuple[float, int]:
+    """Largest ``s`` in ``[0, 1]`` keeping ``a s + b`` in bounds, and the joint that limits it.
+
+    Returns ``(-1, j)`` when no ``s`` in ``[0, 1]`` is feasible (``j`` the joint whose bound is
+    the tightest).
+    """
+    a, b = candidate.a, candidate.b
+    moving = free & (np.abs(a) > 1e-15)
+    still = free & ~moving
+    if np.any(
+        (b[still] < lower[still] - _BOUND_TOLERANCE) | (b[still] > upper[still] + _BOUND_TOLERANCE)
+    ):
+        return -1.0, -1
+    safe_a = np.where(moving, a, 1.0)
+    to_upper = (upper - b) / safe_a
+    to_lower = (lower - b) / safe_a
+    high = np.where(moving, np.where(a > 0.0, to_upper, to_lower), np.inf)
+    low = np.where(moving, np.where(a > 0.0, to_lower, to_upper), -np.inf)
+    critical = int(np.argmin(high))
+    s_high = min(float(high[critical]), 1.0)
+    s_low = max(float(low.max()), 0.0)
+    if s_high < s_low - 1e-12 or s_high < 0.0:
+        return -1.0, critical
+    return max(s_high, 0.0), critical if high[critical] < 1.0 else -1
+
+
+def _violation(dq: FloatArray, lower: FloatArray, upper: FloatArray) -> FloatArray:
+    return np.maximum(dq - upper, lower - dq)
+
+
+def _solve_level(
+    J: FloatArray,
+    dx: FloatArray,
+    E: FloatArray,
+    f: FloatArray,
+    lower: FloatArray,
+    upper: FloatArray,
+    saturated: BoolArray,
+    values: FloatArray,
+    dq_null: FloatArray,
+    fallback: FloatArray,
+    rcond: float,
+) -> tuple[FloatArray, float, BoolArray, FloatArray, int]:
+    """One SNS level: returns ``(dq, scale, saturated, values, iterations)``; ``dq`` in bounds."""
+    scale = max(float(np.abs(J).max()), float(np.abs(E).max()) if E.size else 0.0, 1e-300)
+    saturated, values = saturated.copy(), values.copy()
+    required = -1
+    best: tuple[float, _Affine, BoolArray, FloatArray] | None = None
+    iterations = 0
+    for iterations in range(1, J.shape[1] + 2):  # noqa: B007 - the count is reported
+        if required >= 0 and int(np.count_nonzero(~saturated)) < required:
+            break  # fewer free joints than the task's rank: rank(J W) dropped
+        candidate = _affine_solution(J, dx, E, f, saturated, values, dq_null, rcond, scale)
+        if required < 0:
+            required = candidate.rank
+        if not candidate.consistent or candidate.rank < required:
+            break
+        dq = candidate.a + candidate.b
+        violation = _violation(dq, lower, upper)
+        if violation.max() <= _BOUND_TOLERANCE:
+            return dq, 1.0, saturated, values, iterations
+        free = ~saturated
+        s, critical = _scaling(candidate, lower, upper, free)
+        if s >= 0.0 and (best is None or s > best[0]):
+            best = (s, candidate, saturated.copy(), values.copy())
+        if s < 0.0 or critical < 0 or violation[critical] <= _BOUND_TOLERANCE:
+            critical = int(np.argmax(np.where(free, violation, -np.inf)))
+        saturated[critical] = True
+        values[critical] = upper[critical] if dq[critical] > upper[critical] else lower[critical]
+        if saturated.all():
+            break
+    if best is None:
+        return fallback, 0.0, saturated, values, iterations
+    s, candidate, saturated, values = best
+    return candidate.a * s + candidate.b, s, saturated, values, iterations
+
+
+def _active_set_qp(
+    J: FloatArray,
+    target: FloatArray,
+    lower: FloatArray,
+    upper: FloatArray,
+    reference: FloatArray,
+    start: FloatArray,
+    rcond: float,
+) -> tuple[FloatArray, BoolArray, int] | None:
+    """``min ||dq - reference||^2`` s.t. ``J dq = target``, bounds; primal active set from ``start``.
+
+    Returns ``None`` when it does not converge (the caller then keeps the basic solution).
+    """
+    n = J.shape[1]
+    scale = max(float(np.abs(J).max()), 1e-300)
+    x = np.clip(start, lower, upper)
+    at_upper = x >= upper - 1e-12
+    at_lower = (x <= lower + 1e-12) & ~at_upper
+    active = at_upper | at_lower
+    for iteration in range(1, 10 * n + 10):
+        free = ~active
+        fixed_values = np.where(at_upper, upper, lower)
+        x = np.where(active, fixed_values, x)
+        J_F = J[:, free]
+        rhs = target - J[:, active] @ x[active]
+        J_pinv, _ = _pinv_rank(J_F, rcond, scale)
+        x_star_F = reference[free] + J_pinv @ (rhs - J_F @ reference[free])
+        if np.linalg.norm(J_F @ x_star_F - rhs) > 1e-9 * (1.0 + np.linalg.norm(target)):
+            return None
+        step = x_star_F - x[free]
+        if np.abs(step).max(initial=0.0) <= 1e-13:
+            # Stationary on the working set: multipliers decide whether to release a bound.
+            multipliers = J_pinv.T @ (x[free] - reference[free])  # x_F - ref_F = J_F^T lambda
+            pull = reference + J.T @ multipliers - x  # > 0: wants to grow, < 0: wants to shrink
+            wrong = np.where(at_upper, -pull, 0.0) + np.where(at_lower, pull, 0.0)
+            worst = int(np.argmax(wrong))
+            if wrong[worst] <= 1e-10:
+                return x, active, iteration
+            active[worst] = at_upper[worst] = at_lower[worst] = False
+            continue
+        x_free = x[free]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratios = np.where(
+                step > 0.0,
+                (upper[free] - x_free) / step,
+                np.where(step < 0.0, (lower[free] - x_free) / step, np.inf),
+            )
+        blocking = int(np.argmin(ratios))
+        alpha = min(1.0, max(float(ratios[blocking]), 0.0))
+        x_free = x_free + alpha * step
+        x[free] = x_free
+        if alpha < 1.0:
+            index = int(np.flatnonzero(free)[blocking])
+            if step[blocking] > 0.0:
+                at_upper[index] = True
+            else:
+                at_lower[index] = True
+            active[index] = True
+    return None
+
+
+def _optimal_scale(
+    J: FloatArray, dx: FloatArray, lower: FloatArray, upper: FloatArray
+) -> tuple[float, FloatArray] | None:
+    """Largest ``s`` in ``[0, 1]`` with ``J dq = s dx`` feasible in the box (a linear programme)."""
+    m, n = J.shape
+    result = linprog(
+        c=np.concatenate([np.zeros(n), [-1.0]]),
+        A_eq=np.hstack([J, -dx[:, np.newaxis]]),
+        b_eq=np.zeros(m),
+        bounds=[*zip(lower, upper, strict=True), (0.0, 1.0)],
+        method="highs",
+    )
+    if result.status != 0:
+        return None
+    return float(result.x[-1]), np.asarray(result.x[:n])
+
+
+def sns(
+    J: npt.ArrayLike,
+    dx: npt.ArrayLike,
+    dq_min: npt.ArrayLike,
+    dq_max: npt.ArrayLike,
+    dq_null: npt.ArrayLike | None = None,
+    variant: Literal["basic", "optimal"] = "basic",
+    rcond: float = DEFAULT_RCOND,
+) -> SNSResult:
+    """Solve ``J dq = s dx`` with ``dq_min <= dq <= dq_max`` and the largest scale ``s`` found.
+
+    Without active bounds this is the generalized least-norm solution of eq. 2.19,
+    ``J^+ dx + (I - J^+ J) dq_null``, with ``s = 1``.
+
+    Args:
+        J: Task Jacobian ``(m, n)`` (full row rank for ``J dq = s dx`` to hold exactly).
+        dx: Desired task velocity ``(m,)``.
+        dq_min, dq_max: Joint-velocity box ``(n,)``; must contain zero.
+        dq_null: Joint velocity to follow in the null space of the task (default zero).
+        variant: ``"basic"`` (greedy, fast) or ``"optimal"`` (maximal scale, then least norm).
+        rcond: Rank tolerance of the pseudo-inverses.
+
+    Raises:
+        ConfigurationError: crossed bounds, bounds excluding zero, unknown variant.
+    """
+    matrix = check.jacobian(J)
+    m, n = matrix.shape
+    task = check.task_vector(dx, m)
+    lower, upper = check.bounds(dq_min, dq_max, n)
+    reference = np.zeros(n) if dq_null is None else check.joint_vector(dq_null, n, "dq_null")
+    if variant not in ("basic", "optimal"):
+        raise ConfigurationError(f"unknown SNS variant {variant!r}; use 'basic' or 'optimal'")
+    no_constraints = np.zeros((0, n))
+    dq, s, saturated, _, iterations = _solve_level(
+        matrix,
+        task,
+        no_constraints,
+        np.zeros(0),
+        lower,
+        upper,
+        np.zeros(n, dtype=bool),
+        np.zeros(n),
+        reference,
+        np.zeros(n),
+        rcond,
+    )
+    if variant == "optimal" and s < 1.0:
+        optimum = _optimal_scale(matrix, task, lower, upper)
+        if optimum is not None and optimum[0] > s:
+            solved = _active_set_qp(
+                matrix, optimum[0] * task, lower, upper, reference, optimum[1], rcond
+            )
+            if solved is not None:
+                dq, saturated, extra = solved
+                s, iterations = optimum[0], iterations + extra
+    return SNSResult(np.clip(dq, lower, upper), float(s), saturated, iterations)
+
+
+def sns_stack(
+    tasks: Sequence[tuple[npt.ArrayLike, npt.ArrayLike]],
+    dq_min: npt.ArrayLike,
+    dq_max: npt.ArrayLike,
+    dq_null: npt.ArrayLike | None = None,
+    rcond: float = DEFAULT_RCOND,
+) -> SNSStackResult:
+    """Prioritized SNS: each task is saturated/scaled without disturbing the ones above it.
+
+    Level ``k`` keeps ``J_j dq`` of every higher level ``j < k`` at the value that level achieved,
+    keeps the joints saturated so far at their bounds, and scales task ``k`` alone when needed.
+    ``dq_null`` is followed in the null space of all tasks.
+
+    Args:
+        tasks: ``[(J_1, dx_1), (J_2, dx_2), ...]``, highest priority first.
+        dq_min, dq_max: Joint-velocity box ``(n,)`` containing zero.
+    """
+    from carote.redundancy.priority import _validated_tasks
+
+    checked = _validated_tasks(tasks)
+    n = checked[0][0].shape[1]
+    lower, upper = check.bounds(dq_min, dq_max, n)
+    reference = np.zeros(n) if dq_null is None else check.joint_vector(dq_null, n, "dq_null")
+    E = np.zeros((0, n))
+    f = np.zeros(0)
+    saturated = np.zeros(n, dtype=bool)
+    values = np.zeros(n)
+    dq = np.zeros(n)
+    scales = []
+    total = 0
+    for J, dx in checked:
+        dq, s, saturated, values, iterations = _solve_level(
+            J, dx, E, f, lower, upper, saturated, values, reference, dq, rcond
+        )
+        total += iterations
+        scales.append(float(s))
+        E = np.vstack([E, J])
+        f = np.concatenate([f, J @ dq])
+    return SNSStackResult(np.clip(dq, lower, upper), tuple(scales), saturated, total)
