@@ -58,14 +58,14 @@ def bounds(lower: npt.ArrayLike, upper: npt.ArrayLike, size: int) -> tuple[Float
     """Joint-velocity box ``lower <= dq <= upper`` that contains zero."""
     low = check.vector("dq_min", lower, size)
     high = check.vector("dq_max", upper, size)
-    crossed = np.flatnonzero(low > high)
-    if crossed.size:
+    if (low > high).any():
+        crossed = np.flatnonzero(low > high)
         raise ConfigurationError(
             f"dq_min > dq_max at joints {crossed.tolist()}: each lower bound must not exceed its "
             "upper bound"
         )
-    outside = np.flatnonzero((low > 0.0) | (high < 0.0))
-    if outside.size:
+    if (low > 0.0).any() or (high < 0.0).any():
+        outside = np.flatnonzero((low > 0.0) | (high < 0.0))
         raise ConfigurationError(
             f"infeasible bounds: zero velocity lies outside [dq_min, dq_max] at joints "
             f"{outside.tolist()}; the robot could not even stop (a joint already past its position "

@@ -203,6 +203,7 @@ def _solve_level(
 ) -> tuple[FloatArray, float, BoolArray, FloatArray, int]:
     """One SNS level: returns ``(dq, scale, saturated, values, iterations)``; ``dq`` in bounds."""
     scale = max(float(np.abs(J).max()), float(np.abs(E).max()) if E.size else 0.0, 1e-300)
+    initial = (saturated, values)
     saturated, values = saturated.copy(), values.copy()
     required = -1
     best: tuple[float, _Affine, BoolArray, FloatArray] | None = None
@@ -230,9 +231,110 @@ def _solve_level(
         if saturated.all():
             break
     if best is None:
-        return fallback, 0.0, saturated, values, iterations
+        return fallback, 0.0, initial[0], initial[1], iterations
     s, candidate, saturated, values = best
     return candidate.a * s + candidate.b, s, saturated, values, iterations
+
+
+def _sns_level_fast(
+    J: FloatArray,
+    dx: FloatArray,
+    E: FloatArray,
+    f: FloatArray,
+    lower: FloatArray,
+    upper: FloatArray,
+    saturated: BoolArray,
+    values: FloatArray,
+    dq_null: FloatArray,
+    fallback: FloatArray,
+) -> tuple[FloatArray, float, BoolArray, FloatArray, int] | None:
+    """One SNS level on the normal equations of the free joints (no SVD).
+
+    Same algorithm as :func:`_solve_level`, for the common case where the stack ``M = [E; J]`` of
+    the higher levels and this task keeps full row rank on the free joints: then both hold exactly
+    and ``x_F = z_F + M_F^+ (target - M z)``. The linear algebra runs in LAPACK; the per-joint
+    bookkeeping runs on Python floats, which for a handful of joints costs less than array calls.
+    Returns ``None`` when the first solve fails (rank-deficient stack: a conflict with a higher
+    level) or the answer is not accurate enough; the caller then runs the SVD-based loop.
+    """
+    m, n = J.shape
+    low_bound, high_bound = lower.tolist(), upper.tolist()
+    free = [j for j in range(n) if not saturated[j]]
+    z = np.where(saturated, values, dq_null)  # saturated: their bound; free: the reference
+    M = np.concatenate([E, J]) if E.shape[0] else J
+    rows = M.shape[0]
+    rhs = np.zeros((rows, 2))
+    rhs[rows - m :, 0] = dx
+    best: tuple[float, list[float], list[float], list[int]] | None = None
+    iterations = 0
+    for iterations in range(1, n + 2):  # noqa: B007 - the count is reported
+        if len(free) < rows:
+            if iterations == 1:
+                return None
+            break  # rank(M W) dropped: no more saturation possible
+        M_F = M[:, free]
+        rhs[:, 1] = -(M @ z)
+        if E.shape[0]:
+            rhs[: E.shape[0], 1] += f
+        _, solution, info = lapack.dposv(M_F @ M_F.T, rhs)
+        if info != 0:
+            if iterations == 1:
+                return None
+            break
+        columns = (M_F.T @ solution).tolist()
+        b_list = z.tolist()
+        a_list = [0.0] * n
+        for k, joint in enumerate(free):
+            a_list[joint] = columns[k][0]
+            b_list[joint] += columns[k][1]
+        # Worst violation at s = 1, and the largest s in [0, 1] keeping a s + b in the box.
+        worst, worst_violation, worst_side = -1, _BOUND_TOLERANCE, 0.0
+        s_high, s_low, critical, feasible = 1.0, 0.0, -1, True
+        for joint in free:
+            a_j, b_j = a_list[joint], b_list[joint]
+            lo_j, hi_j = low_bound[joint], high_bound[joint]
+            value = a_j + b_j
+            if value - hi_j > worst_violation:
+                worst, worst_violation, worst_side = joint, value - hi_j, hi_j
+            elif lo_j - value > worst_violation:
+                worst, worst_violation, worst_side = joint, lo_j - value, lo_j
+            if a_j > 1e-15:
+                up, down = (hi_j - b_j) / a_j, (lo_j - b_j) / a_j
+            elif a_j < -1e-15:
+                up, down = (lo_j - b_j) / a_j, (hi_j - b_j) / a_j
+            else:
+                if b_j < lo_j - _BOUND_TOLERANCE or b_j > hi_j + _BOUND_TOLERANCE:
+                    feasible = False
+                continue
+            if up < s_high:
+                s_high, critical = up, joint
+            if down > s_low:
+                s_low = down
+        if worst < 0:
+            best = (1.0, a_list, b_list, free)
+            break
+        feasible = feasible and s_high >= 0.0 and s_high >= s_low - 1e-12
+        if feasible and (best is None or s_high > best[0]):
+            best = (s_high, a_list, b_list, list(free))
+        if not feasible or critical < 0:
+            critical, side = worst, worst_side
+        else:
+            a_c = a_list[critical]
+            side = high_bound[critical] if a_c > 0.0 else low_bound[critical]
+        free.remove(critical)
+        z[critical] = side
+    if best is None:
+        # No saturation set admits any scale of this task: keep the higher levels' solution.
+        return fallback, 0.0, saturated, values, iterations
+    scale, a_best, b_best, free_best = best
+    dq = np.array(a_best) * scale + np.array(b_best)
+    # The normal equations square the condition number: accept only an accurate answer.
+    target = np.concatenate([f, scale * dx]) if E.shape[0] else scale * dx
+    if np.abs(M @ dq - target).max() > 1e-9 * (1.0 + np.abs(target).max()):
+        return None
+    mask = np.ones(n, dtype=bool)
+    mask[free_best] = False
+    return dq, scale, mask, np.where(mask, dq, 0.0), iterations
 
 
 def _active_set_qp(
@@ -345,11 +447,10 @@ def sns(
     reference = np.zeros(n) if dq_null is None else check.joint_vector(dq_null, n, "dq_null")
     if variant not in ("basic", "optimal"):
         raise ConfigurationError(f"unknown SNS variant {variant!r}; use 'basic' or 'optimal'")
-    no_constraints = np.zeros((0, n))
-    dq, s, saturated, _, iterations = _solve_level(
+    fast = _sns_level_fast(
         matrix,
         task,
-        no_constraints,
+        np.zeros((0, n)),
         np.zeros(0),
         lower,
         upper,
@@ -357,8 +458,23 @@ def sns(
         np.zeros(n),
         reference,
         np.zeros(n),
-        rcond,
     )
+    if fast is not None:
+        dq, s, saturated, _, iterations = fast
+    else:
+        dq, s, saturated, _, iterations = _solve_level(
+            matrix,
+            task,
+            np.zeros((0, n)),
+            np.zeros(0),
+            lower,
+            upper,
+            np.zeros(n, dtype=bool),
+            np.zeros(n),
+            reference,
+            np.zeros(n),
+            rcond,
+        )
     if variant == "optimal" and s < 1.0:
         optimum = _optimal_scale(matrix, task, lower, upper)
         if optimum is not None and optimum[0] > s:
@@ -402,9 +518,10 @@ def sns_stack(
     scales = []
     total = 0
     for J, dx in checked:
-        dq, s, saturated, values, iterations = _solve_level(
-            J, dx, E, f, lower, upper, saturated, values, reference, dq, rcond
-        )
+        level = _sns_level_fast(J, dx, E, f, lower, upper, saturated, values, reference, dq)
+        if level is None:
+            level = _solve_level(J, dx, E, f, lower, upper, saturated, values, reference, dq, rcond)
+        dq, s, saturated, values, iterations = level
         total += iterations
         scales.append(float(s))
         E = np.vstack([E, J])
