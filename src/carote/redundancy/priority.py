@@ -98,14 +98,16 @@ def task_priority(
     singular = []
     for index, (J, dx) in enumerate(checked):
         J_tilde = J @ P
-        J_pinv = pseudo_inverse(J_tilde, rcond)
+        # Rank decisions are relative to the task's own scale: a projected Jacobian that the
+        # higher tasks almost annihilate must not be inverted through its rounding noise.
+        s_own = svd(J)[1]
+        tolerance = rcond * max(float(s_own[0]), 1e-300)
+        J_pinv = pseudo_inverse(J_tilde, rcond, atol=tolerance)
         inverse = J_pinv if mu == 0.0 else dls(J_tilde, mu)
         dq = dq + inverse @ (dx - J @ dq)
         P = P - J_pinv @ J_tilde
-        s_tilde = svd(J_tilde)[1]
-        s_own = svd(J)[1]
-        rank_tilde = int(np.count_nonzero(s_tilde > rcond * max(float(s_own[0]), 1e-300)))
-        rank_own = int(np.count_nonzero(s_own > rcond * float(s_own[0]))) if s_own[0] > 0 else 0
+        rank_tilde = int(np.count_nonzero(svd(J_tilde)[1] > tolerance))
+        rank_own = int(np.count_nonzero(s_own > tolerance))
         ranks.append(rank_tilde)
         if rank_tilde < rank_own:
             singular.append(index)

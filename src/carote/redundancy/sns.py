@@ -66,12 +66,16 @@ class SNSStackResult:
     Attributes:
         dq: Joint velocity ``(n,)`` within the bounds.
         scales: Scale of each task, highest priority first.
+        residuals: ``J_i dq - s_i dx_i`` per task: zero for a task executed exactly at its scale;
+            non-zero for a task in conflict with the ones above it (or with the joints they
+            saturated), which is then met in the least-squares sense in the freedom left.
         saturated: Joints held at a bound ``(n,)``.
         iterations: Total number of saturation iterations.
     """
 
     dq: FloatArray
     scales: tuple[float, ...]
+    residuals: tuple[FloatArray, ...]
     saturated: BoolArray
     iterations: int
 
@@ -208,12 +212,14 @@ def _solve_level(
     required = -1
     best: tuple[float, _Affine, BoolArray, FloatArray] | None = None
     iterations = 0
-    for iterations in range(1, J.shape[1] + 2):  # noqa: B007 - the count is reported
+    for iterations in range(1, J.shape[1] + 2):
         if required >= 0 and int(np.count_nonzero(~saturated)) < required:
             break  # fewer free joints than the task's rank: rank(J W) dropped
         candidate = _affine_solution(J, dx, E, f, saturated, values, dq_null, rcond, scale)
         if required < 0:
             required = candidate.rank
+            if required == 0:
+                break  # nothing of this task is reachable in the freedom the higher levels left
         if not candidate.consistent or candidate.rank < required:
             break
         dq = candidate.a + candidate.b
@@ -267,7 +273,7 @@ def _sns_level_fast(
     rhs[rows - m :, 0] = dx
     best: tuple[float, list[float], list[float], list[int]] | None = None
     iterations = 0
-    for iterations in range(1, n + 2):  # noqa: B007 - the count is reported
+    for iterations in range(1, n + 2):
         if len(free) < rows:
             if iterations == 1:
                 return None
@@ -526,4 +532,6 @@ def sns_stack(
         scales.append(float(s))
         E = np.vstack([E, J])
         f = np.concatenate([f, J @ dq])
-    return SNSStackResult(np.clip(dq, lower, upper), tuple(scales), saturated, total)
+    dq = np.clip(dq, lower, upper)
+    residuals = tuple(J @ dq - s * dx for (J, dx), s in zip(checked, scales, strict=True))
+    return SNSStackResult(dq, tuple(scales), residuals, saturated, total)

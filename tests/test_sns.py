@@ -1,0 +1,193 @@
+"""SNS guarantees: bounds, scaled task, full task when possible, priorities, optimal scaling."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from carote.errors import ConfigurationError, NonFiniteError, ShapeError
+from carote.redundancy import (
+    generalized_least_norm,
+    joint_velocity_bounds,
+    least_norm,
+    sns,
+    sns_stack,
+)
+
+SETTINGS = settings(max_examples=150, deadline=None)
+
+
+def feasible_problem(
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+    """Random J (1-6 rows, up to 4 more columns), bounds, dx = J dq* / s_min with dq* inside."""
+    m = int(rng.integers(1, 7))
+    n = m + int(rng.integers(0, 5))
+    J = rng.normal(size=(m, n))
+    lower = -rng.uniform(0.1, 2.0, size=n)
+    upper = rng.uniform(0.1, 2.0, size=n)
+    dq_star = rng.uniform(lower, upper)
+    s_min = float(rng.uniform(0.2, 1.0))
+    return J, J @ dq_star / s_min, lower, upper, s_min
+
+
+def _assert_guarantees(J, dx, lower, upper, result) -> None:  # type: ignore[no-untyped-def]
+    assert np.all(result.dq >= lower - 1e-12)
+    assert np.all(result.dq <= upper + 1e-12)
+    assert 0.0 <= result.scale <= 1.0
+    np.testing.assert_allclose(J @ result.dq, result.scale * dx, atol=1e-9)
+    assert np.all(np.isfinite(result.dq))
+
+
+@SETTINGS
+@given(seed=st.integers(0, 2**32 - 1), variant=st.sampled_from(["basic", "optimal"]))
+def test_sns_guarantees(seed: int, variant: str) -> None:
+    rng = np.random.default_rng(seed)
+    J, dx, lower, upper, _ = feasible_problem(rng)
+    dx = dx * float(rng.uniform(0.1, 3.0))  # sometimes feasible unscaled, sometimes not
+    result = sns(J, dx, lower, upper, variant=variant)  # type: ignore[arg-type]
+    _assert_guarantees(J, dx, lower, upper, result)
+    unconstrained = least_norm(J, dx)
+    if np.all(unconstrained >= lower) and np.all(unconstrained <= upper):
+        assert result.scale == 1.0
+        np.testing.assert_allclose(result.dq, unconstrained, atol=1e-12)
+        assert not result.saturated.any()
+
+
+@SETTINGS
+@given(seed=st.integers(0, 2**32 - 1))
+def test_sns_with_null_space_velocity(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    J, dx, lower, upper, _ = feasible_problem(rng)
+    dq_null = rng.normal(size=J.shape[1]) * 0.3
+    result = sns(J, dx, lower, upper, dq_null=dq_null)
+    _assert_guarantees(J, dx, lower, upper, result)
+    expected = generalized_least_norm(J, dx, dq_null)  # eq. 2.19 when no bound is active
+    if np.all(expected >= lower) and np.all(expected <= upper):
+        assert result.scale == 1.0
+        np.testing.assert_allclose(result.dq, expected, atol=1e-10)
+
+
+def test_saturated_joints_sit_on_their_bounds() -> None:
+    rng = np.random.default_rng(8)
+    J = rng.normal(size=(3, 7))
+    lower, upper = -0.4 * np.ones(7), 0.4 * np.ones(7)
+    dx = J @ rng.uniform(-0.39, 0.39, size=7) * 1.0
+    dx = dx / np.linalg.norm(least_norm(J, dx), np.inf) * 0.6  # least norm exceeds 0.4 somewhere
+    result = sns(J, dx, lower, upper)
+    assert result.saturated.any()
+    at_bound = np.isclose(np.abs(result.dq), 0.4, atol=1e-12)
+    assert np.all(at_bound[result.saturated])
+    _assert_guarantees(J, dx, lower, upper, result)
+
+
+@pytest.mark.parametrize("variant", ["basic", "optimal"])
+def test_scaling_rate_on_feasible_problems(variant: str) -> None:
+    """10,000 problems feasible at s_min by construction: how often is s >= s_min reached?
+
+    The optimal variant must reach it in at least 99 % of trials; the basic (greedy) one is
+    reported and held to 95 %.
+    """
+    rng = np.random.default_rng(20261213)
+    reached = 0
+    trials = 10_000
+    for _ in range(trials):
+        J, dx, lower, upper, s_min = feasible_problem(rng)
+        result = sns(J, dx, lower, upper, variant=variant)  # type: ignore[arg-type]
+        reached += result.scale >= s_min - 1e-9
+    rate = reached / trials
+    print(f"SNS {variant}: scale >= s_min in {rate:.2%} of {trials} trials")
+    assert rate >= (0.99 if variant == "optimal" else 0.95)
+
+
+def test_optimal_scale_is_maximal() -> None:
+    """No feasible scale beats the optimal variant's (checked against a dense grid of LPs)."""
+    from scipy.optimize import linprog
+
+    rng = np.random.default_rng(9)
+    for _ in range(50):
+        J, dx, lower, upper, _ = feasible_problem(rng)
+        dx = dx * 3.0
+        result = sns(J, dx, lower, upper, variant="optimal")
+        better = min(1.0, result.scale + 1e-6)
+        n = J.shape[1]
+        probe = linprog(
+            np.zeros(n), A_eq=J, b_eq=better * dx, bounds=list(zip(lower, upper, strict=True))
+        )
+        assert result.scale == 1.0 or probe.status != 0
+
+
+@SETTINGS
+@given(seed=st.integers(0, 2**32 - 1))
+def test_sns_stack_respects_priorities_and_bounds(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(6, 10))
+    sizes = [int(k) for k in rng.integers(1, 4, size=3)]
+    tasks = [(rng.normal(size=(k, n)), rng.normal(size=k)) for k in sizes]
+    lower, upper = -rng.uniform(0.2, 1.0, size=n), rng.uniform(0.2, 1.0, size=n)
+    result = sns_stack(tasks, lower, upper)
+    assert np.all(result.dq >= lower - 1e-12)
+    assert np.all(result.dq <= upper + 1e-12)
+    assert len(result.scales) == 3
+    first = sns(tasks[0][0], tasks[0][1], lower, upper)
+    # The top task gets exactly what single-task SNS gives it, whatever follows.
+    assert result.scales[0] == pytest.approx(first.scale, abs=1e-9)
+    np.testing.assert_allclose(tasks[0][0] @ result.dq, first.scale * tasks[0][1], atol=1e-9)
+    for (J, dx), s, residual in zip(tasks, result.scales, result.residuals, strict=True):
+        assert 0.0 <= s <= 1.0
+        np.testing.assert_allclose(residual, J @ result.dq - s * dx, atol=1e-12)
+    if sum(sizes[:2]) + int(result.saturated.sum()) <= n - 1 and result.scales[1] > 0:
+        # Enough freedom left: the second task is met exactly at its scale.
+        np.testing.assert_allclose(result.residuals[1], 0.0, atol=1e-8)
+
+
+def test_sns_stack_matches_task_priority_when_bounds_are_loose() -> None:
+    from carote.redundancy import task_priority
+
+    rng = np.random.default_rng(10)
+    tasks = [(rng.normal(size=(2, 8)), rng.normal(size=2) * 0.1) for _ in range(3)]
+    loose = sns_stack(tasks, -10 * np.ones(8), 10 * np.ones(8))
+    assert loose.scales == (1.0, 1.0, 1.0)
+    np.testing.assert_allclose(loose.dq, task_priority(tasks).dq, atol=1e-10)
+
+
+def test_joint_velocity_bounds() -> None:
+    q = np.array([0.0, 0.95, -0.99, 0.5])
+    q_min, q_max = -np.ones(4), np.ones(4)
+    dq_max = np.full(4, 2.0)
+    lower, upper = joint_velocity_bounds(q, q_min, q_max, dq_max, dt=0.1)
+    np.testing.assert_allclose(upper, [2.0, 0.5, 2.0, 2.0])  # 0.05 rad left in 0.1 s
+    np.testing.assert_allclose(lower, [-2.0, -2.0, -0.1, -2.0])
+    lower, upper = joint_velocity_bounds(q, q_min, q_max, dq_max, dt=0.1, ddq_max=np.full(4, 1.0))
+    assert upper[1] == pytest.approx(np.sqrt(2 * 1.0 * 0.05))  # able to brake before the limit
+    assert lower[2] == pytest.approx(-0.1)
+    lower, upper = joint_velocity_bounds(
+        q, q_min, q_max, dq_max, 0.1, np.full(4, 1.0), dq_current=np.array([1.5, 0, 0, -1.0])
+    )
+    assert upper[0] == pytest.approx(1.414213562373095)
+    assert lower[0] == pytest.approx(0.0)  # cannot slow below 1.4 in one sample, but may stop
+    assert np.all(lower <= 0.0)
+    assert np.all(upper >= 0.0)
+    with pytest.raises(ConfigurationError, match="outside their position limits"):
+        joint_velocity_bounds(np.array([1.5, 0, 0, 0]), q_min, q_max, dq_max, 0.1)
+    with pytest.raises(ConfigurationError, match="dt must be > 0"):
+        joint_velocity_bounds(q, q_min, q_max, dq_max, 0.0)
+
+
+def test_bad_input() -> None:
+    J = np.ones((2, 3))
+    lower, upper = -np.ones(3), np.ones(3)
+    with pytest.raises(ConfigurationError, match=r"dq_min > dq_max at joints \[1\]"):
+        sns(J, np.ones(2), lower, np.array([1.0, -2.0, 1.0]))
+    with pytest.raises(ConfigurationError, match="zero velocity lies outside"):
+        sns(J, np.ones(2), np.array([0.1, -1, -1]), upper)
+    with pytest.raises(ConfigurationError, match="unknown SNS variant"):
+        sns(J, np.ones(2), lower, upper, variant="fast")  # type: ignore[arg-type]
+    with pytest.raises(NonFiniteError):
+        sns(J, np.array([np.inf, 0.0]), lower, upper)
+    with pytest.raises(ShapeError):
+        sns(J, np.ones(2), lower, np.ones(4))
+    with pytest.raises(ShapeError):
+        sns_stack([(J, np.ones(3))], lower, upper)
