@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -147,7 +149,7 @@ def test_adaptive_damping_switches_on_near_singularities() -> None:
     assert adaptive_damping(0.1, 0.1, 0.05) == 0.0
     assert adaptive_damping(0.0, 0.1, 0.05) == pytest.approx(0.05)
     values = [adaptive_damping(s, 0.1, 0.05) for s in np.linspace(0.0, 0.1, 50)]
-    assert all(a >= b for a, b in zip(values, values[1:], strict=False))
+    assert all(a >= b for a, b in itertools.pairwise(values))
     J = np.diag([1.0, 0.5, 0.3])
     np.testing.assert_allclose(dls_adaptive(J, 0.1, 0.05), np.linalg.inv(J), atol=1e-14)
     near = np.diag([1.0, 0.5, 0.01])

@@ -48,7 +48,7 @@ def numerical_rank(J: npt.ArrayLike, rcond: float = DEFAULT_RCOND, atol: float =
 def pseudo_inverse(J: npt.ArrayLike, rcond: float = DEFAULT_RCOND, atol: float = 0.0) -> FloatArray:
     """Moore-Penrose inverse by SVD with an explicit rank tolerance (eqs. 2.12-2.14).
 
-    .. math:: J^\\dagger = V \\, \\mathrm{diag}(1/\\sigma_i \\text{ if } \\sigma_i > tol \\text{ else } 0) \\, U^T
+    .. math:: J^\\dagger = V \\, \\mathrm{diag}(\\sigma_i^{-1} [\\sigma_i > tol]) \\, U^T
 
     Args:
         J: Matrix, shape ``(m, n)``.

@@ -130,7 +130,7 @@ def _affine_solution(
         rhs[:, 1] = -(M @ z)
         if E.shape[0]:
             rhs[: E.shape[0], 1] += f
-        factor, solution, info = lapack.dposv(M_F @ M_F.T, rhs)
+        _, solution, info = lapack.dposv(M_F @ M_F.T, rhs)
         if info == 0:
             result = M_F.T @ solution
             # Normal equations square the condition number: accept only an accurate solve.
