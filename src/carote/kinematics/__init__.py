@@ -3,6 +3,7 @@
 from carote.kinematics.forward import (
     JacobianSplit,
     coordinate_jacobian,
+    frame_bias_acceleration,
     frame_pose,
     jacobian,
     jacobian_split,
@@ -39,6 +40,7 @@ __all__ = [
     "command_gradient",
     "coordinate_jacobian",
     "evaluate_manipulability",
+    "frame_bias_acceleration",
     "frame_pose",
     "inverse_condition",
     "jacobian",

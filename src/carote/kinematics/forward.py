@@ -21,6 +21,7 @@ __all__ = [
     "JacobianSplit",
     "command_jacobian_from_pinocchio",
     "coordinate_jacobian",
+    "frame_bias_acceleration",
     "frame_pose",
     "jacobian",
     "jacobian_split",
@@ -150,3 +151,23 @@ def point_jacobian(
     J = jacobian(model, q, frame)  # (6, n_u); frame placement updated as a side effect
     rotation = model.pinocchio_data.oMf[model.frame_id(frame)].rotation
     return J[:3] - skew(rotation @ offset) @ J[3:]
+
+
+def frame_bias_acceleration(
+    model: MobileManipulator, q: npt.ArrayLike, dq: npt.ArrayLike, frame: str
+) -> FloatArray:
+    """``dJ/dt dq``: the frame's acceleration at zero joint acceleration, shape ``(6,)``.
+
+    Rows ``(linear; angular)`` in world-aligned axes; the linear part is the classical
+    acceleration of the frame's origin. ``J`` here is the coordinate Jacobian (columns of ``dq``),
+    so that ``d/dt (J dq) = J ddq + frame_bias_acceleration(...)`` (used by eq. 2.54).
+    """
+    q = model.check_configuration(q)
+    rates = check.vector("dq", dq, model.n)
+    fid = model.frame_id(frame)
+    v = np.empty(model.n)
+    v[model.velocity_columns] = rates
+    pm, pd = model.pinocchio_model, model.pinocchio_data
+    pin.forwardKinematics(pm, pd, model.to_pinocchio(q), v, np.zeros(model.n))
+    acceleration = pin.getFrameClassicalAcceleration(pm, pd, fid, _LWA)
+    return np.asarray(acceleration.vector).copy()

@@ -1,0 +1,71 @@
+"""Control laws, potential fields and clearance (thesis sections 2.4.1-2.4.3)."""
+
+from carote.control.clearance import (
+    Box,
+    Capsule,
+    Clearance,
+    Cylinder,
+    HalfSpace,
+    LinkShape,
+    Obstacle,
+    Sphere,
+    clearances,
+    minimum_clearance,
+    primitive_distance,
+)
+from carote.control.manipulator import (
+    acceleration_inverse_control,
+    inverse_dynamics_control,
+    jacobian_inverse_control,
+    jacobian_transpose_control,
+    pd_gravity_compensation,
+    position_error,
+)
+from carote.control.potential_fields import (
+    Potential,
+    RepulsiveSource,
+    attractive_potential,
+    repulsive_potential,
+    total_potential,
+)
+from carote.control.unicycle import (
+    PolarCoordinates,
+    io_linearization_control,
+    polar_coordinates,
+    posture_regulation,
+    tracking_error,
+    unicycle_tracking,
+    wrap_angle,
+)
+
+__all__ = [
+    "Box",
+    "Capsule",
+    "Clearance",
+    "Cylinder",
+    "HalfSpace",
+    "LinkShape",
+    "Obstacle",
+    "PolarCoordinates",
+    "Potential",
+    "RepulsiveSource",
+    "Sphere",
+    "acceleration_inverse_control",
+    "attractive_potential",
+    "clearances",
+    "inverse_dynamics_control",
+    "io_linearization_control",
+    "jacobian_inverse_control",
+    "jacobian_transpose_control",
+    "minimum_clearance",
+    "pd_gravity_compensation",
+    "polar_coordinates",
+    "position_error",
+    "posture_regulation",
+    "primitive_distance",
+    "repulsive_potential",
+    "total_potential",
+    "tracking_error",
+    "unicycle_tracking",
+    "wrap_angle",
+]
