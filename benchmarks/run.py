@@ -82,7 +82,11 @@ def main() -> int:
             target,
             ratio,
         )
-    Console(width=160).print(table)
+    console = Console(width=160)
+    console.print(table)
+    for case in cases:
+        if case.note is not None:
+            console.print(f"{case.name}: {case.note()}")
     if args.json:
         args.json.write_text(json.dumps(results, indent=2))
     return 0

@@ -12,7 +12,15 @@ import pytest
 import carote
 from carote.cli import build_parser, main
 
-PUBLIC_MODULES = ["carote", "carote.errors", "carote.robots", "carote.kinematics"]
+PUBLIC_MODULES = [
+    "carote",
+    "carote.errors",
+    "carote.robots",
+    "carote.kinematics",
+    "carote.redundancy",
+    "carote.control",
+    "carote.dynamics",
+]
 
 
 @pytest.mark.parametrize("module_name", PUBLIC_MODULES)

@@ -6,6 +6,8 @@ Each helper returns a float64 array (or float) ready for numerical work, or rais
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 
@@ -56,7 +58,7 @@ def scalar(name: str, value: float, *, minimum: float | None = None, strict: boo
         number = float(value)
     except (TypeError, ValueError) as exc:
         raise ConfigurationError(f"{name} must be a real number, got {value!r}") from exc
-    if not np.isfinite(number):
+    if not math.isfinite(number):
         raise NonFiniteError(name, [0])
     if minimum is not None and (number <= minimum if strict else number < minimum):
         relation = ">" if strict else ">="

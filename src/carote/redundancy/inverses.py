@@ -62,9 +62,9 @@ def pseudo_inverse(J: npt.ArrayLike, rcond: float = DEFAULT_RCOND, atol: float =
     rcond = check.damping(rcond, "rcond")
     atol = check.damping(atol, "atol")
     U, s, Vt = svd(matrix)
-    keep = s > _tolerance(s, rcond, atol)
-    inverse = np.zeros_like(s)
-    inverse[keep] = 1.0 / s[keep]
+    with np.errstate(divide="ignore"):
+        inverse = 1.0 / s
+    inverse[s <= _tolerance(s, rcond, atol)] = 0.0
     return (Vt.T * inverse) @ U.T
 
 
