@@ -13,8 +13,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import settings
 
 from carote.robots import MobileManipulator, youbot
+
+# Property tests draw the same examples on every run (fixed seeds, reproducible CI).
+settings.register_profile("carote", derandomize=True, print_blob=True)
+settings.load_profile("carote")
 
 
 def example_robot_data_dir() -> Path:

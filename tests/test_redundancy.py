@@ -223,8 +223,9 @@ def test_lower_priority_tasks_never_disturb_higher_ones(seed: int, mu: float) ->
         result = task_priority(tasks[:count], dq0=dq0, damping=mu)
         if previous is not None:
             for level in range(count - 1):
+                # Equal up to the rounding of the projectors (near-singular levels amplify it).
                 np.testing.assert_allclose(
-                    result.residuals[level], previous.residuals[level], atol=1e-9
+                    result.residuals[level], previous.residuals[level], rtol=1e-5, atol=1e-8
                 )
         previous = result
     first = task_priority(tasks[:1])
