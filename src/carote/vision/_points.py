@@ -1,0 +1,45 @@
+"""Validation of correspondence arrays."""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from carote import _validation as check
+from carote._validation import FloatArray
+from carote.errors import DegenerateGeometryError, ShapeError
+
+
+def homogeneous(name: str, points: npt.ArrayLike) -> FloatArray:
+    """``(N, 2)`` normalized points (or ``(N, 3)`` homogeneous ones) as ``(N, 3)`` with z = 1."""
+    array = np.asarray(points, dtype=np.float64)
+    if array.ndim != 2 or array.shape[1] not in (2, 3):
+        raise ShapeError(name, "(N, 2) or (N, 3)", array.shape)
+    check.check_finite(name, array)
+    if array.shape[1] == 3:
+        z = array[:, 2:3]
+        if np.any(np.abs(z) < 1e-12):
+            raise DegenerateGeometryError(f"{name} has points at infinity (z = 0)")
+        array = array / z
+    else:
+        array = np.hstack([array, np.ones((array.shape[0], 1))])
+    return array
+
+
+def pair(x_i: npt.ArrayLike, x_j: npt.ArrayLike, minimum: int) -> tuple[FloatArray, FloatArray]:
+    """Two matched point sets of equal length with at least ``minimum`` correspondences."""
+    a = homogeneous("x_i", x_i)
+    b = homogeneous("x_j", x_j)
+    if a.shape[0] != b.shape[0]:
+        raise ShapeError("x_j", f"({a.shape[0]}, 2) to match x_i", b.shape)
+    if a.shape[0] < minimum:
+        raise DegenerateGeometryError(
+            f"{a.shape[0]} correspondences given; at least {minimum} are needed"
+        )
+    for name, points in (("x_i", a), ("x_j", b)):
+        spread = points[:, :2] - points[:, :2].mean(axis=0)
+        if np.linalg.svd(spread, compute_uv=False)[-1] < 1e-9 * (1.0 + np.abs(points).max()):
+            raise DegenerateGeometryError(
+                f"the points of {name} are all collinear or identical: no epipolar geometry"
+            )
+    return a, b

@@ -1,0 +1,169 @@
+"""Initial essential matrices: eight-point, five-point (OpenCV) and robust (RANSAC/USAC) starts."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from carote._validation import FloatArray
+from carote.errors import DegenerateGeometryError
+from carote.vision.essential import EssentialFactors, project_to_essential
+
+__all__ = [
+    "eight_point",
+    "five_point",
+    "initial_candidates",
+    "initial_essential",
+    "is_planar",
+    "planar_candidates",
+]
+
+#: Relative size of the eighth singular value below which the eight-point system is degenerate.
+EIGHT_POINT_RANK_TOLERANCE = 1e-6
+
+
+def _design_matrix(x_i: FloatArray, x_j: FloatArray) -> FloatArray:
+    return (x_j[:, :, np.newaxis] * x_i[:, np.newaxis, :]).reshape(x_i.shape[0], 9)
+
+
+def eight_point(x_i: FloatArray, x_j: FloatArray) -> EssentialFactors:
+    """Linear eight-point estimate projected onto the essential manifold.
+
+    Raises:
+        DegenerateGeometryError: Fewer than 8 points, or a rank-deficient system (e.g. a planar
+            scene such as a chessboard): use :func:`five_point`.
+    """
+    if x_i.shape[0] < 8:
+        raise DegenerateGeometryError(
+            f"the eight-point algorithm needs 8 points, got {x_i.shape[0]}"
+        )
+    A = _design_matrix(x_i, x_j)
+    _, s, Vt = np.linalg.svd(A)
+    if s[7] < EIGHT_POINT_RANK_TOLERANCE * s[0]:
+        raise DegenerateGeometryError(
+            "the eight-point system is rank deficient (planar or degenerate scene); use the "
+            "five-point solver"
+        )
+    return project_to_essential(Vt[8].reshape(3, 3).T)  # column-major vec
+
+
+def five_point(
+    x_i: FloatArray, x_j: FloatArray, robust: bool = False, threshold: float = 2e-3
+) -> EssentialFactors:
+    """OpenCV's five-point solver (inside RANSAC, or USAC-MAGSAC when ``robust``).
+
+    Among the solutions OpenCV returns, the one with the smallest algebraic error on the inliers
+    is kept. ``threshold`` is in normalized image units (about 1.6 px at f = 800).
+    """
+    import cv2
+
+    if x_i.shape[0] < 5:
+        raise DegenerateGeometryError(f"the five-point solver needs 5 points, got {x_i.shape[0]}")
+    # OpenCV's convention: p2^T E p1 = 0; ours: x_i^T E x_j = 0, so p1 = x_j and p2 = x_i.
+    method = cv2.USAC_MAGSAC if robust else cv2.RANSAC
+    E_stack, mask = cv2.findEssentialMat(
+        np.ascontiguousarray(x_j[:, :2]),
+        np.ascontiguousarray(x_i[:, :2]),
+        np.eye(3),
+        method=method,
+        prob=0.9999,
+        threshold=threshold,
+    )
+    if E_stack is None or E_stack.shape[0] < 3:
+        raise DegenerateGeometryError("the five-point solver found no essential matrix")
+    inliers = np.ones(x_i.shape[0], dtype=bool) if mask is None else mask.ravel().astype(bool)
+    if inliers.sum() < 5:
+        inliers[:] = True
+    best, best_error = None, np.inf
+    for k in range(E_stack.shape[0] // 3):
+        candidate = project_to_essential(E_stack[3 * k : 3 * k + 3])
+        residuals = np.einsum("ij,jk,ik->i", x_i[inliers], candidate.E, x_j[inliers])
+        error = float(residuals @ residuals)
+        if error < best_error:
+            best, best_error = candidate, error
+    assert best is not None
+    return best
+
+
+def initial_essential(x_i: FloatArray, x_j: FloatArray, robust: bool = False) -> EssentialFactors:
+    """Eight-point for general scenes; homography decomposition for planar ones; USAC if ``robust``.
+
+    For a planar scene the candidate with the lowest algebraic error is returned; its twin fits
+    the two views equally well (see :func:`planar_candidates`).
+    """
+    candidates = initial_candidates(x_i, x_j, robust)
+    if len(candidates) == 1:
+        return candidates[0]
+    errors = [float(np.sum(np.einsum("ij,jk,ik->i", x_i, c.E, x_j) ** 2)) for c in candidates]
+    return candidates[int(np.argmin(errors))]
+
+
+def planar_candidates(x_i: FloatArray, x_j: FloatArray) -> list[EssentialFactors]:
+    """Essential matrices from the homography of a planar scene (``x_i ~ H x_j``).
+
+    ``decomposeHomographyMat`` gives up to four ``(R, t, n)``; those that put the points in front
+    of view ``j`` (``n^T x_j > 0``) remain, usually two: a plane seen from two views admits a
+    *twin* solution that two views alone cannot tell apart (a third view can, see
+    :func:`carote.vision.refine_triplet`).
+    """
+    import cv2
+
+    H, _ = cv2.findHomography(np.ascontiguousarray(x_j[:, :2]), np.ascontiguousarray(x_i[:, :2]), 0)
+    if H is None:
+        raise DegenerateGeometryError("no homography between the views")
+    count, rotations, translations, normals = cv2.decomposeHomographyMat(H, np.eye(3))
+    if all(np.linalg.norm(np.asarray(t)) < 1e-6 for t in translations[:count]):
+        raise DegenerateGeometryError(
+            "the views are related by a pure rotation (no parallax): the baseline direction is "
+            "undefined"
+        )
+    candidates: list[EssentialFactors] = []
+    for k in range(count):
+        n = np.asarray(normals[k]).ravel()
+        t = np.asarray(translations[k]).ravel()
+        if np.linalg.norm(t) < 1e-9 or np.mean(x_j @ n > 0.0) < 0.9:
+            continue
+        from carote.vision.essential import essential_from_pose
+
+        factors = project_to_essential(essential_from_pose(np.asarray(rotations[k]), t))
+        if all(np.abs(np.abs(np.sum(factors.E * c.E)) - 2.0) > 1e-9 for c in candidates):
+            candidates.append(factors)
+    if not candidates:
+        raise DegenerateGeometryError("the homography has no decomposition with visible points")
+    return candidates
+
+
+def is_planar(x_i: FloatArray, x_j: FloatArray) -> bool:
+    """Whether a homography explains the matches as well as an essential matrix does.
+
+    Compares the RMS transfer error of a least-squares homography with the RMS Sampson distance
+    of the eight-point essential matrix (both in normalized units): with parallax the homography
+    is far worse; for a plane (or a pure rotation) both sit at the noise level.
+    """
+    import cv2
+
+    try:
+        factors = eight_point(x_i, x_j)
+    except DegenerateGeometryError:
+        return True
+    E = factors.E
+    a = x_j @ E.T
+    b = x_i @ E
+    r = np.einsum("ni,ni->n", x_i, a)
+    sampson = r**2 / (a[:, 0] ** 2 + a[:, 1] ** 2 + b[:, 0] ** 2 + b[:, 1] ** 2)
+    H, _ = cv2.findHomography(np.ascontiguousarray(x_j[:, :2]), np.ascontiguousarray(x_i[:, :2]), 0)
+    if H is None:
+        return False
+    mapped = x_j @ H.T
+    transfer = np.sum((mapped[:, :2] / mapped[:, 2:3] - x_i[:, :2]) ** 2, axis=1)
+    return bool(np.sqrt(transfer.mean()) < 2.0 * np.sqrt(2.0 * sampson.mean()) + 1e-12)
+
+
+def initial_candidates(
+    x_i: FloatArray, x_j: FloatArray, robust: bool = False
+) -> list[EssentialFactors]:
+    """All plausible starts: one for general scenes, the planar twins for planar ones."""
+    if robust:
+        return [five_point(x_i, x_j, robust=True)]
+    if is_planar(x_i, x_j):
+        return planar_candidates(x_i, x_j)
+    return [eight_point(x_i, x_j)]
