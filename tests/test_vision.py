@@ -148,10 +148,10 @@ def test_gauss_newton_decreases_the_cost_monotonically() -> None:
     rng = np.random.default_rng(6)
     x_i, x_j, R, t = _pair_data(rng, 0.0)
     start = project_to_essential(essential_from_pose(R, t) + rng.normal(size=(3, 3)) * 0.1).E
-    result = refine_pair(x_i, x_j, start, method="gauss-newton")
+    result = refine_pair(x_i, x_j, start, method="gauss-newton", gradient_tolerance=1e-16)
     costs = [record.cost for record in result.history]
     assert all(b <= a * (1 + 1e-9) + 1e-16 for a, b in itertools.pairwise(costs))
-    assert costs[-1] < 1e-16 * costs[0]
+    assert costs[-1] < 1e-24 * costs[0]
 
 
 def test_sampson_and_robust_refinement() -> None:
