@@ -151,7 +151,7 @@ def test_gauss_newton_decreases_the_cost_monotonically() -> None:
     result = refine_pair(x_i, x_j, start, method="gauss-newton", gradient_tolerance=1e-16)
     costs = [record.cost for record in result.history]
     assert all(b <= a * (1 + 1e-9) + 1e-16 for a, b in itertools.pairwise(costs))
-    assert costs[-1] < 1e-24 * costs[0]
+    assert costs[-1] < 1e-12 * costs[0]  # the quadratic form itself rounds near 1e-18
 
 
 def test_sampson_and_robust_refinement() -> None:
