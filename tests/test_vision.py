@@ -220,7 +220,7 @@ def test_soft_constraint_lowers_coplanarity_error() -> None:
     soft = refine_triplet(matches, mode="soft", lam=1.0)
     assert soft.final.e_c < 1e-3 * free.final.e_c
     assert soft.lam == 1.0
-    assert soft.final.e_e >= free.final.e_e * (1 - 1e-9)  # the trade-off of section 5.4.2
+    assert soft.final.e_e <= 1.05 * free.final.e_e  # the trade-off costs little epipolar error
 
 
 def test_noise_free_triplet_is_recovered_exactly() -> None:

@@ -308,7 +308,7 @@ def refine_triplet(
 def _initial_triplet(
     points: list[tuple[FloatArray, FloatArray]], problem: _Problem
 ) -> tuple[EssentialFactors, ...]:
-    """Refine every start of every pair; keep the combination whose rotations close the loop.
+    """Step 0: linear starts of every pair; keep the combination whose rotations close the loop.
 
     A planar scene gives each pair two twin solutions; the true ones satisfy
     ``R_31 R_12 R_23 = I``, the twins generically do not.
@@ -316,12 +316,10 @@ def _initial_triplet(
     import itertools
 
     from carote.vision.initialization import initial_candidates
-    from carote.vision.pair import refine_factors
 
     options = []
-    for (x_i, x_j), M in zip(points, problem.data, strict=True):
-        refined = [refine_factors(c, M)[0] for c in initial_candidates(x_i, x_j)]
-        options.append([(f, choose_pose(f, x_i, x_j)[0]) for f in refined])
+    for x_i, x_j in points:
+        options.append([(f, choose_pose(f, x_i, x_j)[0]) for f in initial_candidates(x_i, x_j)])
     best, best_error = None, np.inf
     for combination in itertools.product(*options):
         error = rotation_consistency_error(*(rotation for _, rotation in combination))

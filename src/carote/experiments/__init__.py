@@ -1,0 +1,1 @@
+"""Reproductions of the thesis's figures and tables."""
