@@ -145,14 +145,12 @@ def run_vo_figure(
                 for lam in LAMBDAS
             ]
         _plot_sweep(sweep, folder / "fig5.3.png")
-        np.savez_compressed(
-            folder / "raw" / "errors.npz",
-            **{
-                f"{k}_lam{r['lam']:g}_e_c": np.array(r["e_c"])
-                for k, runs in sweep.items()
-                for r in runs
-            },
-        )
+        sweep_arrays: dict[str, Any] = {
+            f"{k}_lam{r['lam']:g}_e_c": np.array(r["e_c"])
+            for k, runs in sweep.items()
+            for r in runs
+        }
+        _save_npz(folder / "raw" / "errors.npz", sweep_arrays)
         iterations = {k: [r["iterations"] for r in runs] for k, runs in sweep.items()}
         monotone = {
             k: [
@@ -161,7 +159,11 @@ def run_vo_figure(
             ]
             for k, runs in sweep.items()
         }
-        values = {"lambdas": list(LAMBDAS), "iterations": iterations, "monotone_e_c": monotone}
+        values: dict[str, Any] = {
+            "lambdas": list(LAMBDAS),
+            "iterations": iterations,
+            "monotone_e_c": monotone,
+        }
     else:
         mode = "soft" if figure in ("5.1", "5.2") else "hard"
         subset = chosen[:8] if figure in ("5.1", "5.4") else chosen[8:]
@@ -182,17 +184,13 @@ def run_vo_figure(
             f"Fig. {figure}: unconstrained (dashed) vs {mode} (solid)",
             folder / f"fig{figure}.png",
         )
-        arrays = {}
+        arrays: dict[str, Any] = {}
         for free, constrained in results:
             key = "-".join(str(v) for v in free["triplet"])
             for name in COLOURS:
                 arrays[f"{key}_unconstrained_{name}"] = np.array(free[name])
                 arrays[f"{key}_{mode}_{name}"] = np.array(constrained[name])
-        import io
-
-        buffer = io.BytesIO()
-        np.savez_compressed(buffer, **arrays)
-        write_atomic(folder / "raw" / "errors.npz", buffer.getvalue())
+        _save_npz(folder / "raw" / "errors.npz", arrays)
         e_c_orders = [
             float(np.log10(max(f["e_c"][-1], 1e-300) / max(c["e_c"][-1], 1e-300)))
             for f, c in results
@@ -217,6 +215,14 @@ def run_vo_figure(
     summary = {"figure": figure, "thesis_claim": THESIS_CLAIMS[figure], **values}
     write_json(folder / "summary.json", summary)
     return VOFigureSummary(figure, summary)
+
+
+def _save_npz(path: Path, arrays: dict[str, Any]) -> None:
+    import io
+
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)
+    write_atomic(path, buffer.getvalue())
 
 
 def _plot_sweep(sweep: dict[str, list[dict[str, Any]]], path: Path) -> None:
