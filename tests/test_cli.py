@@ -33,9 +33,18 @@ def test_every_public_name_imports(module_name: str) -> None:
 
 
 def _commands() -> list[list[str]]:
-    parser = build_parser()
-    sub = next(a for a in parser._actions if a.dest == "command")
-    return [[]] + [[name] for name in sub.choices]  # type: ignore[union-attr]
+    """Every command path of the parser tree (``[]``, ``["info"]``, ``["vo", "triplet"]``, ...)."""
+    import argparse
+
+    def walk(parser: argparse.ArgumentParser, prefix: list[str]) -> list[list[str]]:
+        paths = [prefix]
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for name, child in action.choices.items():
+                    paths.extend(walk(child, [*prefix, name]))
+        return paths
+
+    return walk(build_parser(), [])
 
 
 @pytest.mark.parametrize("command", _commands(), ids=lambda c: " ".join(c) or "carote")
@@ -81,3 +90,51 @@ def test_info_bad_input_is_a_clean_error(capsys: pytest.CaptureFixture[str]) -> 
 
 def test_version() -> None:
     assert carote.__version__
+
+
+def test_vo_triplet_on_rendered_images(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:  # type: ignore[no-untyped-def]
+    """The image pipeline: rendered chessboard views, corner detection, hard-constrained triplet."""
+    import cv2
+    import numpy as np
+
+    from carote.vision import rotation_error_deg
+    from carote.vision.synthetic import chessboard_sequence, relative_pose, render_chessboard
+
+    views = chessboard_sequence(pixel_noise=0.0, seed=3)
+    chosen = (4, 12, 21)
+    paths = []
+    for index in chosen:
+        path = tmp_path / f"view{index:02d}.png"
+        cv2.imwrite(str(path), render_chessboard(views, index, seed=index))
+        paths.append(str(path))
+    camera = tmp_path / "camera.yml"
+    storage = cv2.FileStorage(str(camera), cv2.FILE_STORAGE_WRITE)
+    storage.write("camera_matrix", views.camera.K)
+    storage.write("distortion_coefficients", np.zeros((1, 5)))
+    storage.release()
+    assert main(["vo", "triplet", *paths, "--camera", str(camera), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    R12, _ = relative_pose(views.views[chosen[0]], views.views[chosen[1]])
+    assert rotation_error_deg(np.array(data["pairs"]["12"]["R"]), R12) < 1.0
+    assert data["e_c"] < 1e-20
+    assert main(["vo", "sequence", str(tmp_path), "--camera", str(camera), "--json"]) == 0
+    assert len(json.loads(capsys.readouterr().out)) == 1
+    missing = str(tmp_path / "missing.png")
+    assert main(["vo", "triplet", *paths[:2], missing, "--camera", str(camera)]) == 2
+    assert "missing.png" in capsys.readouterr().err
+    assert main(["vo", "triplet", *paths, "--camera", str(tmp_path / "nope.yml")]) == 2
+    assert "nope.yml" in capsys.readouterr().err
+
+
+def test_experiment_vo_and_report(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:  # type: ignore[no-untyped-def]
+    assert main(["experiment", "vo", "--figure", "5.4", "--out", str(tmp_path), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["e_c_reduction_orders_min"] > 2.0
+    assert (tmp_path / "fig5.4" / "fig5.4.png").stat().st_size > 10_000
+    assert (tmp_path / "fig5.4" / "raw" / "errors.npz").exists()
+    cached = sorted((tmp_path / "fig5.4" / "raw").glob("*.json"))
+    assert len(cached) == 16  # 8 triplets x (unconstrained, hard): a rerun resumes from these
+    assert main(["report", "vo", "--out", str(tmp_path)]) == 0
+    page = (tmp_path / "report_vo.html").read_text()
+    assert "Figure 5.4" in page
+    assert "holds" in page

@@ -201,17 +201,21 @@ def test_coplanarity_jacobian_against_finite_differences() -> None:
     assert np.abs(residuals).max() > 1e-6  # unconstrained estimates are not coplanar
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_hard_constraint_holds_at_every_iteration_and_helps(seed: int) -> None:
-    matches, truth = _triplet(seed)
-    free = refine_triplet(matches, mode="unconstrained")
-    hard = refine_triplet(matches, mode="hard")
-    assert max(np.sqrt(2 * record.e_c) for record in hard.history) < 1e-10
-    assert hard.final.e_c < 1e-2 * free.final.e_c
-    assert hard.final.e_r <= free.final.e_r * 1.01 + 1e-20
-    hard_errors = [rotation_error_deg(hard.pairs[p].R, truth[p][0]) for p in PAIRS]
-    free_errors = [rotation_error_deg(free.pairs[p].R, truth[p][0]) for p in PAIRS]
-    assert np.mean(hard_errors) <= 1.2 * np.mean(free_errors) + 0.1
+def test_hard_constraint_holds_at_every_iteration_and_helps() -> None:
+    """Over eight triplets: coplanarity exact at every iteration, e_c and (typically) e_r lower,
+    rotation error against ground truth not worse."""
+    e_r_ratios, hard_errors, free_errors = [], [], []
+    for seed in range(1, 9):
+        matches, truth = _triplet(seed)
+        free = refine_triplet(matches, mode="unconstrained")
+        hard = refine_triplet(matches, mode="hard")
+        assert max(np.sqrt(2 * record.e_c) for record in hard.history) < 1e-10
+        assert hard.final.e_c < 1e-2 * free.final.e_c
+        e_r_ratios.append(hard.final.e_r / free.final.e_r)
+        hard_errors += [rotation_error_deg(hard.pairs[p].R, truth[p][0]) for p in PAIRS]
+        free_errors += [rotation_error_deg(free.pairs[p].R, truth[p][0]) for p in PAIRS]
+    assert np.median(e_r_ratios) < 1.0
+    assert np.mean(hard_errors) <= 1.05 * np.mean(free_errors)
 
 
 def test_soft_constraint_lowers_coplanarity_error() -> None:

@@ -1,8 +1,12 @@
 """The ``carote`` command-line interface.
 
 Commands:
-    carote info youbot               model table and home-pose kinematics of the youBot
-    carote info --urdf FILE ...      the same for any URDF arm on a chosen base
+    carote info youbot                       model table and home-pose kinematics of the youBot
+    carote info --urdf FILE ...              the same for any URDF arm on a chosen base
+    carote experiment vo --figure F --out D  reproduce a figure of thesis chapter 5
+    carote report vo --out D                 HTML page: thesis claims beside our numbers
+    carote vo triplet I1 I2 I3 --camera C    relative poses of three images
+    carote vo sequence DIR --camera C        the same for consecutive triplets of a folder
 """
 
 from __future__ import annotations
@@ -127,6 +131,85 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _pattern(text: str) -> tuple[int, int]:
+    try:
+        columns, rows = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"pattern must look like 9x6, got {text!r}") from None
+    if columns < 2 or rows < 2:
+        raise argparse.ArgumentTypeError(f"pattern needs at least 2x2 inner corners, got {text!r}")
+    return columns, rows
+
+
+def _cmd_experiment_vo(args: argparse.Namespace) -> int:
+    from carote.experiments.vo import run_vo_figure
+
+    summary = run_vo_figure(args.figure, args.out, seed=args.seed, progress=not args.json)
+    if args.json:
+        print(json.dumps(summary.values, indent=2))
+    else:
+        Console().print(f"figure {args.figure} written to {args.out}/fig{args.figure}/")
+    return 0
+
+
+def _cmd_report_vo(args: argparse.Namespace) -> int:
+    from carote.experiments.report_vo import render_vo_report
+
+    print(render_vo_report(args.out))
+    return 0
+
+
+def _print_triplet(report: Any, console: Console) -> None:
+    data = report.as_dict()
+    table = Table(title=" / ".join(data["images"]))
+    for column in ("pair", "rotation vector [deg]", "t (unit)", "matches"):
+        table.add_column(column)
+    for name, pose in data["pairs"].items():
+        table.add_row(
+            name,
+            ", ".join(f"{v:+.3f}" for v in pose["rotation_vector_deg"]),
+            ", ".join(f"{v:+.4f}" for v in pose["t"]),
+            str(pose["correspondences"]),
+        )
+    console.print(table)
+    console.print(
+        f"{data['mode']}: e_e = {data['e_e']:.3e}, e_c = {data['e_c']:.3e}, e_r = {data['e_r']:.3e}"
+        f" after {data['iterations']} iterations"
+    )
+
+
+def _cmd_vo_triplet(args: argparse.Namespace) -> int:
+    from carote.vision.pipeline import triplet_from_images
+
+    report = triplet_from_images(args.images, args.camera, args.pattern, args.features, args.mode)
+    if args.json:
+        print(json.dumps(report.as_dict(), indent=2))
+    else:
+        _print_triplet(report, Console())
+    return 0
+
+
+def _cmd_vo_sequence(args: argparse.Namespace) -> int:
+    from carote.vision.pipeline import sequence_from_folder
+
+    reports = sequence_from_folder(args.folder, args.camera, args.pattern, args.features, args.mode)
+    if args.json:
+        print(json.dumps([r.as_dict() for r in reports], indent=2))
+    else:
+        console = Console()
+        for report in reports:
+            _print_triplet(report, console)
+    return 0
+
+
+def _add_vo_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--camera", required=True, help="OpenCV YAML with camera_matrix")
+    parser.add_argument("--pattern", type=_pattern, default=(9, 6), help="inner corners, e.g. 9x6")
+    parser.add_argument("--features", choices=("orb", "sift"), help="match features instead")
+    parser.add_argument("--mode", choices=("unconstrained", "soft", "hard"), default="hard")
+    parser.add_argument("--json", action="store_true", help="print JSON instead of tables")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``carote`` command (one sub-command per task)."""
     parser = argparse.ArgumentParser(
@@ -148,6 +231,37 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--arm-joints", help="comma-separated joints that move (with --urdf)")
     info.add_argument("--json", action="store_true", help="print JSON instead of tables")
     info.set_defaults(func=_cmd_info)
+
+    experiment = sub.add_parser("experiment", help="reproduce a thesis experiment")
+    experiments = experiment.add_subparsers(dest="experiment", required=True, metavar="EXPERIMENT")
+    vo = experiments.add_parser(
+        "vo",
+        help="figures 5.1-5.5: three-view refinement on a synthetic chessboard",
+        description="Writes PNG plots, raw errors (npz) and summary.json under OUT/figF/; "
+        "per-triplet results are cached, so an interrupted run resumes.",
+    )
+    vo.add_argument("--figure", required=True, choices=("5.1", "5.2", "5.3", "5.4", "5.5"))
+    vo.add_argument("--out", required=True, help="output folder")
+    vo.add_argument("--seed", type=int, default=0, help="seed of the data and of the triplets")
+    vo.add_argument("--json", action="store_true", help="print the summary as JSON")
+    vo.set_defaults(func=_cmd_experiment_vo)
+
+    report = sub.add_parser("report", help="render a reproduction report")
+    reports = report.add_subparsers(dest="report", required=True, metavar="REPORT")
+    report_vo = reports.add_parser("vo", help="chapter 5: thesis claims beside our numbers")
+    report_vo.add_argument("--out", required=True, help="folder holding the figures")
+    report_vo.set_defaults(func=_cmd_report_vo)
+
+    vision = sub.add_parser("vo", help="relative poses from real images (chapter 5)")
+    vision_sub = vision.add_subparsers(dest="vo", required=True, metavar="COMMAND")
+    triplet = vision_sub.add_parser("triplet", help="three images: refined pair-wise poses")
+    triplet.add_argument("images", nargs=3, help="three image files")
+    _add_vo_options(triplet)
+    triplet.set_defaults(func=_cmd_vo_triplet)
+    sequence = vision_sub.add_parser("sequence", help="consecutive triplets of a folder")
+    sequence.add_argument("folder", help="folder of images (sorted by name)")
+    _add_vo_options(sequence)
+    sequence.set_defaults(func=_cmd_vo_sequence)
     return parser
 
 

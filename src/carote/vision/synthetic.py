@@ -153,7 +153,7 @@ def chessboard_sequence(
         s = k / max(n_views - 1, 1)
         azimuth = math.radians(-35.0 + 70.0 * s)
         elevation = math.radians(25.0 + 10.0 * math.sin(2.0 * math.pi * s))
-        distance = 0.55 + 0.1 * math.cos(2.0 * math.pi * s)
+        distance = 0.7 + 0.1 * math.cos(2.0 * math.pi * s)
         C = distance * np.array(
             [
                 math.sin(azimuth) * math.cos(elevation),
