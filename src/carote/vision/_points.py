@@ -38,7 +38,10 @@ def pair(x_i: npt.ArrayLike, x_j: npt.ArrayLike, minimum: int) -> tuple[FloatArr
         )
     for name, points in (("x_i", a), ("x_j", b)):
         spread = points[:, :2] - points[:, :2].mean(axis=0)
-        if np.linalg.svd(spread, compute_uv=False)[-1] < 1e-9 * (1.0 + np.abs(points).max()):
+        (sxx, sxy), (_, syy) = (spread.T @ spread).tolist()
+        # Smaller eigenvalue of the 2x2 scatter matrix: zero when the points lie on a line.
+        smallest = 0.5 * (sxx + syy) - np.sqrt(0.25 * (sxx - syy) ** 2 + sxy * sxy)
+        if np.sqrt(max(smallest, 0.0) / a.shape[0]) < 1e-9 * (1.0 + np.abs(points).max()):
             raise DegenerateGeometryError(
                 f"the points of {name} are all collinear or identical: no epipolar geometry"
             )

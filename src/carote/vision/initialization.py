@@ -37,7 +37,7 @@ def eight_point(x_i: FloatArray, x_j: FloatArray) -> EssentialFactors:
             f"the eight-point algorithm needs 8 points, got {x_i.shape[0]}"
         )
     A = _design_matrix(x_i, x_j)
-    _, s, Vt = np.linalg.svd(A)
+    _, s, Vt = np.linalg.svd(A, full_matrices=False)
     if s[7] < EIGHT_POINT_RANK_TOLERANCE * s[0]:
         raise DegenerateGeometryError(
             "the eight-point system is rank deficient (planar or degenerate scene); use the "
@@ -132,30 +132,57 @@ def planar_candidates(x_i: FloatArray, x_j: FloatArray) -> list[EssentialFactors
     return candidates
 
 
+def _homography(x_i: FloatArray, x_j: FloatArray) -> FloatArray:
+    """Least-squares homography ``x_i ~ H x_j`` by the normalized DLT."""
+
+    def normalization(points: FloatArray) -> FloatArray:
+        centre = points[:, :2].mean(axis=0)
+        scale = np.sqrt(2.0) / max(
+            float(np.mean(np.linalg.norm(points[:, :2] - centre, axis=1))), 1e-300
+        )
+        return np.array(
+            [[scale, 0.0, -scale * centre[0]], [0.0, scale, -scale * centre[1]], [0.0, 0.0, 1.0]]
+        )
+
+    T_i, T_j = normalization(x_i), normalization(x_j)
+    a, b = x_i @ T_i.T, x_j @ T_j.T
+    n = a.shape[0]
+    A = np.zeros((2 * n, 9))
+    A[:n, 3:6] = -b
+    A[:n, 6:9] = b * a[:, 1:2]
+    A[n:, 0:3] = b
+    A[n:, 6:9] = -b * a[:, 0:1]
+    H_normalized = np.linalg.svd(A, full_matrices=False)[2][-1].reshape(3, 3)
+    H: FloatArray = np.linalg.inv(T_i) @ H_normalized @ T_j
+    return H
+
+
 def is_planar(x_i: FloatArray, x_j: FloatArray) -> bool:
+    """Whether a homography explains the matches as well as an essential matrix does (see
+    :func:`_planarity`)."""
+    return _planarity(x_i, x_j)[0]
+
+
+def _planarity(x_i: FloatArray, x_j: FloatArray) -> tuple[bool, EssentialFactors | None]:
     """Whether a homography explains the matches as well as an essential matrix does.
 
     Compares the RMS transfer error of a least-squares homography with the RMS Sampson distance
     of the eight-point essential matrix (both in normalized units): with parallax the homography
     is far worse; for a plane (or a pure rotation) both sit at the noise level.
     """
-    import cv2
-
     try:
         factors = eight_point(x_i, x_j)
     except DegenerateGeometryError:
-        return True
+        return True, None
     E = factors.E
     a = x_j @ E.T
     b = x_i @ E
     r = np.einsum("ni,ni->n", x_i, a)
     sampson = r**2 / (a[:, 0] ** 2 + a[:, 1] ** 2 + b[:, 0] ** 2 + b[:, 1] ** 2)
-    H, _ = cv2.findHomography(np.ascontiguousarray(x_j[:, :2]), np.ascontiguousarray(x_i[:, :2]), 0)
-    if H is None:
-        return False
-    mapped = x_j @ H.T
+    mapped = x_j @ _homography(x_i, x_j).T
     transfer = np.sum((mapped[:, :2] / mapped[:, 2:3] - x_i[:, :2]) ** 2, axis=1)
-    return bool(np.sqrt(transfer.mean()) < 2.0 * np.sqrt(2.0 * sampson.mean()) + 1e-12)
+    planar = bool(np.sqrt(transfer.mean()) < 2.0 * np.sqrt(2.0 * sampson.mean()) + 1e-12)
+    return planar, factors
 
 
 def initial_candidates(
@@ -164,6 +191,7 @@ def initial_candidates(
     """All plausible starts: one for general scenes, the planar twins for planar ones."""
     if robust:
         return [five_point(x_i, x_j, robust=True)]
-    if is_planar(x_i, x_j):
+    planar, factors = _planarity(x_i, x_j)
+    if planar or factors is None:
         return planar_candidates(x_i, x_j)
-    return [eight_point(x_i, x_j)]
+    return [factors]

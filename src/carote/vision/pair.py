@@ -35,6 +35,7 @@ from carote.vision.essential import (
 __all__ = [
     "IterationRecord",
     "PairResult",
+    "chirality_index",
     "choose_pose",
     "data_matrix",
     "epipolar_cost",
@@ -289,14 +290,16 @@ def choose_pose(
     factors: EssentialFactors, x_i: FloatArray, x_j: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
     """The hypothesis of :func:`decompose` that puts the most points in front of both cameras."""
-    best, best_count = None, -1
+    return decompose(factors)[chirality_index(factors, x_i, x_j)]
+
+
+def chirality_index(factors: EssentialFactors, x_i: FloatArray, x_j: FloatArray) -> int:
+    """Index in :func:`decompose` of the hypothesis with the most points in front of both views."""
+    counts = []
     for R, t in decompose(factors):
         lam_i, lam_j = triangulate_depths(R, t, x_i, x_j)
-        count = int(np.count_nonzero((lam_i > 0.0) & (lam_j > 0.0)))
-        if count > best_count:
-            best, best_count = (R, t), count
-    assert best is not None
-    return best
+        counts.append(int(np.count_nonzero((lam_i > 0.0) & (lam_j > 0.0))))
+    return int(np.argmax(counts))
 
 
 def _covariance(factors: EssentialFactors, x_i: FloatArray, x_j: FloatArray) -> FloatArray | None:

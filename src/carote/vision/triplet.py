@@ -39,6 +39,7 @@ from carote.vision.pair import (
     _check_baseline,
     _covariance,
     _derivatives,
+    chirality_index,
     choose_pose,
     data_matrix,
 )
@@ -122,15 +123,6 @@ def _matches(
     return [_points.pair(*matches[p], 6) for p in PAIRS]
 
 
-def _hypothesis(factors: EssentialFactors, x_i: FloatArray, x_j: FloatArray) -> int:
-    """Index in :func:`decompose` of the chirality-correct pose (kept while the estimate moves)."""
-    R, t = choose_pose(factors, x_i, x_j)
-    for index, (R_h, t_h) in enumerate(decompose(factors)):
-        if np.allclose(R_h, R) and np.allclose(t_h, t):
-            return index
-    raise AssertionError("choose_pose returned a pose outside decompose()")  # pragma: no cover
-
-
 def _pose(factors: EssentialFactors, hypothesis: int) -> tuple[FloatArray, FloatArray]:
     return decompose(factors)[hypothesis]
 
@@ -145,7 +137,7 @@ class _Problem:
 
     def resolve_poses(self, factors: tuple[EssentialFactors, ...]) -> None:
         self.hypotheses = [
-            _hypothesis(f, x_i, x_j) for f, (x_i, x_j) in zip(factors, self.points, strict=True)
+            chirality_index(f, x_i, x_j) for f, (x_i, x_j) in zip(factors, self.points, strict=True)
         ]
 
     def rotations(self, factors: tuple[EssentialFactors, ...]) -> list[FloatArray]:
