@@ -6,7 +6,12 @@ import numpy as np
 
 from carote._validation import FloatArray
 from carote.errors import DegenerateGeometryError
-from carote.vision.essential import EssentialFactors, project_to_essential
+from carote.vision.essential import (
+    EssentialFactors,
+    essential_from_pose,
+    project_to_essential,
+    triangulate_depths,
+)
 
 __all__ = [
     "eight_point",
@@ -120,11 +125,13 @@ def planar_candidates(x_i: FloatArray, x_j: FloatArray) -> list[EssentialFactors
     for k in range(count):
         n = np.asarray(normals[k]).ravel()
         t = np.asarray(translations[k]).ravel()
+        R = np.asarray(rotations[k])
         if np.linalg.norm(t) < 1e-9 or np.mean(x_j @ n > 0.0) < 0.9:
             continue
-        from carote.vision.essential import essential_from_pose
-
-        factors = project_to_essential(essential_from_pose(np.asarray(rotations[k]), t))
+        lam_i, lam_j = triangulate_depths(R, t, x_i, x_j)
+        if np.mean((lam_i > 0.0) & (lam_j > 0.0)) < 0.9:
+            continue  # the points would lie behind one of the cameras
+        factors = project_to_essential(essential_from_pose(R, t))
         if all(np.abs(np.abs(np.sum(factors.E * c.E)) - 2.0) > 1e-9 for c in candidates):
             candidates.append(factors)
     if not candidates:

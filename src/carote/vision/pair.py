@@ -348,7 +348,7 @@ def refine_pair(
     Raises:
         DegenerateGeometryError: Too few correspondences, collinear points, or no baseline.
     """
-    from carote.vision.initialization import initial_essential
+    from carote.vision.initialization import initial_candidates
 
     if method not in ("auto", "newton", "gauss-newton"):
         raise ConfigurationError(
@@ -361,16 +361,25 @@ def refine_pair(
     gtol = check.scalar("gradient_tolerance", gradient_tolerance, minimum=0.0)
     a, b = _points.pair(x_i, x_j, 5 if E0_estimate is not None else 6)
     if E0_estimate is None:
-        start = initial_essential(a, b, robust=robust != "none")
+        # One start for general scenes; for planar ones the two homography twins, of which the
+        # one that ends with the lower cost is kept.
+        starts = initial_candidates(a, b, robust=robust != "none")
     else:
-        start = project_to_essential(check.matrix("E0_estimate", E0_estimate, 3, 3))
-    if robust == "none" and cost == "algebraic":
-        M = data_matrix(a, b)
-        factors, history, converged = refine_factors(start, M, method, gtol, max_iterations)
-    elif robust == "none":
-        factors, history, converged = refine_sampson(start, a, b, None, gtol, max_iterations)
-    else:
-        factors, history, converged = _irls(start, a, b, method, robust, cost, gtol, max_iterations)
+        starts = [project_to_essential(check.matrix("E0_estimate", E0_estimate, 3, 3))]
+    best: tuple[float, EssentialFactors, tuple[IterationRecord, ...], bool] | None = None
+    for start in starts:
+        if robust == "none" and cost == "algebraic":
+            M = data_matrix(a, b)
+            run = refine_factors(start, M, method, gtol, max_iterations)
+        elif robust == "none":
+            run = refine_sampson(start, a, b, None, gtol, max_iterations)
+        else:
+            run = _irls(start, a, b, method, robust, cost, gtol, max_iterations)
+        final_cost = run[1][-1].cost if run[1] else np.inf
+        if best is None or final_cost < best[0]:
+            best = (final_cost, *run)
+    assert best is not None
+    _, factors, history, converged = best
     R, t = choose_pose(factors, a, b)
     _check_baseline(a, b, R)
     return PairResult(factors.E, R, t, factors, history, converged, _covariance(factors, a, b))

@@ -1,0 +1,47 @@
+"""Chapter 5: one Gauss-Newton iteration, a full pair-wise refinement, a hard-constrained triplet."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from carote.vision import PAIRS, data_matrix, refine_pair, refine_triplet, retract
+from carote.vision.pair import _derivatives, _solve_spd
+from carote.vision.synthetic import chessboard_sequence, random_scene
+from harness import Case
+
+scene = random_scene(n_points=100, pixel_noise=1.0, seed=3)
+x_i, x_j = scene.matches(0, 1)
+homogeneous_i = np.hstack([x_i, np.ones((100, 1))])
+homogeneous_j = np.hstack([x_j, np.ones((100, 1))])
+M = data_matrix(homogeneous_i, homogeneous_j)
+factors = refine_pair(x_i, x_j).factors
+
+
+def gauss_newton_iteration() -> object:
+    """Cost, gradient and J^T M J at the estimate, the 5 x 5 solve and the retraction."""
+    _, gradient, normal, _ = _derivatives(factors, M, False)
+    step = _solve_spd(normal, -gradient)
+    assert step is not None
+    return retract(factors, step)
+
+
+views = chessboard_sequence(pixel_noise=0.5, seed=1)
+matches = views.triplet_matches(15, 18, 23)
+linear = refine_triplet(matches, mode="unconstrained", max_iterations=0)
+linear_start = {p: linear.pairs[p].E for p in PAIRS}
+
+CASES = [
+    Case("vision: one Gauss-Newton iteration, 100 points", gauss_newton_iteration, target_us=60.0),
+    Case(
+        "vision: refine_pair (algebraic, 8-point start)",
+        lambda: refine_pair(x_i, x_j),
+        target_us=1000.0,
+    ),
+    Case("vision: refine_pair (Sampson LM)", lambda: refine_pair(x_i, x_j, cost="sampson")),
+    Case(
+        "vision: hard triplet from the linear start",
+        lambda: refine_triplet(matches, E_init=linear_start, mode="hard"),
+        target_us=5000.0,
+    ),
+    Case("vision: hard triplet incl. initialization", lambda: refine_triplet(matches, mode="hard")),
+]
