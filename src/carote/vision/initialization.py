@@ -123,9 +123,9 @@ def planar_candidates(x_i: FloatArray, x_j: FloatArray) -> list[EssentialFactors
         )
     candidates: list[EssentialFactors] = []
     for k in range(count):
-        n = np.asarray(normals[k]).ravel()
-        t = np.asarray(translations[k]).ravel()
-        R = np.asarray(rotations[k])
+        n = np.asarray(normals[k], dtype=np.float64).ravel()
+        t = np.asarray(translations[k], dtype=np.float64).ravel()
+        R = np.asarray(rotations[k], dtype=np.float64)
         if np.linalg.norm(t) < 1e-9 or np.mean(x_j @ n > 0.0) < 0.9:
             continue
         lam_i, lam_j = triangulate_depths(R, t, x_i, x_j)
