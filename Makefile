@@ -41,6 +41,7 @@ test: lint typecheck pytest
 
 bench: $(STAMP_BENCH)
 	$(BIN)/python benchmarks/run.py
+	$(BIN)/python benchmarks/peers_vo.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info src/*.egg-info .pytest_cache .mypy_cache .ruff_cache
