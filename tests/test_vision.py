@@ -266,3 +266,48 @@ def test_bad_input() -> None:
         refine_triplet(dict.fromkeys(PAIRS, (x, x)), mode="medium")  # type: ignore[arg-type]
     with pytest.raises(DegenerateGeometryError):
         essential_from_pose(np.eye(3), np.zeros(3))
+
+
+def test_rendered_pipeline_calibrates_and_detects() -> None:
+    """Rendered views through findChessboardCorners, cornerSubPix and calibrateCamera."""
+    from carote.vision.images import calibrate_camera, detect_chessboard
+    from carote.vision.synthetic import render_chessboard
+
+    views = chessboard_sequence(pixel_noise=0.0, seed=7)
+    images = [render_chessboard(views, k, seed=k) for k in range(0, 30, 3)]
+    camera, rms = calibrate_camera(images, (9, 6), 0.04)
+    assert rms < 0.5
+    np.testing.assert_allclose(camera.K[0, 0], views.camera.focal, rtol=0.02)
+    np.testing.assert_allclose(camera.K[:2, 2], [views.camera.cx, views.camera.cy], atol=6.0)
+    corners = detect_chessboard(images[1])
+    truth = views.views[3].pixels
+    nearest = np.linalg.norm(corners[:, None, :] - truth[None, :, :], axis=2).min(axis=1)
+    assert nearest.max() < 0.6  # every detected corner within 0.6 px of a true corner
+
+
+def test_feature_matching_and_camera_files(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import cv2
+
+    from carote.vision.images import ImageError, load_camera, load_image, match_features
+    from carote.vision.synthetic import render_chessboard
+
+    views = chessboard_sequence(pixel_noise=0.0, seed=8)
+    a, b = render_chessboard(views, 10, seed=1), render_chessboard(views, 12, seed=2)
+    for detector in ("orb", "sift"):
+        pixels_a, pixels_b = match_features(a, b, detector)
+        assert pixels_a.shape == pixels_b.shape
+        assert pixels_a.shape[0] >= 8
+    broken = tmp_path / "broken.yml"
+    broken.write_text("%YAML:1.0\nsomething: [unclosed\n")
+    with pytest.raises(ImageError, match=r"broken\.yml"):
+        load_camera(broken)
+    no_matrix = tmp_path / "empty.yml"
+    storage = cv2.FileStorage(str(no_matrix), cv2.FILE_STORAGE_WRITE)
+    storage.write("focal", 800.0)
+    storage.release()
+    with pytest.raises(ImageError, match="camera_matrix"):
+        load_camera(no_matrix)
+    garbage = tmp_path / "garbage.png"
+    garbage.write_bytes(b"not a png")
+    with pytest.raises(ImageError, match="could not be decoded"):
+        load_image(garbage)

@@ -14,6 +14,7 @@ from carote.errors import CaroteError, ConfigurationError, DegenerateGeometryErr
 __all__ = [
     "CameraModel",
     "ImageError",
+    "calibrate_camera",
     "detect_chessboard",
     "load_camera",
     "load_image",
@@ -50,7 +51,7 @@ def load_camera(path: str | Path) -> CameraModel:
         raise ImageError(f"camera file {str(file)!r} does not exist")
     try:
         storage = cv2.FileStorage(str(file), cv2.FILE_STORAGE_READ)
-    except cv2.error as exc:
+    except (cv2.error, SystemError) as exc:
         raise ImageError(f"camera file {str(file)!r} is not valid OpenCV YAML/XML: {exc}") from exc
     try:
         K = storage.getNode("camera_matrix").mat()
@@ -136,3 +137,41 @@ def match_features(
     a = np.array([keys_a[m.queryIdx].pt for m in good], dtype=np.float64)
     b = np.array([keys_b[m.trainIdx].pt for m in good], dtype=np.float64)
     return a, b
+
+
+def calibrate_camera(
+    images: list[npt.NDArray[np.uint8]],
+    pattern: tuple[int, int] = (9, 6),
+    square: float = 0.04,
+) -> tuple[CameraModel, float]:
+    """Calibrate from chessboard views with ``calibrateCamera`` (the thesis's pipeline).
+
+    Returns the camera and the RMS reprojection error [px]. Views where the board is not found are
+    skipped; at least three are needed.
+    """
+    import cv2
+
+    columns, rows = pattern
+    u, v = np.meshgrid(np.arange(columns), np.arange(rows))
+    board = np.stack([u.ravel() * square, v.ravel() * square, np.zeros(u.size)], axis=1).astype(
+        np.float32
+    )
+    object_points, image_points = [], []
+    for image in images:
+        try:
+            corners = detect_chessboard(image, pattern)
+        except DegenerateGeometryError:
+            continue
+        object_points.append(board)
+        image_points.append(corners.astype(np.float32).reshape(-1, 1, 2))
+    if len(image_points) < 3:
+        raise DegenerateGeometryError(
+            f"the board was found in {len(image_points)} images; calibration needs at least 3"
+        )
+    height, width = images[0].shape[:2]
+    rms, K, distortion, _, _ = cv2.calibrateCamera(
+        object_points, image_points, (width, height), None, None
+    )
+    return CameraModel(
+        np.asarray(K, dtype=np.float64), np.asarray(distortion, dtype=np.float64).ravel()
+    ), float(rms)

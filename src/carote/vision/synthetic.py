@@ -226,17 +226,22 @@ def render_chessboard(
     columns = int(np.sum(np.isclose(corners[:, 1], corners[0, 1])))
     rows = corners.shape[0] // columns
     origin = corners[0] - np.array([square, square, 0.0])
-    image = np.full((camera.height, camera.width), 200, dtype=np.uint8)
+    # Draw at 4x without anti-aliasing and average down: edges land where the model puts them
+    # (pixel centres at integer coordinates at both resolutions).
+    factor = 4
+    large = np.full((camera.height * factor, camera.width * factor), 200, dtype=np.uint8)
     for r in range(rows + 1):
         for c in range(columns + 1):
             quad = origin + np.array(
                 [[c, r, 0.0], [c + 1, r, 0.0], [c + 1, r + 1, 0.0], [c, r + 1, 0.0]]
             ) * np.array([square, square, 0.0])
             colour = 30 if (r + c) % 2 == 0 else 225
-            pixels = camera.project((quad - view.C) @ view.R)
-            cv2.fillConvexPoly(
-                image, np.round(pixels * 16).astype(np.int32), colour, cv2.LINE_AA, 4
-            )
+            pixels = (camera.project((quad - view.C) @ view.R) + 0.5) * factor - 0.5
+            cv2.fillConvexPoly(large, np.round(pixels * 16).astype(np.int32), colour, cv2.LINE_8, 4)
+    image = np.asarray(
+        cv2.resize(large, (camera.width, camera.height), interpolation=cv2.INTER_AREA),
+        dtype=np.uint8,
+    )
     if blur > 0.0:
         image = np.asarray(cv2.GaussianBlur(image, (0, 0), blur), dtype=np.uint8)
     noisy = image.astype(np.float64) + rng.normal(size=image.shape) * noise
