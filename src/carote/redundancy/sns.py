@@ -38,8 +38,6 @@ __all__ = ["SNSResult", "SNSStackResult", "sns", "sns_stack"]
 BoolArray = npt.NDArray[np.bool_]
 #: Slack [same unit as dq] allowed when testing a candidate against its bounds.
 _BOUND_TOLERANCE = 1e-12
-#: Largest relative residual accepted from the normal-equation solve before the SVD path is used.
-_FAST_PATH_TOLERANCE = 1e-12
 
 
 @dataclass(frozen=True)
@@ -118,29 +116,8 @@ def _affine_solution(
     ``J_F x_F = s dx - J_S x_S`` in the least-squares sense inside that constraint.
     """
     free = ~saturated
-    z = np.where(saturated, values, dq_null)  # fixed values, and dq_null on the free joints
-    # Fast path: the stack M of the higher tasks and this one has full row rank, so both hold
-    # exactly and x_F = d_F + M^+ (target - M z) is the point closest to dq_null.
-    M = np.concatenate([E, J]) if E.shape[0] else J
-    M_F = M[:, free]
-    rows = M.shape[0]
-    if rows <= M_F.shape[1]:
-        rhs = np.zeros((rows, 2))
-        rhs[rows - J.shape[0] :, 0] = dx
-        rhs[:, 1] = -(M @ z)
-        if E.shape[0]:
-            rhs[: E.shape[0], 1] += f
-        _, solution, info = lapack.dposv(M_F @ M_F.T, rhs)
-        if info == 0:
-            result = M_F.T @ solution
-            # Normal equations square the condition number: accept only an accurate solve.
-            residual = np.abs(M_F @ result - rhs).max()
-            if residual <= _FAST_PATH_TOLERANCE * (1.0 + np.abs(rhs).max()):
-                a = np.zeros(J.shape[1])
-                a[free] = result[:, 0]
-                z[free] += result[:, 1]
-                return _Affine(a, z, J.shape[0], True)
-    # General path: exact higher levels through projectors, this level in least squares.
+    # Exact higher levels through projectors, this level in least squares inside them; the
+    # common full-rank case runs in :func:`_sns_level_fast` instead.
     x_S = values[saturated]
     d_F = dq_null[free]
     a = np.zeros(J.shape[1])
