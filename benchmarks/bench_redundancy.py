@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from carote.kinematics import frame_pose, jacobian
+from carote.kinematics import frame_pose, jacobian, pose_and_jacobian
 from carote.redundancy import dls, joint_velocity_bounds, pseudo_inverse, sns, sns_stack
 from carote.robots import youbot
 from harness import Case
@@ -39,13 +39,9 @@ q_posture[robot.n_a :] = q[robot.n_a :]
 
 def carote_tasks(q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
     """End-effector pose task (world-aligned twist) and a posture task, in command space."""
-    pose = frame_pose(robot, q, "ee")
+    pose, J = pose_and_jacobian(robot, q, "ee")
     error = np.concatenate([target[:3, 3] - pose[:3, 3], pin.log3(target[:3, :3] @ pose[:3, :3].T)])
-    J_posture = robot.command_map(q)
-    return [
-        (jacobian(robot, q, "ee"), GAIN * error),
-        (J_posture, GAIN * (q_posture - q)),
-    ]
+    return [(J, GAIN * error), (robot.command_map(q), GAIN * (q_posture - q))]
 
 
 def carote_bounds(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -152,3 +152,14 @@ def test_evaluation_is_consistent(robot: MobileManipulator, rng: np.random.Gener
     np.testing.assert_allclose(evaluation.jacobian, jacobian(robot, q, robot.ee_frame), atol=1e-15)
     assert evaluation.w == pytest.approx(manipulability(robot, q, robot.ee_frame), rel=1e-9)
     assert evaluation.h0 == pytest.approx(evaluation.w**2, rel=1e-12)
+
+
+def test_pose_and_jacobian_match_the_separate_calls(
+    robot: MobileManipulator, rng: np.random.Generator
+) -> None:
+    from carote.kinematics import pose_and_jacobian
+
+    q = robot.random_configuration(rng)
+    pose, J = pose_and_jacobian(robot, q, robot.ee_frame)
+    np.testing.assert_allclose(pose, frame_pose(robot, q, robot.ee_frame), atol=1e-15)
+    np.testing.assert_allclose(J, jacobian(robot, q, robot.ee_frame), atol=1e-15)

@@ -9,6 +9,7 @@ from carote.kinematics.forward import (
     jacobian_split,
     point_jacobian,
     point_position,
+    pose_and_jacobian,
     skew,
 )
 from carote.kinematics.manipulability import (
@@ -50,6 +51,7 @@ __all__ = [
     "manipulability_gradient",
     "point_jacobian",
     "point_position",
+    "pose_and_jacobian",
     "rcm_between",
     "rcm_beyond",
     "skew",

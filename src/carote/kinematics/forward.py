@@ -27,6 +27,7 @@ __all__ = [
     "jacobian_split",
     "point_jacobian",
     "point_position",
+    "pose_and_jacobian",
     "skew",
 ]
 
@@ -115,6 +116,16 @@ def jacobian(model: MobileManipulator, q: npt.ArrayLike, frame: str) -> FloatArr
     """
     q = model.check_configuration(q)
     return command_jacobian_from_pinocchio(model, _frame_jacobian_pin(model, q, frame), q)
+
+
+def pose_and_jacobian(
+    model: MobileManipulator, q: npt.ArrayLike, frame: str
+) -> tuple[FloatArray, FloatArray]:
+    """``world_T_frame`` (4x4) and the command Jacobian ``(6, n_u)`` from one kinematics pass."""
+    q = model.check_configuration(q)
+    J_pin = _frame_jacobian_pin(model, q, frame)  # also places the frame
+    pose = np.asarray(model.pinocchio_data.oMf[model.frame_id(frame)].homogeneous)
+    return pose, command_jacobian_from_pinocchio(model, J_pin, q)
 
 
 def jacobian_split(model: MobileManipulator, q: npt.ArrayLike, frame: str) -> JacobianSplit:

@@ -50,28 +50,31 @@ def joint_velocity_bounds(
     upper_limit = np.asarray(q_max, dtype=np.float64)
     if lower_limit.shape != (n,) or upper_limit.shape != (n,):
         raise ShapeError("q_min/q_max", f"({n},)", lower_limit.shape)
-    if np.isnan(lower_limit).any() or np.isnan(upper_limit).any():
-        raise NonFiniteError("q_min/q_max", np.flatnonzero(np.isnan(lower_limit)).tolist())
     speed = check.vector("dq_max", dq_max, n)
-    if np.any(speed <= 0.0):
-        raise ConfigurationError("dq_max must be positive for every joint")
     T = check.scalar("dt", dt, minimum=0.0, strict=True)
-    outside = np.flatnonzero((position < lower_limit) | (position > upper_limit))
-    if outside.size:
+    room_up = upper_limit - position
+    room_down = position - lower_limit
+    if not ((room_up >= 0.0).all() and (room_down >= 0.0).all() and (speed > 0.0).all()):
+        if np.isnan(lower_limit).any() or np.isnan(upper_limit).any():
+            raise NonFiniteError(
+                "q_min/q_max", np.flatnonzero(np.isnan(room_up + room_down)).tolist()
+            )
+        if (speed <= 0.0).any():
+            raise ConfigurationError("dq_max must be positive for every joint")
+        outside = np.flatnonzero((room_up < 0.0) | (room_down < 0.0))
         raise ConfigurationError(
             f"joints {outside.tolist()} are outside their position limits; bring them back "
             "before asking for a velocity box"
         )
-    with np.errstate(invalid="ignore"):
-        upper = np.minimum((upper_limit - position) / T, speed)
-        lower = np.maximum((lower_limit - position) / T, -speed)
+    upper = np.minimum(room_up / T, speed)  # inf limits stay inf
+    lower = np.maximum(-room_down / T, -speed)
     if ddq_max is None:
         return lower, upper
     acceleration = check.vector("ddq_max", ddq_max, n)
     if np.any(acceleration <= 0.0):
         raise ConfigurationError("ddq_max must be positive for every joint")
-    upper_a = np.sqrt(2.0 * acceleration * (upper_limit - position))
-    lower_a = -np.sqrt(2.0 * acceleration * (position - lower_limit))
+    upper_a = np.sqrt(2.0 * acceleration * room_up)
+    lower_a = -np.sqrt(2.0 * acceleration * room_down)
     if dq_current is not None:
         velocity = check.vector("dq_current", dq_current, n)
         upper_a = np.minimum(upper_a, velocity + acceleration * T)

@@ -242,7 +242,7 @@ def _sns_level_fast(
     """
     m, n = J.shape
     low_bound, high_bound = lower.tolist(), upper.tolist()
-    free = [j for j in range(n) if not saturated[j]]
+    free = np.flatnonzero(~saturated).tolist()
     z = np.where(saturated, values, dq_null)  # saturated: their bound; free: the reference
     M = np.concatenate([E, J]) if E.shape[0] else J
     rows = M.shape[0]

@@ -165,6 +165,8 @@ class MobileManipulator:
         self.velocity_limit = velocity
         for array in (self.position_lower, self.position_upper, self.velocity_limit):
             array.flags.writeable = False
+        self._identity_map = np.zeros((self.n, self.n_u))
+        self._identity_map[: self.n_a, : self.n_a] = np.eye(self.n_a)
         self.ee_frame = ee_frame
         self.frame_id(ee_frame)
         self._home = self.neutral() if home is None else self.check_configuration(home)
@@ -379,9 +381,9 @@ class MobileManipulator:
     def command_map(self, q: npt.ArrayLike) -> FloatArray:
         """Block-diagonal map ``diag(I, G(q_b))`` from commands to coordinate rates, ``(n, n_u)``."""
         q = self.check_configuration(q)
-        full = np.zeros((self.n, self.n_u))
-        full[: self.n_a, : self.n_a] = np.eye(self.n_a)
-        full[self.n_a :, self.n_a :] = self.base.command_map(q[self.n_a :])
+        full = self._identity_map.copy()
+        if self.n_b:
+            full[self.n_a :, self.n_a :] = self.base.command_map(q[self.n_a :])
         return full
 
     def pfaffian(self, q: npt.ArrayLike) -> FloatArray:
