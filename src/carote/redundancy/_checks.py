@@ -58,7 +58,7 @@ def bounds(lower: npt.ArrayLike, upper: npt.ArrayLike, size: int) -> tuple[Float
     """Joint-velocity box ``lower <= dq <= upper`` that contains zero."""
     low = check.vector("dq_min", lower, size)
     high = check.vector("dq_max", upper, size)
-    if (low <= 0.0).all() and (high >= 0.0).all():  # zero inside implies low <= high
+    if max(low.tolist()) <= 0.0 <= min(high.tolist()):  # zero inside implies low <= high
         return low, high
     if (low > high).any():
         crossed = np.flatnonzero(low > high)
