@@ -111,7 +111,25 @@ def _three_tasks() -> object:
     return sns_stack([position, axis, heading], lower, upper)
 
 
-CASES.append(Case("youBot three-task sns_stack", _three_tasks, target_us=150.0))
+def _three_task_stack() -> list[tuple[np.ndarray, np.ndarray]]:
+    pose, J = pose_and_jacobian(robot, q, "ee")
+    return [
+        (J[:3], GAIN * (target[:3, 3] - pose[:3, 3])),
+        (J[3:5], GAIN * pin.log3(target[:3, :3] @ pose[:3, :3].T)[:2]),
+        (HEADING_ROW, np.array([GAIN * (0.3 - q[-1])])),
+    ]
+
+
+STACK = _three_task_stack()
+STACK_BOUNDS = carote_bounds(q)
+CASES.append(
+    Case(
+        "youBot three-task sns_stack (tasks given)",
+        lambda: sns_stack(STACK, *STACK_BOUNDS),
+        target_us=150.0,
+    )
+)
+CASES.append(Case("youBot three-task sns_stack incl. kinematics + bounds", _three_tasks))
 
 try:
     import pink

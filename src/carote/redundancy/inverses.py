@@ -62,10 +62,9 @@ def pseudo_inverse(J: npt.ArrayLike, rcond: float = DEFAULT_RCOND, atol: float =
     rcond = check.damping(rcond, "rcond")
     atol = check.damping(atol, "atol")
     U, s, Vt = svd(matrix)
-    with np.errstate(divide="ignore"):
-        inverse = 1.0 / s
-    inverse[s <= _tolerance(s, rcond, atol)] = 0.0
-    return (Vt.T * inverse) @ U.T
+    tolerance = _tolerance(s, rcond, atol)
+    rank = sum(1 for value in s.tolist() if value > tolerance)  # s is sorted, descending
+    return (Vt[:rank].T / s[:rank]) @ U[:, :rank].T
 
 
 def null_space_projector(J: npt.ArrayLike, rcond: float = DEFAULT_RCOND) -> FloatArray:
