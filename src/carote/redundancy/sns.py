@@ -248,11 +248,6 @@ def _sns_level_fast(
     rows = M.shape[0]
     rhs = np.zeros((rows, 2))
     rhs[rows - m :, 0] = dx
-    rhs[:, 1] = -(M @ z)
-    if E.shape[0]:
-        rhs[: E.shape[0], 1] += f
-    M_F = M[:, free]
-    gram = M_F @ M_F.T  # M_F M_F^T, downdated column by column as joints saturate
     best: tuple[float, list[float], list[float], list[int]] | None = None
     iterations = 0
     for iterations in range(1, n + 2):
@@ -260,17 +255,21 @@ def _sns_level_fast(
             if iterations == 1:
                 return None
             break  # rank(M W) dropped: no more saturation possible
-        _, solution, info = lapack.dposv(gram, rhs)
+        M_F = M[:, free]
+        rhs[:, 1] = -(M @ z)
+        if E.shape[0]:
+            rhs[: E.shape[0], 1] += f
+        _, solution, info = lapack.dposv(M_F @ M_F.T, rhs)
         if info != 0:
             if iterations == 1:
                 return None
             break
-        columns = (M.T @ solution).tolist()  # rows of saturated joints are not used
+        columns = (M_F.T @ solution).tolist()
         b_list = z.tolist()
         a_list = [0.0] * n
-        for joint in free:
-            a_list[joint] = columns[joint][0]
-            b_list[joint] += columns[joint][1]
+        for k, joint in enumerate(free):
+            a_list[joint] = columns[k][0]
+            b_list[joint] += columns[k][1]
         # Worst violation at s = 1, and the largest s in [0, 1] keeping a s + b in the box.
         worst, worst_violation, worst_side = -1, _BOUND_TOLERANCE, 0.0
         s_high, s_low, critical, feasible = 1.0, 0.0, -1, True
@@ -306,9 +305,6 @@ def _sns_level_fast(
             a_c = a_list[critical]
             side = high_bound[critical] if a_c > 0.0 else low_bound[critical]
         free.remove(critical)
-        column = M[:, critical]
-        gram -= np.outer(column, column)
-        rhs[:, 1] -= column * (side - z[critical])
         z[critical] = side
     if best is None:
         # No saturation set admits any scale of this task: keep the higher levels' solution.
