@@ -151,9 +151,9 @@ def chessboard_sequence(
     views = []
     for k in range(n_views):
         s = k / max(n_views - 1, 1)
-        azimuth = math.radians(-35.0 + 70.0 * s)
+        azimuth = math.radians(-30.0 + 60.0 * s)
         elevation = math.radians(25.0 + 10.0 * math.sin(2.0 * math.pi * s))
-        distance = 0.7 + 0.1 * math.cos(2.0 * math.pi * s)
+        distance = 0.6 + 0.08 * math.cos(2.0 * math.pi * s)
         C = distance * np.array(
             [
                 math.sin(azimuth) * math.cos(elevation),
