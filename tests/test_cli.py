@@ -13,6 +13,7 @@ import carote
 from carote.cli import build_parser, main
 
 PUBLIC_MODULES = [
+    "carote.teleop",
     "carote.vision",
     "carote",
     "carote.errors",

@@ -55,7 +55,7 @@ def test_jacobian_inverse_error_decays_exponentially() -> None:
 def test_jacobian_transpose_lyapunov_decreases_and_converges() -> None:
     robot = youbot("fixed")
     q = robot.home()
-    target = frame_pose(robot, q, "ee")[:3, 3] + np.array([0.06, 0.05, -0.04])
+    target = frame_pose(robot, q, "ee")[:3, 3] + np.array([-0.06, 0.05, -0.04])
     K = np.diag([50.0, 50.0, 60.0])
     dt = 1e-3
     values = []
@@ -122,7 +122,7 @@ def test_pd_gravity_compensation_lyapunov_never_increases(name: str) -> None:
 
     x = np.concatenate([q0, np.zeros(n)])
     values = [lyapunov(x)]
-    for _ in range(1500):
+    for _ in range(2500):
         x = _rk4(dynamics, x, 1e-3)
         values.append(lyapunov(x))
     increases = np.diff(values)

@@ -75,7 +75,7 @@ ARM_LINK_0_LENGTH = 0.096
 CANDLE = tuple(-math.radians(j.rotation_deg) * sum(j.axis) for j in ARM_JOINTS)
 #: Home pose: elbow bent, gripper pointing straight ahead about 0.5 m above the floor, away from
 #: singularities and joint limits.
-HOME_ARM = (CANDLE[0], CANDLE[1] + 0.9, CANDLE[2] - 1.0, CANDLE[3] + 1.6, CANDLE[4])
+HOME_ARM = (CANDLE[0], CANDLE[1] + 1.2, CANDLE[2] - 0.9, CANDLE[3] + 1.2, CANDLE[4])
 
 
 def _f(x: float) -> str:

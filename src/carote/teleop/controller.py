@@ -1,0 +1,324 @@
+"""The orbit-mode controller of thesis section 3.2 (eqs. 3.2-3.5) on any mobile manipulator.
+
+Each step builds, from the robot state and the operator's spherical command:
+
+* the *orbit task* ``J_O`` (eq. 3.3): the tip position (3 rows) and the RCM constraint with the
+  target as remote centre, the point at ``alpha`` beyond the end effector on its sagittal (z) axis
+  (eq. 3.2, 3 rows and one extra column for ``d alpha / dt``);
+* the *collision task* (eq. 3.5, top priority): for every link-obstacle pair inside the influence
+  distance, the distance rate asked by the repulsive field;
+* the *self-motion* (section 3.2.4): the gradient of ``w^2`` (manipulability) for the joints and
+  ``eta_rho (alpha_bar(rho) - alpha)`` for the line parameter;
+
+and solves them with the prioritized SNS (:func:`carote.redundancy.sns_stack`) within the joint
+position, velocity (and optionally acceleration) bounds, so limits hold by construction and the
+orbit task is scaled, never distorted, when the bounds bite.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from carote import _validation as check
+from carote._validation import FloatArray
+from carote.control.clearance import LinkShape, Obstacle, clearances
+from carote.control.potential_fields import repulsive_potential
+from carote.errors import ConfigurationError, UnknownJointError
+from carote.kinematics import command_gradient, evaluate_manipulability, skew
+from carote.redundancy import joint_velocity_bounds, sns_stack
+from carote.robots.mobile_manipulator import MobileManipulator
+from carote.teleop.commands import OrbitCommand, OrbitLimits, orbit_position
+
+__all__ = ["ControlOutput", "OrbitController", "OrbitDiagnostics", "OrbitParams"]
+
+
+@dataclass(frozen=True)
+class OrbitParams:
+    """Parameters of :class:`OrbitController` (SI units).
+
+    Attributes:
+        axis_length_m: Distance ``L`` [m] behind the end effector of the second point that, with the
+            end effector, defines the sagittal line (the RCM line of eq. 3.2).
+        position_gain: Gain on the tip-position error [1/s].
+        rcm_gain: Gain on the RCM error [1/s].
+        gain_threshold_m: Below this error [m] the gains decay linearly to ``gain_floor`` of their
+            value (the variable gain K(e) the thesis uses against oscillation under delay); 0
+            keeps them constant.
+        gain_floor: Fraction of the gain kept at zero error when ``gain_threshold_m > 0``.
+        manipulability_gain: ``eta_m`` of the manipulability self-motion.
+        joint_limit_gain: Gain of the self-motion away from the arm's joint limits (the gradient
+            of ``-sum ((q - q_mid) / (q_max - q_min))^2``); 0 disables it.
+        radius_gain: ``eta_rho`` of the line-parameter self-motion [1/s].
+        acceleration_limits: Joint acceleration bounds for the velocity box, or ``None``.
+        locked_joints: Arm joints that never move (e.g. the wrist roll, not actuated in the thesis).
+        collision_influence_m: Influence distance ``d0`` [m] of the repulsive field.
+        collision_gain: Gain ``k`` of the repulsive field.
+        command_timeout_s: Commands older than this [s] stop the robot.
+        limits: Bounds on operator commands; ``clamp_commands`` clamps instead of rejecting.
+    """
+
+    axis_length_m: float = 0.1
+    position_gain: float = 2.0
+    rcm_gain: float = 4.0
+    gain_threshold_m: float = 0.0
+    gain_floor: float = 0.3
+    manipulability_gain: float = 0.5
+    joint_limit_gain: float = 0.0
+    radius_gain: float = 2.0
+    acceleration_limits: tuple[float, ...] | None = None
+    locked_joints: tuple[str, ...] = ()
+    collision_influence_m: float = 0.15
+    collision_gain: float = 0.02
+    command_timeout_s: float = 0.5
+    limits: OrbitLimits = field(default_factory=OrbitLimits)
+    clamp_commands: bool = False
+
+    def __post_init__(self) -> None:
+        for name in (
+            "axis_length_m",
+            "position_gain",
+            "rcm_gain",
+            "collision_influence_m",
+            "command_timeout_s",
+        ):
+            if not float(getattr(self, name)) > 0.0:
+                raise ConfigurationError(f"OrbitParams.{name} must be positive")
+        for name in (
+            "manipulability_gain",
+            "joint_limit_gain",
+            "radius_gain",
+            "collision_gain",
+            "gain_threshold_m",
+        ):
+            if not float(getattr(self, name)) >= 0.0:
+                raise ConfigurationError(f"OrbitParams.{name} must be >= 0")
+        if not 0.0 < self.gain_floor <= 1.0:
+            raise ConfigurationError("OrbitParams.gain_floor must lie in (0, 1]")
+
+
+@dataclass(frozen=True)
+class OrbitDiagnostics:
+    """What one control step saw and did.
+
+    Attributes:
+        rcm_error_m: Distance [m] of the target from the end effector's sagittal line.
+        tip_error_m: Distance [m] of the end effector from the commanded orbit position.
+        radius_m: Current distance [m] from the end effector to the target.
+        manipulability: ``w`` of the position rows.
+        task_scales: SNS scale of each task (collision first when active, then orbit).
+        saturated: Names of the commands held at a bound.
+        min_clearance_m: Smallest link-obstacle distance [m], or ``None`` without obstacles.
+        alpha: Line parameter of the RCM point.
+        stopped: Whether the step was a stop (stale command).
+        command_clamped: Whether the operator command was clamped into the limits.
+    """
+
+    rcm_error_m: float
+    tip_error_m: float
+    radius_m: float
+    manipulability: float
+    task_scales: tuple[float, ...]
+    saturated: tuple[str, ...]
+    min_clearance_m: float | None
+    alpha: float
+    stopped: bool
+    command_clamped: bool
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """The command ``u`` (``(n_u,)``, CAROTE's command order) and the step's diagnostics."""
+
+    u: FloatArray
+    diagnostics: OrbitDiagnostics
+
+
+class OrbitController:
+    """Orbit-mode teleoperation (section 3.2) for any :class:`MobileManipulator`.
+
+    The controller keeps one piece of state, the RCM line parameter ``alpha``, integrated from its
+    own rate at every step; :meth:`reset` forgets it.
+    """
+
+    def __init__(
+        self,
+        robot: MobileManipulator,
+        params: OrbitParams | None = None,
+        links: Sequence[LinkShape] = (),
+    ) -> None:
+        self.robot = robot
+        self.params = params or OrbitParams()
+        self.links = tuple(links)
+        self.alpha: float | None = None
+        names = robot.arm_joint_names
+        self._locked = []
+        for joint in self.params.locked_joints:
+            if joint not in names:
+                raise UnknownJointError(joint, names)
+            self._locked.append(names.index(joint))
+        if self.params.acceleration_limits is not None:
+            check.vector("acceleration_limits", self.params.acceleration_limits, robot.n_a)
+        self._previous_u = np.zeros(robot.n_u)
+        self._previous_desired: FloatArray | None = None
+
+    def reset(self) -> None:
+        """Forget the line parameter and the previous command."""
+        self.alpha = None
+        self._previous_u = np.zeros(self.robot.n_u)
+        self._previous_desired = None
+
+    def _away_from_limits(self, q: FloatArray) -> FloatArray:
+        """``-d/dq sum ((q - q_mid)/range)^2`` over arm joints with finite limits."""
+        robot = self.robot
+        lower, upper = robot.position_lower[: robot.n_a], robot.position_upper[: robot.n_a]
+        finite = np.isfinite(lower) & np.isfinite(upper)
+        span = np.where(finite, upper - lower, 1.0)
+        middle = np.where(finite, 0.5 * (lower + upper), q[: robot.n_a])
+        gradient: FloatArray = np.where(finite, -2.0 * (q[: robot.n_a] - middle) / span**2, 0.0)
+        return gradient
+
+    def _gain(self, gain: float, error: float) -> float:
+        threshold = self.params.gain_threshold_m
+        if threshold <= 0.0 or error >= threshold:
+            return gain
+        floor = self.params.gain_floor
+        return gain * (floor + (1.0 - floor) * error / threshold)
+
+    def _bounds(self, q: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
+        robot = self.robot
+        arm = slice(0, robot.n_a)
+        lower = -np.asarray(robot.velocity_limit, dtype=np.float64).copy()
+        upper = np.asarray(robot.velocity_limit, dtype=np.float64).copy()
+        finite_speed = np.where(np.isfinite(upper[arm]), upper[arm], 10.0)
+        acceleration = self.params.acceleration_limits
+        lower[arm], upper[arm] = joint_velocity_bounds(
+            q[arm],
+            robot.position_lower[arm],
+            robot.position_upper[arm],
+            finite_speed,
+            dt,
+            ddq_max=None if acceleration is None else np.asarray(acceleration),
+            dq_current=None if acceleration is None else self._previous_u[arm],
+        )
+        for index in self._locked:
+            lower[index] = upper[index] = 0.0
+        alpha_rate = 20.0 / self.params.axis_length_m
+        return np.append(lower, -alpha_rate), np.append(upper, alpha_rate)
+
+    def step(
+        self,
+        q: npt.ArrayLike,
+        command: OrbitCommand,
+        target: npt.ArrayLike,
+        dt: float,
+        command_age_s: float = 0.0,
+        obstacles: Sequence[Obstacle] = (),
+    ) -> ControlOutput:
+        """One control period.
+
+        Args:
+            q: Configuration ``(n,)``.
+            command: The operator's spherical command (eq. 3.6).
+            target: Target position in the world [m] (as localized).
+            dt: Control period [s].
+            command_age_s: Age [s] of ``command``; older than the timeout stops the robot.
+            obstacles: Obstacles near the robot (with ``links`` given at construction).
+
+        Raises:
+            CommandError: A malformed or (without clamping) out-of-range command.
+        """
+        robot, params = self.robot, self.params
+        q = robot.check_configuration(q)
+        goal = check.vector("target", target, 3)
+        dt = check.scalar("dt", dt, minimum=0.0, strict=True)
+        age = check.scalar("command_age_s", command_age_s, minimum=0.0)
+        command, clamped = command.validated(params.limits, params.clamp_commands)
+        L = params.axis_length_m
+        evaluation = evaluate_manipulability(robot, q, robot.ee_frame, "position")
+        pose, J = evaluation.pose, evaluation.jacobian  # (4, 4), (6, n_u)
+        p, z = pose[:3, 3], pose[:3, 2]
+        if self.alpha is None:
+            self.alpha = max(float(z @ (goal - p)) / L, 0.0)
+        alpha = self.alpha
+        # RCM point p + alpha (p - p_back), p_back = p - L z (eq. 3.2).
+        J_v, J_w = J[:3], J[3:]
+        # d(L z)/dt = L omega x z = -L [z]_x J_w u, so the RCM point moves by J_v - alpha J_line.
+        J_line = L * skew(z) @ J_w
+        J_rcm = np.hstack([J_v - alpha * J_line, (L * z)[:, np.newaxis]])
+        p_rcm = p + alpha * L * z
+        rcm_error = goal - p_rcm
+        desired = orbit_position(goal, command)
+        # Feed-forward of the commanded motion: the orbit point's rate between two steps.
+        feed = (
+            np.zeros(3)
+            if self._previous_desired is None
+            else (desired - self._previous_desired) / dt
+        )
+        self._previous_desired = desired
+        tip_error = desired - p
+        offset = goal - p
+        line_distance = float(np.linalg.norm(offset - z * float(z @ offset)))
+        k_tip = self._gain(params.position_gain, float(np.linalg.norm(tip_error)))
+        k_rcm = self._gain(params.rcm_gain, float(np.linalg.norm(rcm_error)))
+        n_u = robot.n_u
+        J_orbit = np.vstack([np.hstack([J_v, np.zeros((3, 1))]), J_rcm])
+        dx_orbit = np.concatenate([feed + k_tip * tip_error, k_rcm * rcm_error])
+        tasks: list[tuple[FloatArray, FloatArray]] = []
+        min_clearance = None
+        if self.links and obstacles:
+            pairs = clearances(robot, q, self.links, obstacles)
+            min_clearance = min(c.distance for c in pairs)
+            rows, rates = [], []
+            for pair in pairs:
+                if pair.distance >= params.collision_influence_m:
+                    continue
+                distance = max(pair.distance, 1e-3)
+                field = repulsive_potential(
+                    distance,
+                    np.ones(1),
+                    max(params.collision_gain, 1e-12),
+                    params.collision_influence_m,
+                )
+                rows.append(np.append(pair.jacobian, 0.0))
+                rates.append(-float(field.gradient[0]))  # the field's push along +d
+            if rows:
+                tasks.append((np.vstack(rows), np.array(rates)))
+        tasks.append((J_orbit, dx_orbit))
+        dq0 = params.manipulability_gain * command_gradient(robot, q, evaluation.gradient)
+        dq0[: robot.n_a] += params.joint_limit_gain * self._away_from_limits(q)
+        alpha_bar = command.radius_m / L
+        dq_null = np.append(dq0, params.radius_gain * (alpha_bar - alpha))
+        lower, upper = self._bounds(q, dt)
+        stopped = age > params.command_timeout_s
+        if stopped:
+            u = np.zeros(n_u)
+            scales: tuple[float, ...] = ()
+            saturated: tuple[str, ...] = ()
+        else:
+            solution = sns_stack(tasks, lower, upper, dq_null=dq_null)
+            u = solution.dq[:n_u]
+            self.alpha = alpha + float(solution.dq[n_u]) * dt
+            scales = solution.scales
+            saturated = tuple(
+                name
+                for name, flag in zip(robot.command_names, solution.saturated[:n_u], strict=True)
+                if flag
+            )
+        self._previous_u = u
+        diagnostics = OrbitDiagnostics(
+            rcm_error_m=line_distance,
+            tip_error_m=float(np.linalg.norm(tip_error)),
+            radius_m=float(np.linalg.norm(offset)),
+            manipulability=evaluation.w,
+            task_scales=scales,
+            saturated=saturated,
+            min_clearance_m=min_clearance,
+            alpha=float(self.alpha),
+            stopped=stopped,
+            command_clamped=clamped,
+        )
+        return ControlOutput(u, diagnostics)

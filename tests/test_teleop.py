@@ -1,0 +1,174 @@
+"""Orbit-mode controller (thesis section 3.2) in closed loop on kinematic plants."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from carote.control import LinkShape, Obstacle, Sphere
+from carote.errors import CaroteError
+from carote.kinematics import frame_pose
+from carote.robots import MobileManipulator, youbot
+from carote.teleop import (
+    CommandError,
+    OrbitCommand,
+    OrbitController,
+    OrbitLimits,
+    OrbitParams,
+    orbit_position,
+    spherical_coordinates,
+)
+
+from .conftest import get_robot
+
+TARGET = np.array([1.1, 0.0, 0.30])  # low enough for the youBot to look down 12 deg at it
+DT = 0.01
+
+
+def _run(
+    robot: MobileManipulator,
+    controller: OrbitController,
+    q: np.ndarray,
+    commands,
+    target=TARGET,
+    obstacles=(),
+):  # type: ignore[no-untyped-def]
+    """Integrate the kinematic plant; returns the final q and the per-step diagnostics."""
+    log = []
+    for k, command in enumerate(commands):
+        out = controller.step(q, command, target, DT, obstacles=obstacles)
+        assert np.all(np.abs(out.u) <= robot.velocity_limit + 1e-12), k
+        q = robot.integrate(q, out.u, DT)
+        assert robot.within_limits(q, tolerance=1e-9), k
+        log.append(out.diagnostics)
+    return q, log
+
+
+def test_spherical_coordinates_round_trip() -> None:
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        command = OrbitCommand(rng.uniform(-180, 180), rng.uniform(-80, 80), rng.uniform(0.2, 1.5))
+        back = spherical_coordinates(TARGET, orbit_position(TARGET, command))
+        assert back.longitude_deg == pytest.approx(command.longitude_deg, abs=1e-9)
+        assert back.latitude_deg == pytest.approx(command.latitude_deg, abs=1e-9)
+        assert back.radius_m == pytest.approx(command.radius_m, abs=1e-12)
+
+
+def test_reaches_the_orbit_and_stays_on_it_during_a_transverse_orbit() -> None:
+    """RCM error < 5 mm within 3 s, bounded by 1.5 cm during the orbit; limits always hold."""
+    robot = youbot()
+    controller = OrbitController(robot, OrbitParams(locked_joints=("arm_joint_5",)))
+    approach = [OrbitCommand(180.0, 0.0, 0.5)] * 300
+    sweep = [
+        OrbitCommand(
+            180.0 + 30.0 * math.sin(2 * math.pi * k * DT / 8.0), 12.0 * min(1.0, k * DT), 0.5
+        )
+        for k in range(800)
+    ]
+    q, log = _run(robot, controller, robot.home(), approach + sweep)
+    assert log[0].rcm_error_m > 0.05  # it starts off the manifold
+    assert log[299].rcm_error_m < 5e-3
+    assert max(d.rcm_error_m for d in log[300:]) < 1.5e-2
+    assert max(d.tip_error_m for d in log[400:]) < 5e-3
+    pose = frame_pose(robot, q, "ee")
+    to_target = (TARGET - pose[:3, 3]) / np.linalg.norm(TARGET - pose[:3, 3])
+    assert to_target @ pose[:3, 2] > 0.999  # the camera looks at the target
+
+
+def test_forward_then_backward_orbit_is_repeatable() -> None:
+    robot = youbot()
+    controller = OrbitController(
+        robot, OrbitParams(locked_joints=("arm_joint_5",), manipulability_gain=0.0)
+    )
+    settle = [OrbitCommand(180.0, 0.0, 0.5)] * 400
+    q_start, _ = _run(robot, controller, robot.home(), settle)
+    there = [OrbitCommand(180.0 + 0.1 * k, 0.0, 0.5) for k in range(300)]
+    back = [OrbitCommand(210.0 - 0.1 * k, 0.0, 0.5) for k in range(300)]
+    q_end, _ = _run(robot, controller, q_start, there + back + settle)
+    start = frame_pose(robot, q_start, "ee")[:3, 3]
+    end = frame_pose(robot, q_end, "ee")[:3, 3]
+    assert np.linalg.norm(end - start) < 1e-2
+    assert np.abs(q_end - q_start).max() < 0.05
+
+
+def test_radius_changes_move_the_camera_along_the_axis() -> None:
+    robot = youbot()
+    controller = OrbitController(robot, OrbitParams(locked_joints=("arm_joint_5",)))
+    commands = [OrbitCommand(180.0, 0.0, 0.5)] * 300 + [OrbitCommand(180.0, 0.0, 0.65)] * 400
+    _, log = _run(robot, controller, robot.home(), commands)
+    assert log[-1].radius_m == pytest.approx(0.65, abs=5e-3)
+    assert max(d.rcm_error_m for d in log[300:]) < 1.5e-2
+
+
+def test_obstacle_on_the_path_keeps_positive_clearance() -> None:
+    """Collision avoidance at top priority (eq. 3.5): the same orbit that hits the obstacle when the
+    controller is blind to it keeps a positive clearance when it is not (Problem 3)."""
+    from carote.control import minimum_clearance
+
+    robot = youbot()
+    links = [LinkShape("ee", Sphere(0.05)), LinkShape("arm_link_4", Sphere(0.05))]
+    obstacle = Obstacle(Sphere(0.08), np.array([0.75, 0.28, 0.30]), "ball")
+    commands = [OrbitCommand(180.0, 0.0, 0.5)] * 300 + [
+        OrbitCommand(180.0 - 0.12 * k, 0.0, 0.5) for k in range(500)
+    ]
+    params = OrbitParams(locked_joints=("arm_joint_5",))
+    guarded = OrbitController(robot, params, links=links)
+    _, log = _run(robot, guarded, robot.home(), commands, obstacles=[obstacle])
+    assert min(d.min_clearance_m for d in log) > 0.05  # type: ignore[type-var]
+    blind = OrbitController(robot, params, links=links)
+    q = robot.home()
+    blind_clearance = []
+    for command in commands:
+        q = robot.integrate(q, blind.step(q, command, TARGET, DT).u, DT)
+        blind_clearance.append(minimum_clearance(robot, q, links, [obstacle]).distance)
+    assert min(blind_clearance) < 0.0  # without the collision task the orbit goes through it
+
+
+def test_third_party_arm_on_a_unicycle_base() -> None:
+    robot = get_robot("tiago-unicycle")
+    q = robot.neutral()
+    q[: robot.n_a] = np.clip(
+        q[: robot.n_a] + 0.4, robot.position_lower[: robot.n_a], robot.position_upper[: robot.n_a]
+    )
+    pose = frame_pose(robot, q, robot.ee_frame)
+    target = pose[:3, 3] + 0.5 * pose[:3, 2]
+    command = spherical_coordinates(target, pose[:3, 3] + np.array([0.0, 0.05, 0.05]))
+    controller = OrbitController(robot, OrbitParams(limits=OrbitLimits(latitude_max_deg=85.0)))
+    _, log = _run(
+        robot,
+        controller,
+        q,
+        [OrbitCommand(command.longitude_deg, command.latitude_deg, 0.5)] * 400,
+        target,
+    )
+    assert log[-1].rcm_error_m < 5e-3
+    assert log[-1].tip_error_m < 5e-3
+
+
+def test_bad_commands_and_stale_commands() -> None:
+    robot = youbot()
+    controller = OrbitController(robot)
+    q = robot.home()
+    for bad in (
+        OrbitCommand(float("nan"), 0.0, 0.5),
+        OrbitCommand(0.0, 0.0, 0.0),
+        OrbitCommand(0.0, 90.0, 0.5),
+    ):
+        with pytest.raises(CommandError):
+            controller.step(q, bad, TARGET, DT)
+    with pytest.raises(CommandError, match="outside the limits"):
+        controller.step(q, OrbitCommand(180.0, 85.0, 0.5), TARGET, DT)
+    clamping = OrbitController(robot, OrbitParams(clamp_commands=True))
+    out = clamping.step(q, OrbitCommand(180.0, 85.0, 3.0), TARGET, DT)
+    assert out.diagnostics.command_clamped
+    stale = controller.step(q, OrbitCommand(180.0, 0.0, 0.5), TARGET, DT, command_age_s=1.0)
+    assert stale.diagnostics.stopped
+    assert np.all(stale.u == 0.0)
+    with pytest.raises(CaroteError):
+        OrbitController(robot, OrbitParams(locked_joints=("wrist",)))
+    with pytest.raises(CaroteError):
+        OrbitParams(position_gain=0.0)
+    with pytest.raises(CaroteError):
+        OrbitLimits(latitude_max_deg=95.0)
