@@ -19,7 +19,7 @@ import numpy.typing as npt
 from carote import _validation as check
 from carote._validation import FloatArray
 from carote.errors import ConfigurationError, DegenerateGeometryError
-from carote.kinematics import frame_pose, point_jacobian
+from carote.kinematics import pose_and_jacobian, skew
 from carote.robots.mobile_manipulator import MobileManipulator
 
 __all__ = [
@@ -212,16 +212,14 @@ def _transform(pose: FloatArray) -> coal.Transform3s:
 
 def _coal_distance(
     geometry_a: coal.CollisionGeometry,
-    pose_a: FloatArray,
+    transform_a: coal.Transform3s,
     geometry_b: coal.CollisionGeometry,
-    pose_b: FloatArray,
+    transform_b: coal.Transform3s,
 ) -> tuple[float, FloatArray, FloatArray, FloatArray]:
-    request = coal.DistanceRequest()
+    """Signed distance, witness points and the unit normal from ``b`` towards ``a``."""
     result = coal.DistanceResult()
     distance = float(
-        coal.distance(
-            geometry_a, _transform(pose_a), geometry_b, _transform(pose_b), request, result
-        )
+        coal.distance(geometry_a, transform_a, geometry_b, transform_b, _REQUEST, result)
     )
     p_a = np.array(result.getNearestPoint1())
     p_b = np.array(result.getNearestPoint2())
@@ -230,6 +228,9 @@ def _coal_distance(
     if norm < 1e-12:
         raise DegenerateGeometryError("the shapes touch at a point where no normal is defined")
     return distance, p_a, p_b, normal / norm
+
+
+_REQUEST = coal.DistanceRequest()
 
 
 def primitive_distance(
@@ -242,7 +243,10 @@ def primitive_distance(
         normal pointing from ``b`` towards ``a``.
     """
     return _coal_distance(
-        shape_a.to_coal(), _pose("pose_a", pose_a), shape_b.to_coal(), _pose("pose_b", pose_b)
+        shape_a.to_coal(),
+        _transform(_pose("pose_a", pose_a)),
+        shape_b.to_coal(),
+        _transform(_pose("pose_b", pose_b)),
     )
 
 
@@ -252,18 +256,23 @@ def clearances(
     links: Sequence[LinkShape],
     obstacles: Sequence[Obstacle],
 ) -> tuple[Clearance, ...]:
-    """Distance, witness points, normal and distance Jacobian for every link-obstacle pair."""
+    """Distance, witness points, normal and distance Jacobian for every link-obstacle pair.
+
+    One kinematics pass per link: the witness point's Jacobian is formed from the link frame's
+    Jacobian as ``J_v - [R o]_x J_w``.
+    """
     q = model.check_configuration(q)
+    obstacle_transforms = [_transform(obstacle.pose) for obstacle in obstacles]
     results = []
     for link in links:
-        frame_world = frame_pose(model, q, link.frame)
-        shape_world = frame_world @ link.placement
-        for obstacle in obstacles:
+        frame_world, J = pose_and_jacobian(model, q, link.frame)  # (4, 4), (6, n_u)
+        shape_world = _transform(frame_world @ link.placement)
+        for obstacle, transform in zip(obstacles, obstacle_transforms, strict=True):
             distance, p_link, p_obstacle, normal = _coal_distance(
-                link.geometry, shape_world, obstacle.geometry, obstacle.pose
+                link.geometry, shape_world, obstacle.geometry, transform
             )
-            offset = frame_world[:3, :3].T @ (p_link - frame_world[:3, 3])
-            J_point = point_jacobian(model, q, link.frame, offset)  # (3, n_u)
+            lever = p_link - frame_world[:3, 3]  # the witness point relative to the frame origin
+            J_point = J[:3] - skew(lever) @ J[3:]  # (3, n_u)
             results.append(
                 Clearance(
                     link.name, obstacle.name, distance, p_link, p_obstacle, normal, normal @ J_point

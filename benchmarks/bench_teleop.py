@@ -1,0 +1,42 @@
+"""Orbit controller: one control step of the youBot with five obstacles (issue 4 target)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from carote.control import Box, Capsule, LinkShape, Obstacle, Sphere
+from carote.robots import youbot
+from carote.teleop import OrbitCommand, OrbitController, OrbitParams
+from harness import Case
+
+robot = youbot()
+links = [
+    LinkShape("ee", Sphere(0.05)),
+    LinkShape("arm_link_4", Capsule(0.04, 0.06), np.array([0.0, 0.0, 0.065])),
+    LinkShape("arm_link_3", Capsule(0.04, 0.06), np.array([0.0, 0.0, 0.065])),
+]
+obstacles = [
+    Obstacle(Sphere(0.08), np.array([0.75, 0.30, 0.30]), "ball"),
+    Obstacle(Box((0.1, 0.1, 0.3)), np.array([0.9, -0.5, 0.3]), "box"),
+    Obstacle(Sphere(0.1), np.array([0.3, 0.6, 0.5]), "lamp"),
+    Obstacle(Capsule(0.05, 0.4), np.array([1.5, 0.4, 0.4]), "pole"),
+    Obstacle(Box((0.3, 0.3, 0.02)), np.array([1.1, 0.0, 0.1]), "table"),
+]
+controller = OrbitController(robot, OrbitParams(locked_joints=("arm_joint_5",)), links=links)
+target = np.array([1.1, 0.0, 0.30])
+q = robot.home()
+command = OrbitCommand(180.0, 0.0, 0.5)
+for _ in range(50):  # settle on the orbit first
+    q = robot.integrate(q, controller.step(q, command, target, 0.01, obstacles=obstacles).u, 0.01)
+
+CASES = [
+    Case(
+        "teleop: orbit controller step, 5 obstacles x 3 links",
+        lambda: controller.step(q, command, target, 0.01, obstacles=obstacles),
+        target_us=250.0,
+    ),
+    Case(
+        "teleop: orbit controller step, no obstacles",
+        lambda: controller.step(q, command, target, 0.01),
+    ),
+]
