@@ -264,7 +264,13 @@ def _sns_level_fast(
             if iterations == 1:
                 return None
             break
-        columns = (M_F.T @ solution).tolist()
+        result = M_F.T @ solution
+        if np.abs(M_F @ result - rhs).max() > 1e-10 * (1.0 + np.abs(rhs).max()):
+            # M_F M_F^T is (numerically) singular: the saturations took the task's rank.
+            if iterations == 1:
+                return None
+            break
+        columns = result.tolist()
         b_list = z.tolist()
         a_list = [0.0] * n
         for k, joint in enumerate(free):
