@@ -38,6 +38,8 @@ __all__ = ["SNSResult", "SNSStackResult", "sns", "sns_stack"]
 BoolArray = npt.NDArray[np.bool_]
 #: Slack [same unit as dq] allowed when testing a candidate against its bounds.
 _BOUND_TOLERANCE = 1e-12
+#: Cholesky pivots below this fraction of the largest mean a (numerically) rank-deficient stack.
+_PIVOT_RATIO = 1e-6
 
 
 @dataclass(frozen=True)
@@ -259,18 +261,18 @@ def _sns_level_fast(
         rhs[:, 1] = -(M @ z)
         if E.shape[0]:
             rhs[: E.shape[0], 1] += f
-        _, solution, info = lapack.dposv(M_F @ M_F.T, rhs)
+        factor, solution, info = lapack.dposv(M_F @ M_F.T, rhs)
         if info != 0:
             if iterations == 1:
                 return None
             break
-        result = M_F.T @ solution
-        if np.abs(M_F @ result - rhs).max() > 1e-10 * (1.0 + np.abs(rhs).max()):
+        pivots = factor.diagonal().tolist()
+        if min(pivots) < _PIVOT_RATIO * max(pivots):
             # M_F M_F^T is (numerically) singular: the saturations took the task's rank.
             if iterations == 1:
                 return None
             break
-        columns = result.tolist()
+        columns = (M_F.T @ solution).tolist()
         b_list = z.tolist()
         a_list = [0.0] * n
         for k, joint in enumerate(free):
