@@ -14,6 +14,7 @@ from carote.cli import build_parser, main
 
 PUBLIC_MODULES = [
     "carote.teleop",
+    "carote.sim",
     "carote.vision",
     "carote",
     "carote.errors",

@@ -63,7 +63,7 @@ class OrbitParams:
 
     axis_length_m: float = 0.1
     position_gain: float = 2.0
-    rcm_gain: float = 4.0
+    rcm_gain: float = 8.0
     gain_threshold_m: float = 0.0
     gain_floor: float = 0.3
     manipulability_gain: float = 0.5
@@ -195,8 +195,11 @@ class OrbitController:
         upper = np.asarray(robot.velocity_limit, dtype=np.float64).copy()
         finite_speed = np.where(np.isfinite(upper[arm]), upper[arm], 10.0)
         acceleration = self.params.acceleration_limits
+        # A measured configuration may sit a hair outside a limit (servo overshoot, sensor
+        # noise): the box is built at the clamped position, so it only allows moving back in.
+        inside = np.clip(q[arm], robot.position_lower[arm], robot.position_upper[arm])
         lower[arm], upper[arm] = joint_velocity_bounds(
-            q[arm],
+            inside,
             robot.position_lower[arm],
             robot.position_upper[arm],
             finite_speed,

@@ -1,0 +1,118 @@
+"""The youBot in MuJoCo as a plant for velocity-level controllers.
+
+:class:`YoubotPlant` reads the state in CAROTE's coordinate order, takes a command ``u`` (arm joint
+rates, base twist in the base frame) and advances the physics. Every joint is a velocity servo:
+``tau = qfrc_bias + omega B_ii (dq_ref - dq)``, clipped to the joint's effort limit and recomputed at
+every physics step (``B_ii`` the joint's own inertia, ``omega`` the servo bandwidth, so light and
+heavy joints respond alike and the discrete loop stays stable); the joint torques the observer
+issue needs are the ones the simulation applied.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from carote import _validation as check
+from carote._validation import FloatArray
+from carote.errors import ConfigurationError
+from carote.robots.mobile_manipulator import MobileManipulator
+from carote.robots.youbot import youbot
+
+__all__ = ["PlantState", "YoubotPlant"]
+
+
+@dataclass(frozen=True)
+class PlantState:
+    """Sampled state: time [s], configuration ``q`` and rates ``dq`` (CAROTE order), torques."""
+
+    time: float
+    q: FloatArray
+    dq: FloatArray
+    tau: FloatArray
+    target: FloatArray
+
+
+class YoubotPlant:
+    """MuJoCo youBot driven by velocity commands at a control period of ``control_dt`` [s]."""
+
+    def __init__(
+        self,
+        model: object,
+        control_dt: float = 0.01,
+        servo_bandwidth: float = 60.0,
+        robot: MobileManipulator | None = None,
+    ) -> None:
+        import mujoco
+
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.robot = robot or youbot()
+        physics_dt = float(model.opt.timestep)  # type: ignore[attr-defined]
+        steps = round(check.scalar("control_dt", control_dt, minimum=0.0, strict=True) / physics_dt)
+        if steps < 1 or abs(steps * physics_dt - control_dt) > 1e-9:
+            raise ConfigurationError(
+                f"control_dt ({control_dt} s) must be a multiple of the physics step ({physics_dt} s)"
+            )
+        self.control_dt = control_dt
+        self._substeps = steps
+        names = self.robot.joint_names
+        self._qpos = np.array([model.jnt_qposadr[model.joint(n).id] for n in names])  # type: ignore[attr-defined]
+        self._dof = np.array([model.jnt_dofadr[model.joint(n).id] for n in names])  # type: ignore[attr-defined]
+        self._actuators = np.array([model.actuator(f"motor_{n}").id for n in names])  # type: ignore[attr-defined]
+        #: Torque / force limit [N m, N] of each coordinate's motor, in CAROTE's order.
+        self.effort_limits = np.asarray(model.actuator_ctrlrange)[self._actuators, 1]  # type: ignore[attr-defined]
+        bandwidth = check.scalar("servo_bandwidth", servo_bandwidth, minimum=0.0, strict=True)
+        if bandwidth * physics_dt > 0.5:
+            raise ConfigurationError(
+                f"servo_bandwidth * physics_dt must stay below 0.5 for a stable servo, got "
+                f"{bandwidth * physics_dt:.3g}"
+            )
+        self._bandwidth = bandwidth
+        self._inertia = np.zeros((model.nv, model.nv))  # type: ignore[attr-defined]
+        self._target_site = model.site("target").id  # type: ignore[attr-defined]
+        self._reference = np.zeros(self.robot.n)
+        self.reset(self.robot.home())
+
+    def reset(self, q: npt.ArrayLike) -> PlantState:
+        """Place the robot at ``q`` at rest and time zero."""
+        import mujoco
+
+        q = self.robot.check_configuration(q)
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[self._qpos] = q
+        mujoco.mj_forward(self.model, self.data)
+        self._reference = np.zeros(self.robot.n)
+        return self.state()
+
+    def state(self) -> PlantState:
+        """The current state (copies)."""
+        return PlantState(
+            time=float(self.data.time),
+            q=np.array(self.data.qpos[self._qpos]),
+            dq=np.array(self.data.qvel[self._dof]),
+            tau=np.array(self.data.ctrl[self._actuators]),
+            target=np.array(self.data.site_xpos[self._target_site]),
+        )
+
+    def step(self, u: npt.ArrayLike) -> PlantState:
+        """Hold command ``u`` (``(n_u,)``, CAROTE order) for one control period."""
+        import mujoco
+
+        command = self.robot.check_command(u)
+        q = np.array(self.data.qpos[self._qpos])
+        # The base servo tracks world-frame coordinate rates: dq_b = G(q_b) u_b (eq. 2.2).
+        self._reference = self.robot.command_map(q) @ command
+        mujoco.mj_fullM(self.model, self.data, self._inertia)
+        gains = self._bandwidth * np.diag(self._inertia)[self._dof]
+        for _ in range(self._substeps):
+            bias = self.data.qfrc_bias[self._dof]
+            rates = self.data.qvel[self._dof]
+            torque = bias + gains * (self._reference - rates)
+            self.data.ctrl[self._actuators] = np.clip(
+                torque, -self.effort_limits, self.effort_limits
+            )
+            mujoco.mj_step(self.model, self.data)
+        return self.state()

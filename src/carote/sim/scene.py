@@ -1,0 +1,115 @@
+"""MuJoCo scenes of the youBot built from the shipped MJCF (extra ``sim``).
+
+:func:`build_youbot_scene` adds to the robot: joint-level velocity servos on the arm (forces within
+the joints' effort limits), velocity servos on the planar base joints (x, y, yaw), an eye-in-hand
+camera whose optical axis is the end effector's z axis, a target carrying a fiducial frame, and
+any number of obstacles.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from carote import _validation as check
+from carote.errors import ConfigurationError
+from carote.robots.youbot import youbot_mjcf_path
+from carote.robots.youbot_description import ARM_JOINTS
+
+__all__ = ["SceneObstacle", "build_youbot_scene"]
+
+BASE_JOINTS = ("base_x", "base_y", "base_yaw")
+
+
+@dataclass(frozen=True)
+class SceneObstacle:
+    """An obstacle of a scenario: ``type`` "box", "sphere" or "cylinder", centre [m] and size.
+
+    ``size``: box half-extents (3), sphere radius (1), cylinder radius and half-height (2).
+    """
+
+    type: str
+    center: tuple[float, float, float]
+    size: tuple[float, ...]
+    name: str = "obstacle"
+
+    def __post_init__(self) -> None:
+        expected = {"box": 3, "sphere": 1, "cylinder": 2}
+        if self.type not in expected:
+            raise ConfigurationError(
+                f"unknown obstacle type {self.type!r}; use box, sphere or cylinder"
+            )
+        if len(self.size) != expected[self.type] or any(float(v) <= 0.0 for v in self.size):
+            raise ConfigurationError(
+                f"a {self.type} obstacle needs {expected[self.type]} positive size value(s), got {self.size}"
+            )
+        check.vector("center", self.center, 3)
+
+
+#: Force limits [N, N, N m] of the base motors (the youBot's wheels, lumped).
+BASE_FORCE_LIMITS = (300.0, 300.0, 100.0)
+
+
+def build_youbot_scene(
+    obstacles: Sequence[SceneObstacle] = (),
+    target_position: npt.ArrayLike = (1.1, 0.0, 0.3),
+    physics_dt: float = 0.002,
+) -> object:
+    """Compile the youBot scene; returns a ``mujoco.MjModel``.
+
+    Args:
+        obstacles: Obstacles to place in the world.
+        target_position: Position [m] of the target (a small box with a site ``target``).
+        physics_dt: Physics time step [s] (0.5-5 ms).
+    """
+    import mujoco
+
+    dt = check.scalar("physics_dt", physics_dt, minimum=0.0, strict=True)
+    if not 5e-4 <= dt <= 5e-3:
+        raise ConfigurationError(f"physics_dt must lie in [0.5, 5] ms, got {dt * 1e3:.3g} ms")
+    target = check.vector("target_position", target_position, 3)
+    spec = mujoco.MjSpec.from_file(youbot_mjcf_path())
+    spec.option.timestep = dt
+    limits = [joint.effort for joint in ARM_JOINTS] + list(BASE_FORCE_LIMITS)
+    names = [joint.name for joint in ARM_JOINTS] + list(BASE_JOINTS)
+    for name, limit in zip(names, limits, strict=True):
+        actuator = spec.add_actuator(name=f"motor_{name}", target=name)
+        actuator.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        actuator.set_to_motor()
+        actuator.ctrllimited = True
+        actuator.ctrlrange = np.array([-limit, limit])
+    for joint in spec.joints:
+        if joint.name.startswith("arm_joint"):
+            joint.armature = 0.01  # reflected rotor inertia, as behind the youBot's gearboxes
+    ee = next(site for site in spec.sites if site.name == "ee")
+    parent = ee.parent
+    camera = parent.add_camera(name="eye_in_hand", pos=ee.pos)
+    # MuJoCo cameras look along their -z axis: turn by pi about x so the view is the ee's +z.
+    camera.quat = np.array([0.0, 1.0, 0.0, 0.0])
+    camera.fovy = 60.0
+    body = spec.worldbody.add_body(name="target", pos=target)
+    body.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=np.array([0.03, 0.03, 0.03]),
+        rgba=np.array([0.9, 0.2, 0.2, 1.0]),
+    )
+    body.add_site(name="target", size=np.array([0.01, 0.01, 0.01]))
+    kinds = {
+        "box": mujoco.mjtGeom.mjGEOM_BOX,
+        "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
+        "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER,
+    }
+    for index, obstacle in enumerate(obstacles):
+        size = np.zeros(3)
+        size[: len(obstacle.size)] = obstacle.size
+        spec.worldbody.add_geom(
+            name=f"{obstacle.name}_{index}",
+            type=kinds[obstacle.type],
+            size=size,
+            pos=np.asarray(obstacle.center, dtype=np.float64),
+            rgba=np.array([0.3, 0.3, 0.8, 0.6]),
+        )
+    return spec.compile()
