@@ -40,3 +40,36 @@ CASES = [
         lambda: controller.step(q, command, target, 0.01),
     ),
 ]
+
+
+def _simulate_orbit(seconds: float = 3.0) -> float:
+    """Closed loop in MuJoCo (no rendering): controller + 5 physics steps per 10 ms period."""
+    import math
+
+    from carote.sim import YoubotPlant, build_youbot_scene
+
+    plant = YoubotPlant(build_youbot_scene(target_position=(1.1, 0.0, 0.3)), control_dt=0.01)
+    orbit = OrbitController(plant.robot, OrbitParams(locked_joints=("arm_joint_5",)))
+    for k in range(int(seconds / 0.01)):
+        state = plant.state()
+        longitude = 180.0 + 30.0 * math.sin(2 * math.pi * k * 0.01 / 8.0)
+        plant.step(orbit.step(state.q, OrbitCommand(longitude, -12.0, 0.5), state.target, 0.01).u)
+    return seconds
+
+
+def _real_time_note() -> str:
+    import time
+
+    started = time.perf_counter()
+    simulated = _simulate_orbit(10.0)
+    elapsed = time.perf_counter() - started
+    return f"{simulated:.0f} s simulated in {elapsed:.2f} s: {simulated / elapsed:.1f}x real time"
+
+
+CASES.append(
+    Case(
+        "teleop: 3 s orbit in MuJoCo (closed loop, no rendering)",
+        _simulate_orbit,
+        note=_real_time_note,
+    )
+)
