@@ -79,3 +79,86 @@ def test_bad_scene_and_plant_parameters() -> None:
         YoubotPlant(model, control_dt=0.003)
     with pytest.raises(ConfigurationError, match="stable servo"):
         YoubotPlant(model, servo_bandwidth=1000.0)
+
+
+def test_localization_noise_statistics_and_losses() -> None:
+    from carote.sim import LocalizationNoise
+
+    noise = LocalizationNoise(
+        sigma_m=0.01, outlier_rate=0.1, outlier_sigma_m=0.5, loss_rate=0.2, seed=3
+    )
+    samples = [noise.observe(np.zeros(3)) for _ in range(4000)]
+    seen = np.array([s for s in samples if s is not None])
+    assert abs(1.0 - len(seen) / 4000 - 0.2) < 0.03
+    outliers = np.linalg.norm(seen, axis=1) > 0.1
+    assert abs(outliers.mean() - 0.1) < 0.03
+    assert abs(np.std(seen[~outliers]) - 0.01) < 0.002
+    again = LocalizationNoise(
+        sigma_m=0.01, outlier_rate=0.1, outlier_sigma_m=0.5, loss_rate=0.2, seed=3
+    )
+    first = again.observe(np.zeros(3))
+    assert (first is None and samples[0] is None) or np.allclose(first, samples[0])  # type: ignore[arg-type]
+    with pytest.raises(ConfigurationError):
+        LocalizationNoise(loss_rate=1.5)
+
+
+def test_delayed_channel_latency_jitter_drops_and_order() -> None:
+    from carote.sim import DelayedChannel
+
+    channel: DelayedChannel[int] = DelayedChannel(delay_s=0.1, jitter_s=0.02, drop_rate=0.2, seed=4)
+    delivered = []
+    for k in range(1000):
+        t = k * 0.01
+        channel.send(t, k)
+        got = channel.receive(t)
+        if got is not None:
+            sent, payload = got
+            assert sent == payload * 0.01
+            assert t - sent >= 0.08 - 1e-12  # never earlier than delay - jitter
+            delivered.append(payload)
+    assert delivered == sorted(delivered)  # overtaken messages are dropped, never replayed
+    assert len(set(delivered)) < 0.8 * 1000  # 20 % lost, and jitter > period overtakes some more
+    steady: DelayedChannel[int] = DelayedChannel(delay_s=0.1, drop_rate=0.2, seed=5)
+    arrivals = []
+    for k in range(1000):
+        steady.send(k * 0.01, k)
+        got = steady.receive(k * 0.01)
+        if got is not None:
+            arrivals.append(got[1])
+            assert k * 0.01 - got[0] >= 0.1 - 1e-9  # exactly the latency, or older after a drop
+    assert abs(len(set(arrivals)) / 1000 - 0.8) < 0.04  # without jitter only the drops are lost
+    with pytest.raises(ConfigurationError, match="jitter_s cannot exceed"):
+        DelayedChannel(delay_s=0.01, jitter_s=0.02)
+
+
+def test_orbit_converges_with_100_ms_delay_each_way() -> None:
+    """Feedback and commands both delayed 100 ms (+-20 ms jitter, 5 % loss): stable, converging.
+
+    The gains respect K * RTT < 1 (RTT = 0.2 s); with the default 8/s on the RCM the loop oscillates.
+    """
+    from carote.sim import DelayedChannel
+
+    plant = YoubotPlant(build_youbot_scene(target_position=(1.1, 0.0, 0.3)), control_dt=0.01)
+    robot = plant.robot
+    params = OrbitParams(locked_joints=("arm_joint_5",), rcm_gain=4.0, position_gain=1.0)
+    controller = OrbitController(robot, params)
+    feedback: DelayedChannel[object] = DelayedChannel(0.1, 0.02, 0.05, seed=1)
+    commands: DelayedChannel[np.ndarray] = DelayedChannel(0.1, 0.02, 0.05, seed=2)
+    errors = []
+    for k in range(800):
+        t = k * 0.01
+        feedback.send(t, plant.state())
+        received = feedback.receive(t)
+        if received is not None:
+            state = received[1]
+            out = controller.step(state.q, OrbitCommand(180.0, -12.0, 0.5), state.target, 0.01)  # type: ignore[attr-defined]
+            commands.send(t, out.u)
+        latest = commands.receive(t)
+        stale = latest is None or t - latest[0] > params.command_timeout_s
+        plant.step(np.zeros(robot.n_u) if stale else latest[1])  # type: ignore[index]
+        pose = frame_pose(robot, plant.state().q, "ee")
+        offset = plant.state().target - pose[:3, 3]
+        errors.append(float(np.linalg.norm(offset - pose[:3, 2] * (pose[:3, 2] @ offset))))
+    assert errors[0] > 0.05
+    assert errors[499] < 5e-3
+    assert max(errors[500:]) < 5e-3
