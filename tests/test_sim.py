@@ -126,7 +126,8 @@ def test_delayed_channel_latency_jitter_drops_and_order() -> None:
         if got is not None:
             arrivals.append(got[1])
             assert k * 0.01 - got[0] >= 0.1 - 1e-9  # exactly the latency, or older after a drop
-    assert abs(len(set(arrivals)) / 1000 - 0.8) < 0.04  # without jitter only the drops are lost
+    # Without jitter the drops (20 %) and same-step double arrivals (the older is skipped) are lost.
+    assert 0.7 < len(set(arrivals)) / 1000 <= 0.82
     with pytest.raises(ConfigurationError, match="jitter_s cannot exceed"):
         DelayedChannel(delay_s=0.01, jitter_s=0.02)
 
