@@ -7,6 +7,9 @@ Commands:
     carote report vo --out D                 HTML page: thesis claims beside our numbers
     carote vo triplet I1 I2 I3 --camera C    relative poses of three images
     carote vo sequence DIR --camera C        the same for consecutive triplets of a folder
+    carote experiment orbit --scenario S     a chapter-3 scenario in MuJoCo
+    carote report orbit --out D              HTML page of the orbit scenarios
+    carote demo                              the cyclic 3D task (fig. 3.9a), report in ./out/
 """
 
 from __future__ import annotations
@@ -152,6 +155,52 @@ def _cmd_experiment_vo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_experiment_orbit(args: argparse.Namespace) -> int:
+    from carote.experiments.orbit import load_scenario, run_orbit
+
+    if (args.scenario is None) == (args.scenario_file is None):
+        raise CaroteError("give exactly one of --scenario NAME or --scenario-file FILE.toml")
+    scenario = load_scenario(args.scenario or args.scenario_file)
+    summary = run_orbit(scenario, args.out, progress=not args.json)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        _print_orbit_summary(summary, Console())
+    return 0
+
+
+def _print_orbit_summary(summary: dict[str, Any], console: Console) -> None:
+    table = Table(title=f"orbit scenario {summary['scenario']}")
+    table.add_column("measure")
+    table.add_column("value", justify="right")
+    for key, value in summary.items():
+        if key in ("scenario", "thesis_claim"):
+            continue
+        table.add_row(
+            key,
+            "n/a" if value is None else f"{value:.4g}" if isinstance(value, float) else str(value),
+        )
+    console.print(table)
+
+
+def _cmd_report_orbit(args: argparse.Namespace) -> int:
+    from carote.experiments.report_orbit import render_orbit_report
+
+    print(render_orbit_report(args.out))
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from carote.experiments.orbit import load_scenario, run_orbit
+    from carote.experiments.report_orbit import render_orbit_report
+
+    console = Console()
+    summary = run_orbit(load_scenario("fig3.9a"), args.out, progress=True)
+    _print_orbit_summary(summary, console)
+    console.print(f"report: {render_orbit_report(args.out)}")
+    return 0
+
+
 def _cmd_report_vo(args: argparse.Namespace) -> int:
     from carote.experiments.report_vo import render_vo_report
 
@@ -246,11 +295,35 @@ def build_parser() -> argparse.ArgumentParser:
     vo.add_argument("--json", action="store_true", help="print the summary as JSON")
     vo.set_defaults(func=_cmd_experiment_vo)
 
+    orbit = experiments.add_parser(
+        "orbit",
+        help="chapter-3 scenarios: scripted orbit-mode teleoperation of the youBot in MuJoCo",
+        description="Writes orbit.png, timeseries.npz and summary.json under OUT/orbit_NAME/.",
+    )
+    orbit.add_argument(
+        "--scenario", help="built-in scenario, e.g. fig3.3, fig3.9a, obstacle, delay"
+    )
+    orbit.add_argument("--scenario-file", help="a scenario TOML file of your own")
+    orbit.add_argument("--out", required=True, help="output folder")
+    orbit.add_argument("--json", action="store_true", help="print the summary as JSON")
+    orbit.set_defaults(func=_cmd_experiment_orbit)
+
     report = sub.add_parser("report", help="render a reproduction report")
     reports = report.add_subparsers(dest="report", required=True, metavar="REPORT")
     report_vo = reports.add_parser("vo", help="chapter 5: thesis claims beside our numbers")
     report_vo.add_argument("--out", required=True, help="folder holding the figures")
     report_vo.set_defaults(func=_cmd_report_vo)
+    report_orbit = reports.add_parser(
+        "orbit", help="chapter 3: scenarios beside the thesis's claims"
+    )
+    report_orbit.add_argument("--out", required=True, help="folder holding the orbit_* results")
+    report_orbit.set_defaults(func=_cmd_report_orbit)
+
+    demo = sub.add_parser(
+        "demo", help="the cyclic 3D orbit task (fig. 3.9a) in MuJoCo, with a summary and a report"
+    )
+    demo.add_argument("--out", default="out", help="output folder (default ./out)")
+    demo.set_defaults(func=_cmd_demo)
 
     vision = sub.add_parser("vo", help="relative poses from real images (chapter 5)")
     vision_sub = vision.add_subparsers(dest="vo", required=True, metavar="COMMAND")

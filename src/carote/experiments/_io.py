@@ -52,3 +52,12 @@ def save_figure(figure: Any, path: Path) -> None:
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=110, bbox_inches="tight")
     write_atomic(path, buffer.getvalue())
+
+
+def save_npz(path: Path, arrays: dict[str, Any]) -> None:
+    """Compressed ``.npz`` of named arrays, written atomically."""
+    import io
+
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)
+    write_atomic(path, buffer.getvalue())

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from carote.errors import ConfigurationError
-from carote.experiments._io import read_json, save_figure, write_atomic, write_json
+from carote.experiments._io import read_json, save_figure, save_npz, write_json
 from carote.vision import PAIRS, refine_triplet, rotation_error_deg
 from carote.vision.synthetic import chessboard_sequence, relative_pose
 
@@ -150,7 +150,7 @@ def run_vo_figure(
             for k, runs in sweep.items()
             for r in runs
         }
-        _save_npz(folder / "raw" / "errors.npz", sweep_arrays)
+        save_npz(folder / "raw" / "errors.npz", sweep_arrays)
         iterations = {k: [r["iterations"] for r in runs] for k, runs in sweep.items()}
         monotone = {
             k: [
@@ -190,7 +190,7 @@ def run_vo_figure(
             for name in COLOURS:
                 arrays[f"{key}_unconstrained_{name}"] = np.array(free[name])
                 arrays[f"{key}_{mode}_{name}"] = np.array(constrained[name])
-        _save_npz(folder / "raw" / "errors.npz", arrays)
+        save_npz(folder / "raw" / "errors.npz", arrays)
         e_c_orders = [
             float(np.log10(max(f["e_c"][-1], 1e-300) / max(c["e_c"][-1], 1e-300)))
             for f, c in results
@@ -215,14 +215,6 @@ def run_vo_figure(
     summary = {"figure": figure, "thesis_claim": THESIS_CLAIMS[figure], **values}
     write_json(folder / "summary.json", summary)
     return VOFigureSummary(figure, summary)
-
-
-def _save_npz(path: Path, arrays: dict[str, Any]) -> None:
-    import io
-
-    buffer = io.BytesIO()
-    np.savez_compressed(buffer, **arrays)
-    write_atomic(path, buffer.getvalue())
 
 
 def _plot_sweep(sweep: dict[str, list[dict[str, Any]]], path: Path) -> None:

@@ -255,13 +255,12 @@ class OrbitController:
         p_rcm = p + alpha * L * z
         rcm_error = goal - p_rcm
         desired = orbit_position(goal, command)
-        # Feed-forward of the commanded motion: the orbit point's rate between two steps.
-        feed = (
-            np.zeros(3)
-            if self._previous_desired is None
-            else (desired - self._previous_desired) / dt
-        )
-        self._previous_desired = desired
+        # Feed-forward of the commanded motion: the rate of the orbit point *relative to the
+        # target*, so that localization noise on the target is not differentiated.
+        relative = desired - goal
+        previous = self._previous_desired
+        feed = np.zeros(3) if previous is None else (relative - previous) / dt
+        self._previous_desired = relative
         tip_error = desired - p
         offset = goal - p
         line_distance = float(np.linalg.norm(offset - z * float(z @ offset)))

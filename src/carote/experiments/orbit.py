@@ -1,0 +1,299 @@
+"""Reproduction of the chapter-3 experiments: scripted orbit-mode teleoperation in MuJoCo.
+
+A scenario (TOML, see :mod:`carote.experiments.orbit_scenarios`) gives the operator's waypoints
+``[longitude_deg, latitude_deg, radius_m, duration_s]``, the target, optional obstacles, an optional
+initial configuration, disturbances and controller overrides. :func:`run_orbit` closes the loop
+(:class:`~carote.teleop.OrbitController` on :class:`~carote.sim.YoubotPlant`) and writes a PNG with
+the thesis's rows (joint velocities, base twist, RCM error, tip error, manipulability), the raw time
+series (``timeseries.npz``) and ``summary.json``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from carote.errors import ConfigurationError
+from carote.experiments._io import save_figure, save_npz, write_json
+from carote.experiments.orbit_scenarios import CLAIMS, SCENARIOS
+
+__all__ = ["Scenario", "load_scenario", "run_orbit", "scripted_command"]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A parsed scenario file."""
+
+    name: str
+    waypoints: tuple[tuple[float, float, float, float], ...]
+    target: tuple[float, float, float] = (1.1, 0.0, 0.30)
+    initial_q: tuple[float, ...] | None = None
+    obstacles: tuple[Any, ...] = ()
+    disturbances: dict[str, float] = field(default_factory=dict)
+    controller: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def duration_s(self) -> float:
+        """Total scripted time [s]."""
+        return float(sum(w[3] for w in self.waypoints))
+
+
+def load_scenario(source: str, name: str = "scenario") -> Scenario:
+    """Parse a scenario: ``source`` is a built-in name, a path to a TOML file, or TOML text."""
+    from carote.sim.scene import SceneObstacle
+
+    if source in SCENARIOS:
+        name, text = source, SCENARIOS[source]
+    elif source.endswith(".toml"):
+        path = Path(source)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise ConfigurationError(
+                f"cannot read scenario file {source!r}: {exc.strerror}"
+            ) from exc
+        name = path.stem
+    else:
+        text = source
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigurationError(f"scenario {name!r} is not valid TOML: {exc}") from exc
+    try:
+        raw = data["operator"]["waypoints"]
+    except KeyError:
+        raise ConfigurationError(
+            f"scenario {name!r} needs [operator] waypoints = [[lon, lat, rho, s], ...]"
+        ) from None
+    waypoints = []
+    for index, waypoint in enumerate(raw):
+        if len(waypoint) != 4 or not all(isinstance(v, int | float) for v in waypoint):
+            raise ConfigurationError(
+                f"waypoint {index} of {name!r} must be [lon_deg, lat_deg, rho_m, duration_s]"
+            )
+        if waypoint[3] <= 0 or waypoint[2] <= 0:
+            raise ConfigurationError(
+                f"waypoint {index} of {name!r}: radius and duration must be positive"
+            )
+        waypoints.append(tuple(float(v) for v in waypoint))
+    if not waypoints:
+        raise ConfigurationError(f"scenario {name!r} has no waypoints")
+    obstacles = tuple(
+        SceneObstacle(o["type"], tuple(o["center"]), tuple(o["size"]), o.get("name", "obstacle"))
+        for o in data.get("obstacles", [])
+    )
+    target = tuple(float(v) for v in data.get("target", {}).get("position", (1.1, 0.0, 0.30)))
+    initial = data.get("robot", {}).get("initial_q")
+    known = {"localization_noise_m", "outlier_rate", "delay_s", "jitter_s", "drop_rate", "seed"}
+    disturbances = dict(data.get("disturbances", {}))
+    unknown = sorted(set(disturbances) - known)
+    if unknown:
+        raise ConfigurationError(f"unknown disturbances {unknown}; valid: {sorted(known)}")
+    return Scenario(
+        name,
+        tuple(waypoints),  # type: ignore[arg-type]
+        target,  # type: ignore[arg-type]
+        None if initial is None else tuple(float(v) for v in initial),
+        obstacles,
+        disturbances,
+        dict(data.get("controller", {})),
+    )
+
+
+def scripted_command(scenario: Scenario, t: float) -> Any:
+    """The scripted operator: hold the first waypoint, then ease (cosine) from one to the next."""
+    from carote.teleop import OrbitCommand
+
+    waypoints = scenario.waypoints
+    elapsed = waypoints[0][3]
+    previous = waypoints[0]
+    if t <= elapsed:
+        return OrbitCommand(*previous[:3])
+    for waypoint in waypoints[1:]:
+        if t <= elapsed + waypoint[3]:
+            s = 0.5 - 0.5 * math.cos(math.pi * (t - elapsed) / waypoint[3])
+            values = [a + s * (b - a) for a, b in zip(previous[:3], waypoint[:3], strict=True)]
+            return OrbitCommand(*values)
+        elapsed += waypoint[3]
+        previous = waypoint
+    return OrbitCommand(*previous[:3])
+
+
+def _control_obstacles(obstacles: tuple[Any, ...]) -> list[Any]:
+    """The controller's shape model of the scene's obstacles."""
+    from carote.control import Box, Cylinder, Obstacle, Shape, Sphere
+
+    converted = []
+    for o in obstacles:
+        shape: Shape
+        if o.type == "box":
+            shape = Box((float(o.size[0]), float(o.size[1]), float(o.size[2])))
+        elif o.type == "sphere":
+            shape = Sphere(float(o.size[0]))
+        else:
+            shape = Cylinder(float(o.size[0]), float(o.size[1]))
+        converted.append(Obstacle(shape, np.asarray(o.center, dtype=np.float64), o.name))
+    return converted
+
+
+def run_orbit(
+    scenario: Scenario,
+    out: str | Path,
+    control_dt: float = 0.01,
+    physics_dt: float = 0.002,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run ``scenario`` and write its outputs under ``out/orbit_<name>/``; returns the summary."""
+    from carote.control import Capsule, LinkShape, Sphere, clearances
+    from carote.kinematics import frame_pose
+    from carote.sim import DelayedChannel, LocalizationNoise, YoubotPlant, build_youbot_scene
+    from carote.teleop import OrbitController, OrbitParams, orbit_position
+
+    folder = Path(out) / f"orbit_{scenario.name}"
+    plant = YoubotPlant(
+        build_youbot_scene(scenario.obstacles, scenario.target, physics_dt), control_dt
+    )
+    robot = plant.robot
+    plant.reset(robot.home() if scenario.initial_q is None else np.asarray(scenario.initial_q))
+    overrides: dict[str, Any] = {
+        f.name: scenario.controller[f.name]
+        for f in fields(OrbitParams)
+        if f.name in scenario.controller
+    }
+    unknown = sorted(set(scenario.controller) - set(overrides))
+    if unknown:
+        raise ConfigurationError(f"unknown controller parameters {unknown}")
+    params = OrbitParams(locked_joints=("arm_joint_5",), **overrides)
+    links = [
+        LinkShape("ee", Sphere(0.05)),
+        LinkShape("arm_link_4", Sphere(0.05)),
+        LinkShape("arm_link_3", Capsule(0.04, 0.06), np.array([0.0, 0.0, 0.065])),
+    ]
+    obstacles = _control_obstacles(scenario.obstacles)
+    controller = OrbitController(robot, params, links=links if obstacles else ())
+    d = scenario.disturbances
+    seed = int(d.get("seed", 0))
+    noise = LocalizationNoise(
+        d.get("localization_noise_m", 0.0), d.get("outlier_rate", 0.0), 0.05, 0.0, seed
+    )
+    delay, jitter, drop = d.get("delay_s", 0.0), d.get("jitter_s", 0.0), d.get("drop_rate", 0.0)
+    feedback: DelayedChannel[Any] = DelayedChannel(delay, jitter, drop, seed + 1)
+    commands: DelayedChannel[np.ndarray] = DelayedChannel(delay, jitter, drop, seed + 2)
+    steps = round(scenario.duration_s / control_dt)
+    log: dict[str, list[Any]] = {
+        k: [] for k in ("t", "q", "u", "rcm", "tip", "w", "clearance", "scale")
+    }
+    target = np.asarray(scenario.target, dtype=np.float64)
+    u = np.zeros(robot.n_u)
+    started = time.perf_counter()
+    iterator: Any = range(steps)
+    if progress:
+        from rich.progress import track
+
+        iterator = track(iterator, description=f"orbit {scenario.name}")
+    joint_violations = velocity_violations = 0
+    last_target = target
+    for k in iterator:
+        t = k * control_dt
+        state = plant.state()
+        feedback.send(t, state)
+        received = feedback.receive(t)
+        command = scripted_command(scenario, t)
+        scale = float("nan")
+        w = float("nan")
+        if received is not None:
+            seen = noise.observe(received[1].target)
+            last_target = last_target if seen is None else seen
+            out_step = controller.step(
+                received[1].q, command, last_target, control_dt, obstacles=obstacles
+            )
+            commands.send(t, out_step.u)
+            scale = (
+                out_step.diagnostics.task_scales[-1] if out_step.diagnostics.task_scales else 0.0
+            )
+            w = out_step.diagnostics.manipulability
+        latest = commands.receive(t)
+        u = (
+            np.zeros(robot.n_u)
+            if latest is None or t - latest[0] > params.command_timeout_s
+            else latest[1]
+        )
+        velocity_violations += int(np.any(np.abs(u) > robot.velocity_limit + 1e-9))
+        state = plant.step(u)
+        joint_violations += int(not robot.within_limits(state.q, tolerance=1e-2))
+        pose = frame_pose(robot, state.q, "ee")
+        offset = state.target - pose[:3, 3]
+        z = pose[:3, 2]
+        log["t"].append(t + control_dt)
+        log["q"].append(state.q)
+        log["u"].append(u)
+        log["rcm"].append(float(np.linalg.norm(offset - z * (z @ offset))))
+        log["tip"].append(
+            float(np.linalg.norm(orbit_position(state.target, command) - pose[:3, 3]))
+        )
+        log["w"].append(w)
+        log["scale"].append(scale)
+        if obstacles:
+            log["clearance"].append(
+                min(c.distance for c in clearances(robot, state.q, links, obstacles))
+            )
+    wall = time.perf_counter() - started
+    arrays = {k: np.asarray(v, dtype=np.float64) for k, v in log.items() if v}
+    rcm, tip = arrays["rcm"], arrays["tip"]
+    reached = np.flatnonzero((rcm < 5e-3) & (tip < 5e-3))
+    first = int(reached[0]) if reached.size else len(rcm)
+    after = rcm[first:] if first < len(rcm) else rcm[-1:]
+    w_valid = arrays["w"][np.isfinite(arrays["w"])]
+    summary = {
+        "scenario": scenario.name,
+        "thesis_claim": CLAIMS.get(scenario.name, ""),
+        "rcm_error_max_m": float(after.max()),
+        "rcm_error_rms_m": float(np.sqrt(np.mean(after**2))),
+        "tip_error_final_m": float(tip[-1]),
+        "convergence_time_s": float(arrays["t"][first]) if first < len(rcm) else None,
+        "joint_limit_violations": joint_violations,
+        "velocity_limit_violations": velocity_violations,
+        "min_clearance_m": float(arrays["clearance"].min()) if "clearance" in arrays else None,
+        "manipulability_start": float(w_valid[0]) if w_valid.size else None,
+        "manipulability_end": float(w_valid[-1]) if w_valid.size else None,
+        "sim_time_s": float(arrays["t"][-1]),
+        "wall_time_s": wall,
+    }
+    save_npz(folder / "timeseries.npz", arrays)
+    _plot(arrays, robot, folder / "orbit.png", scenario.name)
+    write_json(folder / "summary.json", summary)
+    return summary
+
+
+def _plot(arrays: dict[str, Any], robot: Any, path: Path, name: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t, u = arrays["t"], arrays["u"]
+    figure, axes = plt.subplots(5, 1, figsize=(9, 11), sharex=True)
+    for j in range(robot.n_a):
+        axes[0].plot(t, u[:, j], label=robot.command_names[j])
+    axes[0].set_ylabel("joint rates [rad/s]")
+    for j in range(robot.n_a, robot.n_u):
+        axes[1].plot(t, u[:, j], label=robot.command_names[j])
+    axes[1].set_ylabel("base twist")
+    axes[2].semilogy(t, np.maximum(arrays["rcm"], 1e-7))
+    axes[2].set_ylabel("RCM error [m]")
+    axes[3].semilogy(t, np.maximum(arrays["tip"], 1e-7))
+    axes[3].set_ylabel("tip error [m]")
+    axes[4].plot(t, arrays["w"])
+    axes[4].set_ylabel("manipulability")
+    axes[4].set_xlabel("time [s]")
+    for axis in axes[:2]:
+        axis.legend(fontsize=7, ncol=4)
+    figure.suptitle(f"Orbit scenario {name}")
+    save_figure(figure, path)
+    plt.close(figure)

@@ -1,0 +1,116 @@
+"""Chapter-3 experiment runner: scenario files, the scripted operator, outputs and the report."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from carote.cli import main
+from carote.errors import ConfigurationError
+from carote.experiments.orbit import load_scenario, run_orbit, scripted_command
+from carote.experiments.orbit_scenarios import SCENARIOS
+
+SHORT = """
+[operator]
+waypoints = [[180.0, 0.0, 0.5, 2.5], [170.0, -5.0, 0.55, 1.5]]
+[target]
+position = [1.1, 0.0, 0.30]
+[[obstacles]]
+type = "sphere"
+center = [2.0, 2.0, 0.3]
+size = [0.1]
+[disturbances]
+localization_noise_m = 0.001
+seed = 3
+"""
+
+REQUIRED = {
+    "rcm_error_max_m",
+    "rcm_error_rms_m",
+    "tip_error_final_m",
+    "convergence_time_s",
+    "joint_limit_violations",
+    "velocity_limit_violations",
+    "min_clearance_m",
+    "manipulability_start",
+    "manipulability_end",
+    "sim_time_s",
+    "wall_time_s",
+}
+
+
+def test_every_builtin_scenario_parses() -> None:
+    for name in (
+        "fig3.3", "fig3.4", "fig3.5", "fig3.6", "fig3.7", "fig3.8", "fig3.9a", "fig3.9b",
+        "obstacle", "noise", "delay",
+    ):  # fmt: skip
+        scenario = load_scenario(name)
+        assert scenario.name == name
+        assert scenario.duration_s > 0
+    assert set(SCENARIOS) >= {"fig3.3", "obstacle", "delay"}
+
+
+def test_scripted_operator_eases_between_waypoints() -> None:
+    scenario = load_scenario(SHORT)
+    assert scripted_command(scenario, 0.0).longitude_deg == 180.0
+    assert scripted_command(scenario, 2.5).longitude_deg == 180.0
+    middle = scripted_command(scenario, 2.5 + 0.75)
+    assert middle.longitude_deg == pytest.approx(175.0)
+    assert middle.radius_m == pytest.approx(0.525)
+    assert scripted_command(scenario, 10.0).latitude_deg == pytest.approx(-5.0)
+
+
+def test_bad_scenarios() -> None:
+    with pytest.raises(ConfigurationError, match="needs \\[operator\\] waypoints"):
+        load_scenario("[target]\nposition = [1, 0, 0]\n")
+    with pytest.raises(ConfigurationError, match="must be \\[lon_deg"):
+        load_scenario("[operator]\nwaypoints = [[180.0, 0.0, 0.5]]\n")
+    with pytest.raises(ConfigurationError, match="positive"):
+        load_scenario("[operator]\nwaypoints = [[180.0, 0.0, 0.5, 0.0]]\n")
+    with pytest.raises(ConfigurationError, match="unknown disturbances"):
+        load_scenario("[operator]\nwaypoints = [[180.0, 0.0, 0.5, 1.0]]\n[disturbances]\nlag = 1\n")
+    with pytest.raises(ConfigurationError, match="not valid TOML"):
+        load_scenario("[operator\n")
+    with pytest.raises(ConfigurationError, match="cannot read scenario file"):
+        load_scenario("/no/such/file.toml")
+
+
+def test_run_writes_plots_series_and_summary(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    summary = run_orbit(load_scenario(SHORT, "short"), tmp_path, progress=False)
+    folder = tmp_path / "orbit_short"
+    assert set(summary) >= REQUIRED
+    assert summary["rcm_error_max_m"] < 1.5e-2
+    assert summary["convergence_time_s"] is not None
+    assert summary["convergence_time_s"] < 3.0
+    assert summary["velocity_limit_violations"] == 0
+    assert summary["min_clearance_m"] > 1.0
+    assert (folder / "orbit.png").stat().st_size > 10_000
+    series = np.load(folder / "timeseries.npz")
+    assert series["u"].shape == (400, 8)
+    assert json.loads((folder / "summary.json").read_text())["sim_time_s"] == pytest.approx(4.0)
+
+
+def test_cli_orbit_experiment_and_report(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:  # type: ignore[no-untyped-def]
+    scenario = tmp_path / "mine.toml"
+    scenario.write_text(SHORT)
+    assert (
+        main(
+            [
+                "experiment",
+                "orbit",
+                "--scenario-file",
+                str(scenario),
+                "--out",
+                str(tmp_path),
+                "--json",
+            ]
+        )
+        == 0
+    )
+    assert json.loads(capsys.readouterr().out)["scenario"] == "mine"
+    assert main(["report", "orbit", "--out", str(tmp_path)]) == 0
+    assert "mine" in (tmp_path / "report_orbit.html").read_text()
+    assert main(["experiment", "orbit", "--out", str(tmp_path)]) == 2
+    assert "exactly one of" in capsys.readouterr().err
