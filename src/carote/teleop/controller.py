@@ -5,8 +5,9 @@ Each step builds, from the robot state and the operator's spherical command:
 * the *orbit task* ``J_O`` (eq. 3.3): the tip position (3 rows) and the RCM constraint with the
   target as remote centre, the point at ``alpha`` beyond the end effector on its sagittal (z) axis
   (eq. 3.2, 3 rows and one extra column for ``d alpha / dt``);
-* the *collision task* (eq. 3.5, top priority): for every link-obstacle pair inside the influence
-  distance, the distance rate asked by the repulsive field;
+* the *collision task* (eq. 3.5, top priority): for the link-obstacle pairs inside the influence
+  distance whose distance would otherwise grow slower than the repulsive field asks (an active
+  set, so the orbit is disturbed only where safety needs it), that distance rate;
 * the *self-motion* (section 3.2.4): the gradient of ``w^2`` (manipulability) for the joints and
   ``eta_rho (alpha_bar(rho) - alpha)`` for the line parameter;
 
@@ -270,6 +271,7 @@ class OrbitController:
         J_orbit = np.vstack([np.hstack([J_v, np.zeros((3, 1))]), J_rcm])
         dx_orbit = np.concatenate([feed + k_tip * tip_error, k_rcm * rcm_error])
         tasks: list[tuple[FloatArray, FloatArray]] = []
+        collision: tuple[FloatArray, FloatArray] | None = None
         min_clearance = None
         if self.links and obstacles:
             pairs = clearances(robot, q, self.links, obstacles)
@@ -288,7 +290,7 @@ class OrbitController:
                 rows.append(np.append(pair.jacobian, 0.0))
                 rates.append(-float(field.gradient[0]))  # the field's push along +d
             if rows:
-                tasks.append((np.vstack(rows), np.array(rates)))
+                collision = (np.vstack(rows), np.array(rates))
         tasks.append((J_orbit, dx_orbit))
         dq0 = params.manipulability_gain * command_gradient(robot, q, evaluation.gradient)
         dq0[: robot.n_a] += params.joint_limit_gain * self._away_from_limits(q)
@@ -302,6 +304,19 @@ class OrbitController:
             saturated: tuple[str, ...] = ()
         else:
             solution = sns_stack(tasks, lower, upper, dq_null=dq_null)
+            if collision is not None:
+                # Eq. 3.5 where it is needed: a pair whose distance would grow slower than the
+                # repulsive field asks joins the top-priority collision task (an active set).
+                J_c, rates_c = collision
+                active = np.zeros(rates_c.size, dtype=bool)
+                for _ in range(3):
+                    violated = (J_c @ solution.dq < rates_c - 1e-9) & ~active
+                    if not violated.any():
+                        break
+                    active |= violated
+                    solution = sns_stack(
+                        [(J_c[active], rates_c[active]), *tasks], lower, upper, dq_null=dq_null
+                    )
             u = solution.dq[:n_u]
             self.alpha = alpha + float(solution.dq[n_u]) * dt
             scales = solution.scales
