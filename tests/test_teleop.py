@@ -172,3 +172,20 @@ def test_bad_commands_and_stale_commands() -> None:
         OrbitParams(position_gain=0.0)
     with pytest.raises(CaroteError):
         OrbitLimits(latitude_max_deg=95.0)
+
+
+def test_lost_target_holds_still_then_resumes() -> None:
+    robot = youbot()
+    controller = OrbitController(robot)
+    q = robot.home()
+    command = OrbitCommand(180.0, 10.0, 0.5)
+    moving = controller.step(q, command, TARGET, DT)
+    assert np.any(moving.u != 0.0)
+    assert not moving.diagnostics.target_lost
+    lost = controller.step(q, command, None, DT)
+    assert lost.diagnostics.target_lost
+    assert lost.diagnostics.stopped
+    assert np.all(lost.u == 0.0)
+    again = controller.step(q, command, TARGET, DT)
+    assert not again.diagnostics.target_lost
+    assert np.allclose(again.u, moving.u, atol=1e-9)

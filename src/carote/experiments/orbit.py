@@ -209,6 +209,8 @@ def run_orbit(
         w = float("nan")
         if received is not None:
             seen = noise.observe(received[1].target)
+            # A dropout keeps the last fix here (the thesis noise study); a caller that
+            # prefers to stop passes ``None`` on to the controller, which then holds still.
             last_target = last_target if seen is None else seen
             out_step = controller.step(
                 received[1].q, command, last_target, control_dt, obstacles=obstacles

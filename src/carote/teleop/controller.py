@@ -114,8 +114,9 @@ class OrbitDiagnostics:
         saturated: Names of the commands held at a bound.
         min_clearance_m: Smallest link-obstacle distance [m], or ``None`` without obstacles.
         alpha: Line parameter of the RCM point.
-        stopped: Whether the step was a stop (stale command).
+        stopped: Whether the step was a stop (stale command or lost target).
         command_clamped: Whether the operator command was clamped into the limits.
+        target_lost: Whether the step held still because the target was not localized.
     """
 
     rcm_error_m: float
@@ -128,6 +129,7 @@ class OrbitDiagnostics:
     alpha: float
     stopped: bool
     command_clamped: bool
+    target_lost: bool = False
 
 
 @dataclass(frozen=True)
@@ -171,6 +173,24 @@ class OrbitController:
         self.alpha = None
         self._previous_u = np.zeros(self.robot.n_u)
         self._previous_desired = None
+
+    def _hold(self, q: FloatArray) -> ControlOutput:
+        """Target lost: stand still, and restart the RCM line from geometry once it is seen."""
+        self.reset()
+        diagnostics = OrbitDiagnostics(
+            rcm_error_m=float("nan"),
+            tip_error_m=float("nan"),
+            radius_m=float("nan"),
+            manipulability=float("nan"),
+            task_scales=(),
+            saturated=(),
+            min_clearance_m=None,
+            alpha=float("nan"),
+            stopped=True,
+            command_clamped=False,
+            target_lost=True,
+        )
+        return ControlOutput(np.zeros(self.robot.n_u), diagnostics)
 
     def _away_from_limits(self, q: FloatArray) -> FloatArray:
         """``-d/dq sum ((q - q_mid)/range)^2`` over arm joints with finite limits."""
@@ -217,7 +237,7 @@ class OrbitController:
         self,
         q: npt.ArrayLike,
         command: OrbitCommand,
-        target: npt.ArrayLike,
+        target: npt.ArrayLike | None,
         dt: float,
         command_age_s: float = 0.0,
         obstacles: Sequence[Obstacle] = (),
@@ -227,7 +247,8 @@ class OrbitController:
         Args:
             q: Configuration ``(n,)``.
             command: The operator's spherical command (eq. 3.6).
-            target: Target position in the world [m] (as localized).
+            target: Target position in the world [m] (as localized); ``None`` when the target is
+                lost, which holds the robot still (``u = 0``) until it is seen again.
             dt: Control period [s].
             command_age_s: Age [s] of ``command``; older than the timeout stops the robot.
             obstacles: Obstacles near the robot (with ``links`` given at construction).
@@ -237,6 +258,8 @@ class OrbitController:
         """
         robot, params = self.robot, self.params
         q = robot.check_configuration(q)
+        if target is None:
+            return self._hold(q)
         goal = check.vector("target", target, 3)
         dt = check.scalar("dt", dt, minimum=0.0, strict=True)
         age = check.scalar("command_age_s", command_age_s, minimum=0.0)
