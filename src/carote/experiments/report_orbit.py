@@ -4,11 +4,21 @@ from __future__ import annotations
 
 import html
 from pathlib import Path
+from typing import Any
 
 from carote.errors import CaroteError
 from carote.experiments._io import read_json, write_atomic
 
-__all__ = ["render_orbit_report"]
+__all__ = ["orbit_verdicts", "render_orbit_report"]
+
+#: Camera-on-target tolerance [m] after convergence (the convergence test uses the same 5 mm).
+RCM_TOLERANCE_M = 5e-3
+#: Final tip-position tolerance [m].
+TIP_TOLERANCE_M = 5e-3
+#: RMS RCM error [m] accepted under localization noise.
+NOISY_RCM_RMS_M = 1e-2
+#: Manipulability at the end relative to the start regarded as "kept high".
+MANIPULABILITY_KEPT = 0.9
 
 _KEYS = (
     ("convergence_time_s", "convergence time [s]"),
@@ -25,6 +35,83 @@ _KEYS = (
 )
 
 
+def orbit_verdicts(summary: dict[str, Any]) -> list[tuple[str, str, bool]]:
+    """``(check, our number, holds)`` rows for one scenario summary.
+
+    Every scenario is checked for convergence, limits, camera-on-target, final tip error and
+    manipulability; ``obstacle`` adds positive clearance, ``noise`` replaces the worst-case RCM
+    bound by an RMS bound. A check whose number is missing counts as not holding.
+    """
+    name = summary.get("scenario", "")
+
+    def number(key: str) -> float | None:
+        value = summary.get(key)
+        return None if value is None else float(value)
+
+    def show(value: float | None, unit: str = "") -> str:
+        return "n/a" if value is None else f"{value:.4g}{unit}"
+
+    converged = number("convergence_time_s")
+    joint_steps = int(summary.get("joint_limit_violations", 0))
+    velocity_steps = int(summary.get("velocity_limit_violations", 0))
+    rcm_max, rcm_rms = number("rcm_error_max_m"), number("rcm_error_rms_m")
+    tip = number("tip_error_final_m")
+    w_start, w_end = number("manipulability_start"), number("manipulability_end")
+    rows = [
+        (
+            "converges (RCM and tip within 5 mm)",
+            "never" if converged is None else f"at {converged:.3g} s",
+            converged is not None,
+        ),
+        (
+            "joint and velocity limits respected",
+            f"{joint_steps} joint-limit, {velocity_steps} velocity-limit steps over",
+            joint_steps == 0 and velocity_steps == 0,
+        ),
+    ]
+    if name == "noise":
+        rows.append(
+            (
+                f"camera on target: RCM RMS <= {NOISY_RCM_RMS_M * 1e3:.0f} mm under noise",
+                show(rcm_rms, " m"),
+                rcm_rms is not None and rcm_rms <= NOISY_RCM_RMS_M,
+            )
+        )
+    else:
+        rows.append(
+            (
+                f"camera on target: RCM error <= {RCM_TOLERANCE_M * 1e3:.0f} mm after convergence"
+                + (" (may yield to the collision task)" if name == "obstacle" else ""),
+                show(rcm_max, " m"),
+                rcm_max is not None and rcm_max <= RCM_TOLERANCE_M,
+            )
+        )
+    rows.append(
+        (
+            f"final tip error <= {TIP_TOLERANCE_M * 1e3:.0f} mm",
+            show(tip, " m"),
+            tip is not None and tip <= TIP_TOLERANCE_M,
+        )
+    )
+    rows.append(
+        (
+            f"manipulability kept high (end >= {MANIPULABILITY_KEPT:.0%} of start)",
+            f"{show(w_start)} -> {show(w_end)}",
+            w_start is not None and w_end is not None and w_end >= MANIPULABILITY_KEPT * w_start,
+        )
+    )
+    if name == "obstacle" or summary.get("min_clearance_m") is not None:
+        clearance = number("min_clearance_m")
+        rows.append(
+            (
+                "collision avoidance: positive clearance throughout",
+                show(clearance, " m"),
+                clearance is not None and clearance > 0.0,
+            )
+        )
+    return rows
+
+
 def render_orbit_report(out: str | Path) -> Path:
     """Write ``out/report_orbit.html`` from the ``orbit_*`` folders under ``out``."""
     folder = Path(out)
@@ -37,11 +124,17 @@ def render_orbit_report(out: str | Path) -> Path:
             f"<tr><td>{label}</td><td>{html.escape(_format(summary.get(key)))}</td></tr>"
             for key, label in _KEYS
         )
+        verdicts = "".join(
+            f"<tr><td>{html.escape(check)}</td><td>{html.escape(ours)}</td>"
+            f"<td>{'holds' if holds else '<b>does not hold</b>'}</td></tr>"
+            for check, ours, holds in orbit_verdicts(summary)
+        )
         name = summary_path.parent.name
         sections.append(
             f"<h2>{html.escape(summary['scenario'])}</h2><p><b>Thesis:</b> "
-            f"{html.escape(summary.get('thesis_claim', ''))}</p><img src='{name}/orbit.png' "
-            f"style='max-width:100%'><table>{rows}</table>"
+            f"{html.escape(summary.get('thesis_claim', ''))}</p>"
+            f"<table><tr><th>check</th><th>ours</th><th>verdict</th></tr>{verdicts}</table>"
+            f"<img src='{name}/orbit.png' style='max-width:100%'><table>{rows}</table>"
         )
     if not sections:
         raise CaroteError(
