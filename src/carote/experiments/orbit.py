@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import time
 import tomllib
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +36,7 @@ class Scenario:
     initial_q: tuple[float, ...] | None = None
     obstacles: tuple[Any, ...] = ()
     disturbances: dict[str, float] = field(default_factory=dict)
-    controller: dict[str, float] = field(default_factory=dict)
+    controller: dict[str, Any] = field(default_factory=dict)
 
     @property
     def duration_s(self) -> float:
@@ -153,7 +153,12 @@ def run_orbit(
     from carote.control import Capsule, LinkShape, Sphere, clearances
     from carote.kinematics import frame_pose
     from carote.sim import DelayedChannel, LocalizationNoise, YoubotPlant, build_youbot_scene
-    from carote.teleop import OrbitController, OrbitParams, orbit_position
+    from carote.teleop import (
+        OrbitController,
+        OrbitParams,
+        orbit_params_from_mapping,
+        orbit_position,
+    )
 
     folder = Path(out) / f"orbit_{scenario.name}"
     plant = YoubotPlant(
@@ -161,15 +166,9 @@ def run_orbit(
     )
     robot = plant.robot
     plant.reset(robot.home() if scenario.initial_q is None else np.asarray(scenario.initial_q))
-    overrides: dict[str, Any] = {
-        f.name: scenario.controller[f.name]
-        for f in fields(OrbitParams)
-        if f.name in scenario.controller
-    }
-    unknown = sorted(set(scenario.controller) - set(overrides))
-    if unknown:
-        raise ConfigurationError(f"unknown controller parameters {unknown}")
-    params = OrbitParams(locked_joints=("arm_joint_5",), **overrides)
+    params = orbit_params_from_mapping(
+        scenario.controller, OrbitParams(locked_joints=("arm_joint_5",))
+    )
     links = [
         LinkShape("ee", Sphere(0.05)),
         LinkShape("arm_link_4", Sphere(0.05)),

@@ -8,6 +8,7 @@ from carote.teleop.commands import (
     spherical_coordinates,
 )
 from carote.teleop.controller import ControlOutput, OrbitController, OrbitDiagnostics, OrbitParams
+from carote.teleop.params_file import load_orbit_params, orbit_params_from_mapping
 
 __all__ = [
     "CommandError",
@@ -17,6 +18,8 @@ __all__ = [
     "OrbitDiagnostics",
     "OrbitLimits",
     "OrbitParams",
+    "load_orbit_params",
+    "orbit_params_from_mapping",
     "orbit_position",
     "spherical_coordinates",
 ]

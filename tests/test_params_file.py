@@ -1,0 +1,80 @@
+"""Orbit-controller parameters from TOML."""
+
+from __future__ import annotations
+
+import pytest
+
+from carote.errors import ConfigurationError
+from carote.experiments.orbit import load_scenario, run_orbit
+from carote.teleop import OrbitParams, load_orbit_params, orbit_params_from_mapping
+
+TEXT = """
+rcm_gain = 6
+position_gain = 1.5
+clamp_commands = true
+locked_joints = ["arm_joint_5"]
+acceleration_limits = [4.0, 4.0, 4.0, 4.0, 4.0, 2.0, 2.0, 2.0]
+
+[limits]
+radius_max_m = 1.2
+"""
+
+
+def test_file_sets_the_named_fields_and_keeps_the_rest(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    path = tmp_path / "orbit.toml"
+    path.write_text(TEXT)
+    params = load_orbit_params(path, OrbitParams(manipulability_gain=0.25))
+    assert params.rcm_gain == 6.0
+    assert isinstance(params.rcm_gain, float)
+    assert params.position_gain == 1.5
+    assert params.clamp_commands is True
+    assert params.locked_joints == ("arm_joint_5",)
+    assert params.acceleration_limits == (4.0,) * 5 + (2.0,) * 3
+    assert params.limits.radius_max_m == 1.2
+    assert params.limits.radius_min_m == OrbitParams().limits.radius_min_m
+    assert params.manipulability_gain == 0.25  # from the defaults given
+    assert params.axis_length_m == OrbitParams().axis_length_m
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"rcm_gian": 1.0}, "unknown OrbitParams keys \\['rcm_gian'\\]; valid"),
+        ({"rcm_gain": "fast"}, "rcm_gain must be a number"),
+        ({"rcm_gain": True}, "rcm_gain must be a number"),
+        ({"rcm_gain": float("nan")}, "must be finite"),
+        ({"rcm_gain": -1.0}, "rcm_gain must be positive"),
+        ({"clamp_commands": 1}, "true or false"),
+        ({"locked_joints": "arm_joint_5"}, "list of joint names"),
+        ({"acceleration_limits": [1.0, "x"]}, "acceleration_limits must be a number"),
+        ({"limits": {"radius_max": 1.0}}, "unknown OrbitLimits keys"),
+        ({"limits": {"radius_max_m": 0.1}}, "radius_min_m < radius_max_m"),
+        ({"limits": 3}, "must be a table"),
+    ],
+)
+def test_bad_parameters_are_named(data, message) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(ConfigurationError, match=message):
+        orbit_params_from_mapping(data)
+
+
+def test_unreadable_and_invalid_files(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(ConfigurationError, match="cannot read"):
+        load_orbit_params(tmp_path / "missing.toml")
+    broken = tmp_path / "broken.toml"
+    broken.write_text("rcm_gain = = 3\n")
+    with pytest.raises(ConfigurationError, match="not valid TOML"):
+        load_orbit_params(broken)
+
+
+def test_scenario_controller_table_goes_through_the_same_checks(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    scenario = load_scenario(
+        """
+[operator]
+waypoints = [[180.0, 0.0, 0.5, 0.2]]
+[controller]
+rcm_gian = 3.0
+""",
+        "typo",
+    )
+    with pytest.raises(ConfigurationError, match="rcm_gian"):
+        run_orbit(scenario, tmp_path, progress=False)
