@@ -9,6 +9,7 @@ from carote.teleop.commands import (
 )
 from carote.teleop.controller import ControlOutput, OrbitController, OrbitDiagnostics, OrbitParams
 from carote.teleop.params_file import load_orbit_params, orbit_params_from_mapping
+from carote.teleop.tangent import OrbitTwist, integrate_orbit_velocity, project_twist_to_orbit
 
 __all__ = [
     "CommandError",
@@ -18,8 +19,11 @@ __all__ = [
     "OrbitDiagnostics",
     "OrbitLimits",
     "OrbitParams",
+    "OrbitTwist",
+    "integrate_orbit_velocity",
     "load_orbit_params",
     "orbit_params_from_mapping",
     "orbit_position",
+    "project_twist_to_orbit",
     "spherical_coordinates",
 ]
