@@ -189,3 +189,28 @@ def test_lost_target_holds_still_then_resumes() -> None:
     again = controller.step(q, command, TARGET, DT)
     assert not again.diagnostics.target_lost
     assert np.allclose(again.u, moving.u, atol=1e-9)
+
+
+def test_cartesian_velocity_input_drives_the_camera_around_the_target() -> None:
+    """A 6-D-mouse style input: sideways 0.1 m/s plus a push toward the target (dropped)."""
+    from carote.teleop import integrate_orbit_velocity, project_twist_to_orbit
+
+    robot = youbot()
+    controller = OrbitController(robot, OrbitParams(locked_joints=("arm_joint_5",)))
+    command = OrbitCommand(180.0, 0.0, 0.5)
+    q, _ = _run(robot, controller, robot.home(), [command] * 300)
+    log = []
+    for _ in range(300):
+        pose = frame_pose(robot, q, "ee")
+        twist = project_twist_to_orbit(
+            0.1 * pose[:3, 1] + 0.2 * pose[:3, 2], np.zeros(3), pose[:3, 2]
+        )
+        command = integrate_orbit_velocity(TARGET, command, twist.linear_mps, DT)
+        out = controller.step(q, command, TARGET, DT)
+        q = robot.integrate(q, out.u, DT)
+        assert robot.within_limits(q, tolerance=1e-9)
+        log.append(out.diagnostics)
+    assert command.radius_m == 0.5  # the push along the sagittal axis changed nothing
+    assert abs(command.longitude_deg - 180.0) + abs(command.latitude_deg) > 5.0  # it moved
+    assert max(d.rcm_error_m for d in log) < 1e-2
+    assert log[-1].tip_error_m < 1e-2
