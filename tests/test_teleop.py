@@ -9,7 +9,7 @@ import pytest
 
 from carote.control import LinkShape, Obstacle, Sphere
 from carote.errors import CaroteError
-from carote.kinematics import frame_pose
+from carote.kinematics import frame_pose, jacobian
 from carote.robots import MobileManipulator, youbot
 from carote.teleop import (
     CommandError,
@@ -214,3 +214,55 @@ def test_cartesian_velocity_input_drives_the_camera_around_the_target() -> None:
     assert abs(command.longitude_deg - 180.0) + abs(command.latitude_deg) > 5.0  # it moved
     assert max(d.rcm_error_m for d in log) < 1e-2
     assert log[-1].tip_error_m < 1e-2
+
+
+def test_base_alignment_row_matches_finite_differences() -> None:
+    rng = np.random.default_rng(7)
+    for robot in (youbot(), get_robot("youbot-unicycle")):
+        controller = OrbitController(robot, OrbitParams(base_alignment_gain=1.0))
+        for _ in range(5):
+            q = robot.random_configuration(rng)
+            u = rng.normal(size=robot.n_u)
+
+            def heading(
+                qq: np.ndarray,
+                robot: MobileManipulator = robot,
+                controller: OrbitController = controller,
+            ) -> float:
+                pose = frame_pose(robot, qq, "ee")
+                return controller._base_alignment(qq, pose[:3, 3], np.zeros((3, robot.n_u)))[1]
+
+            pose = frame_pose(robot, q, "ee")
+            row, _ = controller._base_alignment(q, pose[:3, 3], jacobian(robot, q, "ee")[:3])
+            h = 1e-6
+            fd = heading(robot.integrate(q, h * u, 1.0)) - heading(robot.integrate(q, -h * u, 1.0))
+            assert row[0, :-1] @ u == pytest.approx(fd / (2 * h), rel=1e-4, abs=1e-6)
+
+
+def test_base_alignment_turns_the_base_toward_the_arm_without_losing_the_orbit() -> None:
+    robot = youbot()
+    q0 = robot.home()
+    q0[robot.n_a + 2] = 0.4  # base turned away from where the arm works
+    commands = [OrbitCommand(180.0, 0.0, 0.5)] * 600
+    errors = {}
+    for gain in (0.0, 1.0):
+        params = OrbitParams(locked_joints=("arm_joint_5",), base_alignment_gain=gain)
+        controller = OrbitController(robot, params)
+        q, log = _run(robot, controller, q0.copy(), commands)
+        assert log[-1].rcm_error_m < 5e-3
+        assert log[-1].tip_error_m < 5e-3
+        assert log[-1].orbit_scale == pytest.approx(1.0)
+        pose = frame_pose(robot, q, "ee")
+        d = pose[:2, 3] - q[robot.n_a : robot.n_a + 2]
+        errors[gain] = abs(math.remainder(math.atan2(d[1], d[0]) - q[robot.n_a + 2], 2 * math.pi))
+        if gain > 0.0:
+            assert log[-1].base_alignment_rad == pytest.approx(
+                math.copysign(errors[gain], log[-1].base_alignment_rad), abs=1e-2
+            )
+    assert errors[1.0] < 0.05
+    assert errors[1.0] < 0.5 * errors[0.0]
+
+
+def test_base_alignment_needs_a_mobile_base() -> None:
+    with pytest.raises(CaroteError, match="planar mobile base"):
+        OrbitController(get_robot("youbot-fixed"), OrbitParams(base_alignment_gain=1.0))

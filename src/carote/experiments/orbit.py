@@ -215,9 +215,8 @@ def run_orbit(
                 received[1].q, command, last_target, control_dt, obstacles=obstacles
             )
             commands.send(t, out_step.u)
-            scale = (
-                out_step.diagnostics.task_scales[-1] if out_step.diagnostics.task_scales else 0.0
-            )
+            orbit_scale = out_step.diagnostics.orbit_scale
+            scale = orbit_scale if math.isfinite(orbit_scale) else 0.0
             w = out_step.diagnostics.manipulability
         latest = commands.receive(t)
         u = (

@@ -18,6 +18,7 @@ orbit task is scaled, never distorted, when the bounds bite.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -60,6 +61,9 @@ class OrbitParams:
         collision_gain: Gain ``k`` of the repulsive field.
         command_timeout_s: Commands older than this [s] stop the robot.
         limits: Bounds on operator commands; ``clamp_commands`` clamps instead of rejecting.
+        base_alignment_gain: Gain [1/s] of the optional secondary task that turns the base's
+            sagittal (x) axis toward the end effector's horizontal position, so the arm works in
+            front of the base; 0 disables it. Needs a planar base (holonomic or unicycle).
     """
 
     axis_length_m: float = 0.1
@@ -77,6 +81,7 @@ class OrbitParams:
     command_timeout_s: float = 0.5
     limits: OrbitLimits = field(default_factory=OrbitLimits)
     clamp_commands: bool = False
+    base_alignment_gain: float = 0.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -94,6 +99,7 @@ class OrbitParams:
             "radius_gain",
             "collision_gain",
             "gain_threshold_m",
+            "base_alignment_gain",
         ):
             if not float(getattr(self, name)) >= 0.0:
                 raise ConfigurationError(f"OrbitParams.{name} must be >= 0")
@@ -110,13 +116,17 @@ class OrbitDiagnostics:
         tip_error_m: Distance [m] of the end effector from the commanded orbit position.
         radius_m: Current distance [m] from the end effector to the target.
         manipulability: ``w`` of the position rows.
-        task_scales: SNS scale of each task (collision first when active, then orbit).
+        task_scales: SNS scale of each task (collision first when active, then orbit, then
+            the base alignment when enabled).
         saturated: Names of the commands held at a bound.
         min_clearance_m: Smallest link-obstacle distance [m], or ``None`` without obstacles.
         alpha: Line parameter of the RCM point.
         stopped: Whether the step was a stop (stale command or lost target).
         command_clamped: Whether the operator command was clamped into the limits.
         target_lost: Whether the step held still because the target was not localized.
+        orbit_scale: SNS scale of the orbit task (NaN when no task was solved).
+        base_alignment_rad: Heading error [rad] of the base toward the end effector (NaN
+            when the alignment task is disabled).
     """
 
     rcm_error_m: float
@@ -130,6 +140,8 @@ class OrbitDiagnostics:
     stopped: bool
     command_clamped: bool
     target_lost: bool = False
+    orbit_scale: float = float("nan")
+    base_alignment_rad: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -165,6 +177,11 @@ class OrbitController:
             self._locked.append(names.index(joint))
         if self.params.acceleration_limits is not None:
             check.vector("acceleration_limits", self.params.acceleration_limits, robot.n_a)
+        if self.params.base_alignment_gain > 0.0 and robot.n_b != 3:
+            raise ConfigurationError(
+                "OrbitParams.base_alignment_gain needs a planar mobile base (x, y, theta); "
+                f"{robot.name!r} has {robot.n_b} base coordinates"
+            )
         self._previous_u = np.zeros(robot.n_u)
         self._previous_desired: FloatArray | None = None
 
@@ -191,6 +208,27 @@ class OrbitController:
             target_lost=True,
         )
         return ControlOutput(np.zeros(self.robot.n_u), diagnostics)
+
+    def _base_alignment(
+        self, q: FloatArray, p_ee: FloatArray, J_v: FloatArray
+    ) -> tuple[FloatArray, float]:
+        """Row ``(1, n_u + 1)`` and value [rad] of ``h = wrap(atan2(e - b) - theta)``.
+
+        ``b = (x, y)`` is the base position and ``e`` the end effector's horizontal position, so
+        ``dh/dt = a^T (de/dt - db/dt) - dtheta/dt`` with ``a = (-d_y, d_x) / |d|^2``, ``d = e - b``.
+        """
+        robot = self.robot
+        n_a = robot.n_a
+        base = q[n_a : n_a + 3]
+        d = p_ee[:2] - base[:2]
+        r2 = float(d @ d)
+        if r2 < 1e-8:
+            return np.zeros((1, robot.n_u + 1)), 0.0  # end effector above the base: undefined
+        error = math.remainder(math.atan2(d[1], d[0]) - float(base[2]), 2.0 * math.pi)
+        rates = robot.command_map(q)[n_a : n_a + 3]  # (x, y, theta) rates per command
+        a = np.array([-d[1], d[0]]) / r2
+        row = a @ (J_v[:2] - rates[:2]) - rates[2]
+        return np.append(row, 0.0)[np.newaxis, :], error
 
     def _away_from_limits(self, q: FloatArray) -> FloatArray:
         """``-d/dq sum ((q - q_mid)/range)^2`` over arm joints with finite limits."""
@@ -315,6 +353,10 @@ class OrbitController:
             if rows:
                 collision = (np.vstack(rows), np.array(rates))
         tasks.append((J_orbit, dx_orbit))
+        heading_error = float("nan")
+        if params.base_alignment_gain > 0.0:
+            J_align, heading_error = self._base_alignment(q, p, J_v)
+            tasks.append((J_align, np.array([-params.base_alignment_gain * heading_error])))
         dq0 = params.manipulability_gain * command_gradient(robot, q, evaluation.gradient)
         dq0[: robot.n_a] += params.joint_limit_gain * self._away_from_limits(q)
         alpha_bar = command.radius_m / L
@@ -325,6 +367,7 @@ class OrbitController:
             u = np.zeros(n_u)
             scales: tuple[float, ...] = ()
             saturated: tuple[str, ...] = ()
+            orbit_scale = float("nan")
         else:
             solution = sns_stack(tasks, lower, upper, dq_null=dq_null)
             if collision is not None:
@@ -343,6 +386,7 @@ class OrbitController:
             u = solution.dq[:n_u]
             self.alpha = alpha + float(solution.dq[n_u]) * dt
             scales = solution.scales
+            orbit_scale = scales[1 if len(scales) > len(tasks) else 0]
             saturated = tuple(
                 name
                 for name, flag in zip(robot.command_names, solution.saturated[:n_u], strict=True)
@@ -360,5 +404,7 @@ class OrbitController:
             alpha=float(self.alpha),
             stopped=stopped,
             command_clamped=clamped,
+            orbit_scale=orbit_scale,
+            base_alignment_rad=heading_error,
         )
         return ControlOutput(u, diagnostics)
