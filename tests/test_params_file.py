@@ -14,6 +14,7 @@ position_gain = 1.5
 clamp_commands = true
 locked_joints = ["arm_joint_5"]
 acceleration_limits = [4.0, 4.0, 4.0, 4.0, 4.0, 2.0, 2.0, 2.0]
+command_weights = [1, 4.0, 4.0]
 
 [limits]
 radius_max_m = 1.2
@@ -31,6 +32,7 @@ def test_file_sets_the_named_fields_and_keeps_the_rest(tmp_path) -> None:  # typ
     assert params.locked_joints == ("arm_joint_5",)
     assert params.acceleration_limits == (4.0,) * 5 + (2.0,) * 3
     assert params.limits.radius_max_m == 1.2
+    assert params.command_weights == (1.0, 4.0, 4.0)
     assert params.limits.radius_min_m == OrbitParams().limits.radius_min_m
     assert params.manipulability_gain == 0.25  # from the defaults given
     assert params.axis_length_m == OrbitParams().axis_length_m

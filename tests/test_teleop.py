@@ -266,3 +266,34 @@ def test_base_alignment_turns_the_base_toward_the_arm_without_losing_the_orbit()
 def test_base_alignment_needs_a_mobile_base() -> None:
     with pytest.raises(CaroteError, match="planar mobile base"):
         OrbitController(get_robot("youbot-fixed"), OrbitParams(base_alignment_gain=1.0))
+
+
+def test_command_weights_shift_the_motion_between_arm_and_base() -> None:
+    """Weighted least norm (eq. 2.20): the heavier group moves less, the orbit still holds."""
+    robot = youbot()
+    approach = [OrbitCommand(180.0, 5.0, 0.5)] * 300
+    sweep = [OrbitCommand(180.0 + 20.0 * math.sin(k * DT), 5.0, 0.5) for k in range(500)]
+    motion = {}
+    for weights in ((1.0, 1.0, 1.0), (1.0, 25.0, 25.0), (25.0, 1.0, 1.0)):
+        params = OrbitParams(locked_joints=("arm_joint_5",), command_weights=weights)
+        controller = OrbitController(robot, params)
+        q, _ = _run(robot, controller, robot.home(), approach)
+        arm = base = 0.0
+        for command in sweep:
+            out = controller.step(q, command, TARGET, DT)
+            q = robot.integrate(q, out.u, DT)
+            arm += float(np.abs(out.u[: robot.n_a]).sum()) * DT
+            base += float(np.abs(out.u[robot.n_a :]).sum()) * DT
+        assert out.diagnostics.rcm_error_m < 5e-3
+        assert out.diagnostics.tip_error_m < 5e-3
+        motion[weights] = (arm, base)
+    plain, heavy_base, heavy_arm = motion.values()
+    assert heavy_arm[0] < 0.2 * plain[0]
+    assert heavy_base[1] < 0.9 * plain[1]
+    assert heavy_base[0] > plain[0]
+
+
+def test_command_weights_are_validated() -> None:
+    for bad in ((1.0, 0.0, 1.0), (1.0, 1.0), (1.0, float("nan"), 1.0)):
+        with pytest.raises(CaroteError, match="command_weights"):
+            OrbitParams(command_weights=bad)  # type: ignore[arg-type]

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -31,7 +31,7 @@ from carote.control.clearance import LinkShape, Obstacle, clearances
 from carote.control.potential_fields import repulsive_potential
 from carote.errors import ConfigurationError, UnknownJointError
 from carote.kinematics import command_gradient, evaluate_manipulability, skew
-from carote.redundancy import joint_velocity_bounds, sns_stack
+from carote.redundancy import SNSStackResult, joint_velocity_bounds, sns_stack
 from carote.robots.mobile_manipulator import MobileManipulator
 from carote.teleop.commands import OrbitCommand, OrbitLimits, orbit_position
 
@@ -61,6 +61,10 @@ class OrbitParams:
         collision_gain: Gain ``k`` of the repulsive field.
         command_timeout_s: Commands older than this [s] stop the robot.
         limits: Bounds on operator commands; ``clamp_commands`` clamps instead of rejecting.
+        command_weights: Weights ``(arm joints, base linear, base angular)`` of the weighted
+            least-norm inversion (eq. 2.20): the controller minimizes ``u^T W u`` in the freedom
+            the tasks leave, so a heavier group moves less; the self-motion gradients follow the
+            same metric (``W^-1`` times the gradient).
         base_alignment_gain: Gain [1/s] of the optional secondary task that turns the base's
             sagittal (x) axis toward the end effector's horizontal position, so the arm works in
             front of the base; 0 disables it. Needs a planar base (holonomic or unicycle).
@@ -82,8 +86,15 @@ class OrbitParams:
     limits: OrbitLimits = field(default_factory=OrbitLimits)
     clamp_commands: bool = False
     base_alignment_gain: float = 0.0
+    command_weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
 
     def __post_init__(self) -> None:
+        weights = tuple(self.command_weights)
+        if len(weights) != 3 or not all(math.isfinite(w) and w > 0.0 for w in weights):
+            raise ConfigurationError(
+                "OrbitParams.command_weights must be three positive finite numbers "
+                f"(arm, base linear, base angular), got {self.command_weights!r}"
+            )
         for name in (
             "axis_length_m",
             "position_gain",
@@ -184,6 +195,16 @@ class OrbitController:
             )
         self._previous_u = np.zeros(robot.n_u)
         self._previous_desired: FloatArray | None = None
+        arm_w, linear_w, angular_w = self.params.command_weights
+        weights = [arm_w] * robot.n_a + [
+            angular_w if name.endswith("omega") else linear_w for name in robot.base.command_names
+        ]
+        # u = S y with S = W^-1/2 turns the weighted problem into the plain one (alpha: weight 1).
+        self._metric: FloatArray | None = (
+            None
+            if all(w == 1.0 for w in weights)
+            else np.append(1.0 / np.sqrt(np.asarray(weights)), 1.0)
+        )
 
     def reset(self) -> None:
         """Forget the line parameter and the previous command."""
@@ -208,6 +229,22 @@ class OrbitController:
             target_lost=True,
         )
         return ControlOutput(np.zeros(self.robot.n_u), diagnostics)
+
+    def _solve(
+        self,
+        tasks: Sequence[tuple[FloatArray, FloatArray]],
+        lower: FloatArray,
+        upper: FloatArray,
+        dq_null: FloatArray,
+    ) -> SNSStackResult:
+        """SNS stack in the metric of ``command_weights`` (the plain stack when all are 1)."""
+        S = self._metric
+        if S is None:
+            return sns_stack(tasks, lower, upper, dq_null=dq_null)
+        scaled = sns_stack(
+            [(J * S, dx) for J, dx in tasks], lower / S, upper / S, dq_null=S * dq_null
+        )
+        return replace(scaled, dq=scaled.dq * S)
 
     def _base_alignment(
         self, q: FloatArray, p_ee: FloatArray, J_v: FloatArray
@@ -369,7 +406,7 @@ class OrbitController:
             saturated: tuple[str, ...] = ()
             orbit_scale = float("nan")
         else:
-            solution = sns_stack(tasks, lower, upper, dq_null=dq_null)
+            solution = self._solve(tasks, lower, upper, dq_null)
             if collision is not None:
                 # Eq. 3.5 where it is needed: a pair whose distance would grow slower than the
                 # repulsive field asks joins the top-priority collision task (an active set).
@@ -380,8 +417,8 @@ class OrbitController:
                     if not violated.any():
                         break
                     active |= violated
-                    solution = sns_stack(
-                        [(J_c[active], rates_c[active]), *tasks], lower, upper, dq_null=dq_null
+                    solution = self._solve(
+                        [(J_c[active], rates_c[active]), *tasks], lower, upper, dq_null
                     )
             u = solution.dq[:n_u]
             self.alpha = alpha + float(solution.dq[n_u]) * dt

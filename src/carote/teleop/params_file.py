@@ -31,7 +31,7 @@ from carote.teleop.controller import OrbitParams
 
 __all__ = ["load_orbit_params", "orbit_params_from_mapping"]
 
-_NUMBER_LISTS = {"acceleration_limits"}
+_NUMBER_LISTS = {"acceleration_limits", "command_weights"}
 _NAME_LISTS = {"locked_joints"}
 _BOOLEANS = {"clamp_commands"}
 
