@@ -297,3 +297,57 @@ def test_command_weights_are_validated() -> None:
     for bad in ((1.0, 0.0, 1.0), (1.0, 1.0), (1.0, float("nan"), 1.0)):
         with pytest.raises(CaroteError, match="command_weights"):
             OrbitParams(command_weights=bad)  # type: ignore[arg-type]
+
+
+def test_self_collision_push_is_the_repulsive_gradient_of_the_shoulder_distance() -> None:
+    robot = youbot()
+    k, d0 = 2.0, 0.6
+    params = OrbitParams(self_collision_threshold_m=d0, self_collision_gain=k)
+    controller = OrbitController(robot, params)
+    q = robot.home()
+
+    def distance(qq: np.ndarray) -> float:
+        return controller._self_collision_motion(
+            qq, frame_pose(robot, qq, "ee")[:3, 3], np.zeros((3, robot.n_u))
+        )[1]
+
+    push, d = controller._self_collision_motion(
+        q, frame_pose(robot, q, "ee")[:3, 3], jacobian(robot, q, "ee")[:3]
+    )
+    assert 0.0 < d < d0
+    h = 1e-6
+    grad = np.array(
+        [
+            (distance(robot.integrate(q, h * e, 1.0)) - distance(robot.integrate(q, -h * e, 1.0)))
+            / (2 * h)
+            for e in np.eye(robot.n_u)
+        ]
+    )
+    np.testing.assert_allclose(push, k / d**2 * (1.0 / d - 1.0 / d0) * grad, atol=1e-6)
+
+
+def test_self_collision_threshold_reconfigures_without_moving_the_camera() -> None:
+    """Fig. 3.10's mechanism: a larger threshold pushes the end effector away from the shoulder."""
+    robot = youbot()
+    commands = [OrbitCommand(180.0, 15.0, 0.5)] * 800
+    final = {}
+    for threshold in (0.0, 0.6):
+        params = OrbitParams(
+            locked_joints=("arm_joint_5",),
+            self_collision_threshold_m=threshold,
+            self_collision_gain=2.0,
+        )
+        q, log = _run(robot, OrbitController(robot, params), robot.home(), commands)
+        assert log[-1].rcm_error_m < 1e-3
+        assert log[-1].tip_error_m < 1e-3
+        offset = frame_pose(robot, q, "ee")[:3, 3] - frame_pose(robot, q, "arm_link_2")[:3, 3]
+        final[threshold] = (float(np.linalg.norm(offset)), q)
+    assert final[0.6][0] > final[0.0][0] + 1e-3
+    assert np.linalg.norm(final[0.6][1][:4] - final[0.0][1][:4]) > 0.1  # the arm reconfigured
+
+
+def test_self_collision_needs_a_known_shoulder_frame() -> None:
+    with pytest.raises(CaroteError, match="nowhere"):
+        OrbitController(
+            youbot(), OrbitParams(self_collision_threshold_m=0.5, shoulder_frame="nowhere")
+        )

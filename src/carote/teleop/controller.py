@@ -30,7 +30,12 @@ from carote._validation import FloatArray
 from carote.control.clearance import LinkShape, Obstacle, clearances
 from carote.control.potential_fields import repulsive_potential
 from carote.errors import ConfigurationError, UnknownJointError
-from carote.kinematics import command_gradient, evaluate_manipulability, skew
+from carote.kinematics import (
+    command_gradient,
+    evaluate_manipulability,
+    pose_and_jacobian,
+    skew,
+)
 from carote.redundancy import SNSStackResult, joint_velocity_bounds, sns_stack
 from carote.robots.mobile_manipulator import MobileManipulator
 from carote.teleop.commands import OrbitCommand, OrbitLimits, orbit_position
@@ -65,6 +70,11 @@ class OrbitParams:
             least-norm inversion (eq. 2.20): the controller minimizes ``u^T W u`` in the freedom
             the tasks leave, so a heavier group moves less; the self-motion gradients follow the
             same metric (``W^-1`` times the gradient).
+        self_collision_threshold_m: Distance [m] between the end effector and the shoulder below
+            which a repulsive self-motion (eq. 2.69 on that distance) pushes them apart; 0
+            disables it. Sweeping it reconfigures the arm without moving the camera (fig. 3.10).
+        self_collision_gain: Gain ``k`` of that repulsive self-motion.
+        shoulder_frame: The frame whose origin stands for the shoulder.
         base_alignment_gain: Gain [1/s] of the optional secondary task that turns the base's
             sagittal (x) axis toward the end effector's horizontal position, so the arm works in
             front of the base; 0 disables it. Needs a planar base (holonomic or unicycle).
@@ -87,6 +97,9 @@ class OrbitParams:
     clamp_commands: bool = False
     base_alignment_gain: float = 0.0
     command_weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    self_collision_threshold_m: float = 0.0
+    self_collision_gain: float = 0.05
+    shoulder_frame: str = "arm_link_2"
 
     def __post_init__(self) -> None:
         weights = tuple(self.command_weights)
@@ -111,6 +124,8 @@ class OrbitParams:
             "collision_gain",
             "gain_threshold_m",
             "base_alignment_gain",
+            "self_collision_threshold_m",
+            "self_collision_gain",
         ):
             if not float(getattr(self, name)) >= 0.0:
                 raise ConfigurationError(f"OrbitParams.{name} must be >= 0")
@@ -138,6 +153,8 @@ class OrbitDiagnostics:
         orbit_scale: SNS scale of the orbit task (NaN when no task was solved).
         base_alignment_rad: Heading error [rad] of the base toward the end effector (NaN
             when the alignment task is disabled).
+        self_distance_m: End-effector to shoulder distance [m] (NaN when the self-collision
+            term is disabled).
     """
 
     rcm_error_m: float
@@ -153,6 +170,7 @@ class OrbitDiagnostics:
     target_lost: bool = False
     orbit_scale: float = float("nan")
     base_alignment_rad: float = float("nan")
+    self_distance_m: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -188,6 +206,8 @@ class OrbitController:
             self._locked.append(names.index(joint))
         if self.params.acceleration_limits is not None:
             check.vector("acceleration_limits", self.params.acceleration_limits, robot.n_a)
+        if self.params.self_collision_threshold_m > 0.0:
+            robot.frame_id(self.params.shoulder_frame)  # unknown frame: a named error now
         if self.params.base_alignment_gain > 0.0 and robot.n_b != 3:
             raise ConfigurationError(
                 "OrbitParams.base_alignment_gain needs a planar mobile base (x, y, theta); "
@@ -245,6 +265,25 @@ class OrbitController:
             [(J * S, dx) for J, dx in tasks], lower / S, upper / S, dq_null=S * dq_null
         )
         return replace(scaled, dq=scaled.dq * S)
+
+    def _self_collision_motion(
+        self, q: FloatArray, p_ee: FloatArray, J_v: FloatArray
+    ) -> tuple[FloatArray, float]:
+        """``-grad U_r`` (eq. 2.69) of the end-effector/shoulder distance, and that distance [m]."""
+        params = self.params
+        shoulder, J_shoulder = pose_and_jacobian(self.robot, q, params.shoulder_frame)
+        offset = p_ee - shoulder[:3, 3]
+        distance = float(np.linalg.norm(offset))
+        if distance >= params.self_collision_threshold_m or distance < 1e-6:
+            return np.zeros(self.robot.n_u), distance
+        distance_gradient = (J_v - J_shoulder[:3]).T @ (offset / distance)
+        field = repulsive_potential(
+            distance,
+            distance_gradient,
+            max(params.self_collision_gain, 1e-12),
+            params.self_collision_threshold_m,
+        )
+        return -field.gradient, distance
 
     def _base_alignment(
         self, q: FloatArray, p_ee: FloatArray, J_v: FloatArray
@@ -396,6 +435,10 @@ class OrbitController:
             tasks.append((J_align, np.array([-params.base_alignment_gain * heading_error])))
         dq0 = params.manipulability_gain * command_gradient(robot, q, evaluation.gradient)
         dq0[: robot.n_a] += params.joint_limit_gain * self._away_from_limits(q)
+        self_distance = float("nan")
+        if params.self_collision_threshold_m > 0.0:
+            push, self_distance = self._self_collision_motion(q, p, J_v)
+            dq0 += push
         alpha_bar = command.radius_m / L
         dq_null = np.append(dq0, params.radius_gain * (alpha_bar - alpha))
         lower, upper = self._bounds(q, dt)
@@ -443,5 +486,6 @@ class OrbitController:
             command_clamped=clamped,
             orbit_scale=orbit_scale,
             base_alignment_rad=heading_error,
+            self_distance_m=self_distance,
         )
         return ControlOutput(u, diagnostics)
