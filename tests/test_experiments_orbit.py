@@ -44,12 +44,17 @@ REQUIRED = {
 def test_every_builtin_scenario_parses() -> None:
     for name in (
         "fig3.3", "fig3.4", "fig3.5", "fig3.6", "fig3.7", "fig3.8", "fig3.9a", "fig3.9b",
-        "obstacle", "noise", "delay",
+        "fig3.10", "obstacle", "noise", "delay",
     ):  # fmt: skip
         scenario = load_scenario(name)
         assert scenario.name == name
         assert scenario.duration_s > 0
-    assert set(SCENARIOS) >= {"fig3.3", "obstacle", "delay"}
+    assert set(SCENARIOS) >= {"fig3.3", "fig3.10", "obstacle", "delay"}
+    assert load_scenario("fig3.10").sweep == (
+        "self_collision_threshold_m",
+        (4.0, 18.0),
+        (0.3, 0.7),
+    )
 
 
 def test_scripted_operator_eases_between_waypoints() -> None:
@@ -114,3 +119,42 @@ def test_cli_orbit_experiment_and_report(tmp_path, capsys: pytest.CaptureFixture
     assert "mine" in (tmp_path / "report_orbit.html").read_text()
     assert main(["experiment", "orbit", "--out", str(tmp_path)]) == 2
     assert "exactly one of" in capsys.readouterr().err
+
+
+SWEEP = """
+[operator]
+waypoints = [[180.0, 15.0, 0.5, 4.0]]
+[controller]
+self_collision_gain = 2.0
+[sweep]
+parameter = "self_collision_threshold_m"
+times = [1.0, 3.5]
+values = [0.3, 0.7]
+"""
+
+
+def test_swept_parameter_is_logged_and_summarized(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    summary = run_orbit(load_scenario(SWEEP, "sweep"), tmp_path, progress=False)
+    with np.load(tmp_path / "orbit_sweep" / "timeseries.npz") as series:
+        swept, self_distance = series["swept"], series["self_distance"]
+    assert swept[0] == pytest.approx(0.3)
+    assert swept[-1] == pytest.approx(0.7)
+    assert np.all(np.diff(swept) >= 0.0)
+    assert np.all(np.isfinite(self_distance))
+    assert summary["swept_parameter"] == "self_collision_threshold_m"
+    assert summary["self_distance_sweep_end_m"] > summary["self_distance_sweep_start_m"]
+    assert summary["rcm_error_max_during_sweep_m"] < 1.5e-2
+
+
+@pytest.mark.parametrize(
+    ("sweep", "message"),
+    [
+        ('parameter = "shoulder_frame"\ntimes = [0.0, 1.0]\nvalues = [1.0, 2.0]', "must be one of"),
+        ('parameter = "rcm_gain"\ntimes = [1.0, 1.0]\nvalues = [1.0, 2.0]', "increasing times"),
+        ('parameter = "rcm_gain"\ntimes = [0.0, 1.0]\nvalues = [1.0]', "as many values"),
+    ],
+)
+def test_bad_sweeps_are_rejected(sweep: str, message: str) -> None:
+    text = "[operator]\nwaypoints = [[180.0, 0.0, 0.5, 1.0]]\n[sweep]\n" + sweep + "\n"
+    with pytest.raises(ConfigurationError, match=message):
+        load_scenario(text, "bad")

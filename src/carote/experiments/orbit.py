@@ -10,10 +10,11 @@ series (``timeseries.npz``) and ``summary.json``.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +38,7 @@ class Scenario:
     obstacles: tuple[Any, ...] = ()
     disturbances: dict[str, float] = field(default_factory=dict)
     controller: dict[str, Any] = field(default_factory=dict)
+    sweep: tuple[str, tuple[float, ...], tuple[float, ...]] | None = None
 
     @property
     def duration_s(self) -> float:
@@ -103,7 +105,34 @@ def load_scenario(source: str, name: str = "scenario") -> Scenario:
         obstacles,
         disturbances,
         dict(data.get("controller", {})),
+        _parse_sweep(data.get("sweep"), name),
     )
+
+
+def _parse_sweep(raw: Any, name: str) -> tuple[str, tuple[float, ...], tuple[float, ...]] | None:
+    """``[sweep] parameter, times, values``: a controller parameter varied piecewise linearly."""
+    if raw is None:
+        return None
+    from carote.teleop import OrbitParams
+
+    numeric = {
+        f.name for f in fields(OrbitParams) if isinstance(getattr(OrbitParams(), f.name), float)
+    }
+    parameter = raw.get("parameter")
+    if parameter not in numeric:
+        raise ConfigurationError(
+            f"[sweep] parameter of {name!r} must be one of {sorted(numeric)}, got {parameter!r}"
+        )
+    times, values = raw.get("times", []), raw.get("values", [])
+    if (
+        len(times) < 2
+        or len(times) != len(values)
+        or any(b <= a for a, b in itertools.pairwise(times))
+    ):
+        raise ConfigurationError(
+            f"[sweep] of {name!r} needs increasing times and as many values (at least two)"
+        )
+    return parameter, tuple(float(v) for v in times), tuple(float(v) for v in values)
 
 
 def scripted_command(scenario: Scenario, t: float) -> Any:
@@ -186,7 +215,8 @@ def run_orbit(
     commands: DelayedChannel[np.ndarray] = DelayedChannel(delay, jitter, drop, seed + 2)
     steps = round(scenario.duration_s / control_dt)
     log: dict[str, list[Any]] = {
-        k: [] for k in ("t", "q", "u", "rcm", "tip", "w", "clearance", "scale")
+        k: []
+        for k in ("t", "q", "u", "rcm", "tip", "w", "clearance", "scale", "swept", "self_distance")
     }
     target = np.asarray(scenario.target, dtype=np.float64)
     u = np.zeros(robot.n_u)
@@ -206,6 +236,13 @@ def run_orbit(
         command = scripted_command(scenario, t)
         scale = float("nan")
         w = float("nan")
+        self_distance = float("nan")
+        if scenario.sweep is not None:
+            parameter, times, values = scenario.sweep
+            swept = float(np.interp(t, times, values))
+            overrides: dict[str, Any] = {parameter: swept}
+            controller.params = replace(params, **overrides)
+            log["swept"].append(swept)
         if received is not None:
             seen = noise.observe(received[1].target)
             # A dropout keeps the last fix here (the thesis noise study); a caller that
@@ -218,6 +255,7 @@ def run_orbit(
             orbit_scale = out_step.diagnostics.orbit_scale
             scale = orbit_scale if math.isfinite(orbit_scale) else 0.0
             w = out_step.diagnostics.manipulability
+            self_distance = out_step.diagnostics.self_distance_m
         latest = commands.receive(t)
         u = (
             np.zeros(robot.n_u)
@@ -239,6 +277,8 @@ def run_orbit(
         )
         log["w"].append(w)
         log["scale"].append(scale)
+        if params.self_collision_threshold_m > 0.0 or scenario.sweep is not None:
+            log["self_distance"].append(self_distance)
         if obstacles:
             log["clearance"].append(
                 min(c.distance for c in clearances(robot, state.q, links, obstacles))
@@ -265,10 +305,35 @@ def run_orbit(
         "sim_time_s": float(arrays["t"][-1]),
         "wall_time_s": wall,
     }
+    if "swept" in arrays:
+        summary.update(_sweep_summary(scenario, arrays))
     save_npz(folder / "timeseries.npz", arrays)
     _plot(arrays, robot, folder / "orbit.png", scenario.name)
     write_json(folder / "summary.json", summary)
     return summary
+
+
+def _sweep_summary(scenario: Scenario, arrays: dict[str, Any]) -> dict[str, Any]:
+    """Manipulability and tip-shoulder distance at the start and end of the swept interval."""
+    assert scenario.sweep is not None
+    parameter, times, values = scenario.sweep
+    t = arrays["t"]
+    start = int(np.searchsorted(t, times[0]))
+    end = min(int(np.searchsorted(t, times[-1])), len(t) - 1)
+    w = arrays["w"]
+    result: dict[str, Any] = {
+        "swept_parameter": parameter,
+        "swept_from": values[0],
+        "swept_to": values[-1],
+        "manipulability_sweep_start": float(w[start]),
+        "manipulability_sweep_end": float(w[end]),
+        "rcm_error_max_during_sweep_m": float(arrays["rcm"][start : end + 1].max()),
+    }
+    if "self_distance" in arrays:
+        d = arrays["self_distance"]
+        result["self_distance_sweep_start_m"] = float(d[start])
+        result["self_distance_sweep_end_m"] = float(d[end])
+    return result
 
 
 def _plot(arrays: dict[str, Any], robot: Any, path: Path, name: str) -> None:
@@ -278,7 +343,8 @@ def _plot(arrays: dict[str, Any], robot: Any, path: Path, name: str) -> None:
     import matplotlib.pyplot as plt
 
     t, u = arrays["t"], arrays["u"]
-    figure, axes = plt.subplots(5, 1, figsize=(9, 11), sharex=True)
+    rows = 6 if "self_distance" in arrays else 5
+    figure, axes = plt.subplots(rows, 1, figsize=(9, 2.2 * rows), sharex=True)
     for j in range(robot.n_a):
         axes[0].plot(t, u[:, j], label=robot.command_names[j])
     axes[0].set_ylabel("joint rates [rad/s]")
@@ -291,7 +357,13 @@ def _plot(arrays: dict[str, Any], robot: Any, path: Path, name: str) -> None:
     axes[3].set_ylabel("tip error [m]")
     axes[4].plot(t, arrays["w"])
     axes[4].set_ylabel("manipulability")
-    axes[4].set_xlabel("time [s]")
+    axes[-1].set_xlabel("time [s]")
+    if rows == 6:
+        axes[5].plot(t, arrays["self_distance"], label="tip-shoulder distance")
+        if "swept" in arrays:
+            axes[5].plot(t, arrays["swept"], "--", label="threshold")
+        axes[5].set_ylabel("self-collision [m]")
+        axes[5].legend(fontsize=7)
     for axis in axes[:2]:
         axis.legend(fontsize=7, ncol=4)
     figure.suptitle(f"Orbit scenario {name}")

@@ -34,6 +34,11 @@ SCENARIOS: dict[str, str] = {
     "[165.0, -8.0, 0.55, 4.0], [180.0, -12.0, 0.6, 4.0], [195.0, -8.0, 0.55, 3.0]]\n" + _TARGET,
     "fig3.9b": "[operator]\nwaypoints = [[180.0, 0.0, 0.5, 3.0], [205.0, 10.0, 0.6, 5.0], "
     "[205.0, 10.0, 0.6, 3.0]]\n" + _TARGET,
+    "fig3.10": "[operator]\nwaypoints = [[180.0, 15.0, 0.5, 20.0]]\n"
+    + _TARGET
+    + "[controller]\nself_collision_gain = 2.0\n"
+    + '[sweep]\nparameter = "self_collision_threshold_m"\ntimes = [4.0, 18.0]\n'
+    + "values = [0.3, 0.7]\n",
     "obstacle": "[operator]\nwaypoints = [[180.0, 0.0, 0.5, 3.0], [140.0, 0.0, 0.5, 6.0]]\n"
     + _TARGET
     + '[[obstacles]]\ntype = "sphere"\ncenter = [0.75, 0.28, 0.30]\nsize = [0.08]\n',
@@ -54,6 +59,8 @@ CLAIMS: dict[str, str] = {
     "fig3.8": "geodesic orbit: smooth motion along the manifold",
     "fig3.9a": "cyclic 3D task: the tip follows the cycle with the camera on the target",
     "fig3.9b": "point to point: exponential convergence to the new orbit point",
+    "fig3.10": "static task, self-collision threshold swept up: manipulability decreases "
+    "monotonically, task errors stay below 1.5 cm",
     "obstacle": "collision avoidance has priority: positive clearance throughout",
     "noise": "localization noise: the controller stays stable",
     "delay": "100 ms delay with jitter: stable and converging (gains chosen with K RTT < 1)",

@@ -109,6 +109,32 @@ def orbit_verdicts(summary: dict[str, Any]) -> list[tuple[str, str, bool]]:
                 clearance is not None and clearance > 0.0,
             )
         )
+    if "manipulability_sweep_start" in summary:
+        w0, w1 = number("manipulability_sweep_start"), number("manipulability_sweep_end")
+        rows.append(
+            (
+                f"manipulability decreases while {summary.get('swept_parameter')} is swept up",
+                f"{show(w0)} -> {show(w1)}",
+                w0 is not None and w1 is not None and w1 < w0,
+            )
+        )
+        during = number("rcm_error_max_during_sweep_m")
+        rows.append(
+            (
+                "RCM error below 1.5 cm during the sweep",
+                show(during, " m"),
+                during is not None and during < 0.015,
+            )
+        )
+    if "self_distance_sweep_start_m" in summary:
+        d0, d1 = number("self_distance_sweep_start_m"), number("self_distance_sweep_end_m")
+        rows.append(
+            (
+                "tip-shoulder distance grows with the threshold",
+                f"{show(d0, ' m')} -> {show(d1, ' m')}",
+                d0 is not None and d1 is not None and d1 > d0,
+            )
+        )
     return rows
 
 
