@@ -44,12 +44,13 @@ REQUIRED = {
 def test_every_builtin_scenario_parses() -> None:
     for name in (
         "fig3.3", "fig3.4", "fig3.5", "fig3.6", "fig3.7", "fig3.8", "fig3.9a", "fig3.9b",
-        "fig3.10", "obstacle", "noise", "delay",
+        "fig3.10", "fig3.11", "fig3.12", "fig3.13", "obstacle", "noise", "delay",
     ):  # fmt: skip
         scenario = load_scenario(name)
         assert scenario.name == name
         assert scenario.duration_s > 0
     assert set(SCENARIOS) >= {"fig3.3", "fig3.10", "obstacle", "delay"}
+    assert all(load_scenario(f"fig3.1{k}").frames == 6 for k in (1, 2, 3))
     assert load_scenario("fig3.10").sweep == (
         "self_collision_threshold_m",
         (4.0, 18.0),
@@ -158,3 +159,32 @@ def test_bad_sweeps_are_rejected(sweep: str, message: str) -> None:
     text = "[operator]\nwaypoints = [[180.0, 0.0, 0.5, 1.0]]\n[sweep]\n" + sweep + "\n"
     with pytest.raises(ConfigurationError, match=message):
         load_scenario(text, "bad")
+
+
+def test_image_strip_is_rendered_offscreen(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from carote.errors import RenderingError
+    from carote.sim import YoubotPlant, build_youbot_scene, render_configurations
+
+    plant = YoubotPlant(build_youbot_scene((), (1.1, 0.0, 0.3), 0.002), 0.01)
+    robot = plant.robot
+    moved = robot.home()
+    moved[1] += 0.8  # a visibly different arm pose
+    try:
+        images = render_configurations(plant, [robot.home(), moved], (1.1, 0.0, 0.3), 64, 48)
+    except RenderingError as exc:
+        pytest.skip(f"no offscreen OpenGL here: {exc}")
+    assert [image.shape for image in images] == [(48, 64, 3)] * 2
+    assert images[0].std() > 5.0  # not a blank frame
+    assert np.abs(images[0].astype(int) - images[1].astype(int)).sum() > 0
+    scenario = load_scenario(SHORT + "[render]\nframes = 4\n", "strip")
+    summary = run_orbit(scenario, tmp_path, progress=False, frame_size=(64, 48))
+    assert len(summary["frame_times_s"]) == 4
+    assert (tmp_path / "orbit_strip" / "frames.png").stat().st_size > 1000
+    with pytest.raises(RenderingError, match="too small"):
+        render_configurations(plant, [robot.home()], (1.1, 0.0, 0.3), 4, 4)
+
+
+@pytest.mark.parametrize("frames", ["2.5", "-1", "25", "true"])
+def test_bad_frame_counts_are_rejected(frames: str) -> None:
+    with pytest.raises(ConfigurationError, match="frames"):
+        load_scenario(SHORT + f"[render]\nframes = {frames}\n", "bad")

@@ -18,6 +18,7 @@ __all__ = [
     "KinematicChainError",
     "ModelError",
     "NonFiniteError",
+    "RenderingError",
     "ShapeError",
     "URDFError",
     "UnknownFrameError",
@@ -113,3 +114,7 @@ class KinematicChainError(ModelError):
 
 class URDFError(ModelError):
     """A URDF could not be read or parsed."""
+
+
+class RenderingError(CaroteError):
+    """Offscreen rendering is unavailable (no OpenGL platform) or failed."""

@@ -39,6 +39,7 @@ class Scenario:
     disturbances: dict[str, float] = field(default_factory=dict)
     controller: dict[str, Any] = field(default_factory=dict)
     sweep: tuple[str, tuple[float, ...], tuple[float, ...]] | None = None
+    frames: int = 0
 
     @property
     def duration_s(self) -> float:
@@ -106,7 +107,18 @@ def load_scenario(source: str, name: str = "scenario") -> Scenario:
         disturbances,
         dict(data.get("controller", {})),
         _parse_sweep(data.get("sweep"), name),
+        _parse_frames(data.get("render", {}), name),
     )
+
+
+def _parse_frames(raw: Any, name: str) -> int:
+    """``[render] frames = N``: an image strip of N snapshots (0: none)."""
+    frames = raw.get("frames", 0)
+    if isinstance(frames, bool) or not isinstance(frames, int) or not 0 <= frames <= 24:
+        raise ConfigurationError(
+            f"[render] frames of {name!r} must be an integer in [0, 24], got {frames!r}"
+        )
+    return frames
 
 
 def _parse_sweep(raw: Any, name: str) -> tuple[str, tuple[float, ...], tuple[float, ...]] | None:
@@ -177,6 +189,7 @@ def run_orbit(
     control_dt: float = 0.01,
     physics_dt: float = 0.002,
     progress: bool = True,
+    frame_size: tuple[int, int] = (320, 240),
 ) -> dict[str, Any]:
     """Run ``scenario`` and write its outputs under ``out/orbit_<name>/``; returns the summary."""
     from carote.control import Capsule, LinkShape, Sphere, clearances
@@ -309,6 +322,10 @@ def run_orbit(
         summary.update(_sweep_summary(scenario, arrays))
     save_npz(folder / "timeseries.npz", arrays)
     _plot(arrays, robot, folder / "orbit.png", scenario.name)
+    if scenario.frames:
+        summary["frame_times_s"] = _image_strip(
+            plant, arrays, scenario, folder / "frames.png", frame_size
+        )
     write_json(folder / "summary.json", summary)
     return summary
 
@@ -334,6 +351,36 @@ def _sweep_summary(scenario: Scenario, arrays: dict[str, Any]) -> dict[str, Any]
         result["self_distance_sweep_start_m"] = float(d[start])
         result["self_distance_sweep_end_m"] = float(d[end])
     return result
+
+
+def _image_strip(
+    plant: Any, arrays: dict[str, Any], scenario: Scenario, path: Path, size: tuple[int, int]
+) -> list[float]:
+    """Snapshots at evenly spaced times, in columns (a), (b), ... as in figs. 3.11-3.13."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from carote.sim import render_configurations
+
+    count = scenario.frames
+    indices = np.linspace(0, len(arrays["t"]) - 1, count).round().astype(int)
+    images = render_configurations(
+        plant, [arrays["q"][i] for i in indices], scenario.target, width=size[0], height=size[1]
+    )
+    columns = min(count, 3)
+    rows = -(-count // columns)
+    figure, axes = plt.subplots(rows, columns, figsize=(3.2 * columns, 2.6 * rows), squeeze=False)
+    for k, axis in enumerate(axes.flat):
+        axis.axis("off")
+        if k < count:
+            axis.imshow(images[k])
+            axis.set_title(f"({chr(97 + k)}) t = {arrays['t'][indices[k]]:.1f} s", fontsize=8)
+    figure.suptitle(f"Orbit scenario {scenario.name}")
+    save_figure(figure, path)
+    plt.close(figure)
+    return [float(arrays["t"][i]) for i in indices]
 
 
 def _plot(arrays: dict[str, Any], robot: Any, path: Path, name: str) -> None:

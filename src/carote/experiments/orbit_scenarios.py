@@ -39,6 +39,15 @@ SCENARIOS: dict[str, str] = {
     + "[controller]\nself_collision_gain = 2.0\n"
     + '[sweep]\nparameter = "self_collision_threshold_m"\ntimes = [4.0, 18.0]\n'
     + "values = [0.3, 0.7]\n",
+    "fig3.11": "[operator]\nwaypoints = [[180.0, 15.0, 0.9, 3.0], [180.0, 15.0, 0.5, 6.0], "
+    "[180.0, 15.0, 0.5, 3.0]]\n" + _TARGET + "[render]\nframes = 6\n",
+    "fig3.12": "[operator]\nwaypoints = [[180.0, -15.0, 0.5, 3.0], [180.0, 15.0, 0.5, 6.0], "
+    "[180.0, 15.0, 0.5, 3.0]]\n" + _TARGET + "[render]\nframes = 6\n",
+    "fig3.13": "[operator]\nwaypoints = [[210.0, -15.0, 0.5, 3.0], [150.0, -15.0, 0.5, 8.0], "
+    "[150.0, -15.0, 0.5, 3.0]]\n"
+    # The camera sits below the target at -15 deg: a higher target keeps it within reach.
+    + "[target]\nposition = [1.1, 0.0, 0.45]\n"
+    + "[controller]\nbase_alignment_gain = 1.0\n[render]\nframes = 6\n",
     "obstacle": "[operator]\nwaypoints = [[180.0, 0.0, 0.5, 3.0], [140.0, 0.0, 0.5, 6.0]]\n"
     + _TARGET
     + '[[obstacles]]\ntype = "sphere"\ncenter = [0.75, 0.28, 0.30]\nsize = [0.08]\n',
@@ -61,6 +70,11 @@ CLAIMS: dict[str, str] = {
     "fig3.9b": "point to point: exponential convergence to the new orbit point",
     "fig3.10": "static task, self-collision threshold swept up: manipulability decreases "
     "monotonically, task errors stay below 1.5 cm",
+    "fig3.11": "sagittal approach (rho 0.9 -> 0.5 m): the task drives first, then the "
+    "manipulability self-motion reconfigures arm and base (image strip)",
+    "fig3.12": "sagittal orbit (phi -15 -> 15 deg): same pattern as fig. 3.11 (image strip)",
+    "fig3.13": "transverse orbit (lambda 30 -> -30 deg): the base-alignment task reconfigures "
+    "the base once the task error is small (image strip)",
     "obstacle": "collision avoidance has priority: positive clearance throughout",
     "noise": "localization noise: the controller stays stable",
     "delay": "100 ms delay with jitter: stable and converging (gains chosen with K RTT < 1)",

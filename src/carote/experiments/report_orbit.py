@@ -160,7 +160,13 @@ def render_orbit_report(out: str | Path) -> Path:
             f"<h2>{html.escape(summary['scenario'])}</h2><p><b>Thesis:</b> "
             f"{html.escape(summary.get('thesis_claim', ''))}</p>"
             f"<table><tr><th>check</th><th>ours</th><th>verdict</th></tr>{verdicts}</table>"
-            f"<img src='{name}/orbit.png' style='max-width:100%'><table>{rows}</table>"
+            f"<img src='{name}/orbit.png' style='max-width:100%'>"
+            + (
+                f"<img src='{name}/frames.png' style='max-width:100%'>"
+                if (summary_path.parent / "frames.png").exists()
+                else ""
+            )
+            + f"<table>{rows}</table>"
         )
     if not sections:
         raise CaroteError(

@@ -1,0 +1,84 @@
+"""Offscreen snapshots of the MuJoCo scene, for the image strips of figs. 3.11-3.13.
+
+MuJoCo picks its OpenGL platform from ``MUJOCO_GL`` when it is first imported. On a machine
+without a display, :func:`choose_gl_platform` (called by :mod:`carote.sim` before MuJoCo is
+imported) selects EGL, or OSMesa, when the library is present and the variable is unset; an
+explicit ``MUJOCO_GL`` always wins.
+"""
+
+from __future__ import annotations
+
+import ctypes.util
+import os
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
+
+from carote import _validation as check
+from carote.errors import RenderingError
+
+if TYPE_CHECKING:
+    from carote.sim.plant import YoubotPlant
+
+__all__ = ["choose_gl_platform", "render_configurations"]
+
+
+def choose_gl_platform() -> str | None:
+    """Set ``MUJOCO_GL`` for headless rendering when unset; returns the platform in effect."""
+    if "MUJOCO_GL" in os.environ or os.environ.get("DISPLAY"):
+        return os.environ.get("MUJOCO_GL")
+    for platform, library in (("egl", "EGL"), ("osmesa", "OSMesa")):
+        if ctypes.util.find_library(library):
+            os.environ["MUJOCO_GL"] = platform
+            return platform
+    return None
+
+
+def render_configurations(
+    plant: YoubotPlant,
+    configurations: Sequence[npt.ArrayLike],
+    lookat: npt.ArrayLike,
+    width: int = 320,
+    height: int = 240,
+    distance_m: float = 2.2,
+    azimuth_deg: float = 120.0,
+    elevation_deg: float = -25.0,
+) -> list[npt.NDArray[np.uint8]]:
+    """RGB images ``(height, width, 3)`` of the plant at each configuration, from a free camera.
+
+    The plant is left at the last configuration rendered.
+
+    Raises:
+        RenderingError: no OpenGL platform (set ``MUJOCO_GL`` to ``egl`` or ``osmesa``) or a
+            size beyond the model's offscreen buffer.
+    """
+    import mujoco
+
+    centre = check.vector("lookat", lookat, 3)
+    distance = check.scalar("distance_m", distance_m, minimum=0.0, strict=True)
+    if width < 8 or height < 8:
+        raise RenderingError(f"image size {width} x {height} is too small; use at least 8 x 8")
+    try:
+        renderer = mujoco.Renderer(plant.model, height, width)
+    except (ValueError, RuntimeError, AttributeError, mujoco.FatalError) as exc:
+        raise RenderingError(
+            f"offscreen rendering failed ({exc}); on a headless machine set MUJOCO_GL=egl or "
+            "MUJOCO_GL=osmesa before starting Python"
+        ) from exc
+    camera = mujoco.MjvCamera()
+    camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+    camera.lookat[:] = centre
+    camera.distance = distance
+    camera.azimuth = float(azimuth_deg)
+    camera.elevation = float(elevation_deg)
+    images = []
+    try:
+        for q in configurations:
+            plant.reset(q)
+            renderer.update_scene(plant.data, camera)
+            images.append(np.array(renderer.render(), dtype=np.uint8))
+    finally:
+        renderer.close()
+    return images
