@@ -1,15 +1,12 @@
 """Offscreen snapshots of the MuJoCo scene, for the image strips of figs. 3.11-3.13.
 
-MuJoCo picks its OpenGL platform from ``MUJOCO_GL`` when it is first imported. On a machine
-without a display, :func:`choose_gl_platform` (called by :mod:`carote.sim` before MuJoCo is
-imported) selects EGL, or OSMesa, when the library is present and the variable is unset; an
-explicit ``MUJOCO_GL`` always wins.
+MuJoCo picks its OpenGL platform from ``MUJOCO_GL`` when it is first imported; importing
+:mod:`carote` first lets :func:`carote._gl.choose_gl_platform` pick EGL or OSMesa on a headless
+machine (an explicit ``MUJOCO_GL`` always wins).
 """
 
 from __future__ import annotations
 
-import ctypes.util
-import os
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -22,18 +19,7 @@ from carote.errors import RenderingError
 if TYPE_CHECKING:
     from carote.sim.plant import YoubotPlant
 
-__all__ = ["choose_gl_platform", "render_configurations"]
-
-
-def choose_gl_platform() -> str | None:
-    """Set ``MUJOCO_GL`` for headless rendering when unset; returns the platform in effect."""
-    if "MUJOCO_GL" in os.environ or os.environ.get("DISPLAY"):
-        return os.environ.get("MUJOCO_GL")
-    for platform, library in (("egl", "EGL"), ("osmesa", "OSMesa")):
-        if ctypes.util.find_library(library):
-            os.environ["MUJOCO_GL"] = platform
-            return platform
-    return None
+__all__ = ["render_configurations"]
 
 
 def render_configurations(
@@ -62,10 +48,10 @@ def render_configurations(
         raise RenderingError(f"image size {width} x {height} is too small; use at least 8 x 8")
     try:
         renderer = mujoco.Renderer(plant.model, height, width)
-    except (ValueError, RuntimeError, AttributeError, mujoco.FatalError) as exc:
+    except Exception as exc:  # GL platforms fail in many ways (FatalError, GLFWError, ...)
         raise RenderingError(
             f"offscreen rendering failed ({exc}); on a headless machine set MUJOCO_GL=egl or "
-            "MUJOCO_GL=osmesa before starting Python"
+            "MUJOCO_GL=osmesa before MuJoCo is first imported"
         ) from exc
     camera = mujoco.MjvCamera()
     camera.type = mujoco.mjtCamera.mjCAMERA_FREE
