@@ -117,6 +117,9 @@ def test_obstacle_on_the_path_keeps_positive_clearance() -> None:
     guarded = OrbitController(robot, params, links=links)
     _, log = _run(robot, guarded, robot.home(), commands, obstacles=[obstacle])
     assert min(d.min_clearance_m for d in log) > 0.05  # type: ignore[type-var]
+    # Blocked, the tip falls behind the command, but the camera keeps looking at the target.
+    assert max(d.tip_error_m for d in log) > 0.1
+    assert max(d.rcm_error_m for d in log[300:]) < 0.03, max(d.rcm_error_m for d in log[300:])
     blind = OrbitController(robot, params, links=links)
     q = robot.home()
     blind_clearance = []

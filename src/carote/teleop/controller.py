@@ -63,7 +63,10 @@ class OrbitParams:
         acceleration_limits: Joint acceleration bounds for the velocity box, or ``None``.
         locked_joints: Arm joints that never move (e.g. the wrist roll, not actuated in the thesis).
         collision_influence_m: Influence distance ``d0`` [m] of the repulsive field.
-        collision_gain: Gain ``k`` of the repulsive field.
+        collision_gain: Gain ``k`` of the repulsive field. The collision rows ask for a
+            separation speed ``k / d^2 (1/d - 1/d0)`` [m/s]: the default asks 0.1 m/s at 11 cm
+            with ``d0 = 0.15`` m. Much larger gains demand metres per second, take all the
+            freedom the orbit task needs, and push the camera off the target.
         command_timeout_s: Commands older than this [s] stop the robot.
         limits: Bounds on operator commands; ``clamp_commands`` clamps instead of rejecting.
         command_weights: Weights ``(arm joints, base linear, base angular)`` of the weighted
@@ -91,7 +94,7 @@ class OrbitParams:
     acceleration_limits: tuple[float, ...] | None = None
     locked_joints: tuple[str, ...] = ()
     collision_influence_m: float = 0.15
-    collision_gain: float = 0.02
+    collision_gain: float = 0.0005
     command_timeout_s: float = 0.5
     limits: OrbitLimits = field(default_factory=OrbitLimits)
     clamp_commands: bool = False
