@@ -190,14 +190,21 @@ def run_orbit(
     physics_dt: float = 0.002,
     progress: bool = True,
     frame_size: tuple[int, int] = (320, 240),
+    robot_side_limits: bool = True,
 ) -> dict[str, Any]:
-    """Run ``scenario`` and write its outputs under ``out/orbit_<name>/``; returns the summary."""
+    """Run ``scenario`` and write its outputs under ``out/orbit_<name>/``; returns the summary.
+
+    With ``robot_side_limits`` each received command is clipped at the plant's current
+    configuration (:func:`carote.teleop.limit_command`), as the robot's own joint-limit guard
+    would, so delayed commands cannot push a joint past its limit.
+    """
     from carote.control import Capsule, LinkShape, Sphere, clearances
     from carote.kinematics import frame_pose
     from carote.sim import DelayedChannel, LocalizationNoise, YoubotPlant, build_youbot_scene
     from carote.teleop import (
         OrbitController,
         OrbitParams,
+        limit_command,
         orbit_params_from_mapping,
         orbit_position,
     )
@@ -239,7 +246,7 @@ def run_orbit(
         from rich.progress import track
 
         iterator = track(iterator, description=f"orbit {scenario.name}")
-    joint_violations = velocity_violations = 0
+    joint_violations = velocity_violations = safety_clips = 0
     last_target = target
     for k in iterator:
         t = k * control_dt
@@ -275,6 +282,9 @@ def run_orbit(
             if latest is None or t - latest[0] > params.command_timeout_s
             else latest[1]
         )
+        if robot_side_limits:
+            u, clipped = limit_command(robot, state.q, u, control_dt)
+            safety_clips += int(clipped)
         velocity_violations += int(np.any(np.abs(u) > robot.velocity_limit + 1e-9))
         state = plant.step(u)
         joint_violations += int(not robot.within_limits(state.q, tolerance=1e-2))
@@ -312,6 +322,7 @@ def run_orbit(
         "convergence_time_s": float(arrays["t"][first]) if first < len(rcm) else None,
         "joint_limit_violations": joint_violations,
         "velocity_limit_violations": velocity_violations,
+        "robot_side_clips": safety_clips,
         "min_clearance_m": float(arrays["clearance"].min()) if "clearance" in arrays else None,
         "manipulability_start": float(w_valid[0]) if w_valid.size else None,
         "manipulability_end": float(w_valid[-1]) if w_valid.size else None,

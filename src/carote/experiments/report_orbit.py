@@ -30,6 +30,7 @@ _KEYS = (
     ("min_clearance_m", "min clearance [m]"),
     ("joint_limit_violations", "joint-limit violations (steps)"),
     ("velocity_limit_violations", "velocity-limit violations (steps)"),
+    ("robot_side_clips", "commands clipped robot-side (steps)"),
     ("sim_time_s", "simulated [s]"),
     ("wall_time_s", "wall clock [s]"),
 )

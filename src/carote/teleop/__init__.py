@@ -9,6 +9,7 @@ from carote.teleop.commands import (
 )
 from carote.teleop.controller import ControlOutput, OrbitController, OrbitDiagnostics, OrbitParams
 from carote.teleop.params_file import load_orbit_params, orbit_params_from_mapping
+from carote.teleop.safety import limit_command
 from carote.teleop.tangent import OrbitTwist, integrate_orbit_velocity, project_twist_to_orbit
 
 __all__ = [
@@ -21,6 +22,7 @@ __all__ = [
     "OrbitParams",
     "OrbitTwist",
     "integrate_orbit_velocity",
+    "limit_command",
     "load_orbit_params",
     "orbit_params_from_mapping",
     "orbit_position",

@@ -1,0 +1,50 @@
+"""Robot-side command filter: limits hold at the fresh configuration."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from carote.errors import CaroteError
+from carote.robots import youbot
+from carote.teleop.safety import limit_command
+
+ROBOT = youbot()
+DT = 0.01
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_one_period_of_a_filtered_command_stays_within_every_limit(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    q = ROBOT.random_configuration(rng)
+    u = rng.normal(scale=5.0, size=ROBOT.n_u)
+    safe, clipped = limit_command(ROBOT, q, u, DT)
+    assert np.all(np.abs(safe) <= ROBOT.velocity_limit + 1e-12)
+    assert ROBOT.within_limits(ROBOT.integrate(q, safe, DT), tolerance=1e-9)
+    assert clipped == bool(np.any(safe != u))
+
+
+def test_commands_inside_the_box_pass_unchanged_and_a_limit_blocks_only_outward() -> None:
+    q = ROBOT.home()
+    u = 0.1 * np.ones(ROBOT.n_u)
+    safe, clipped = limit_command(ROBOT, q, u, DT)
+    assert not clipped
+    np.testing.assert_array_equal(safe, u)
+    at_limit = q.copy()
+    at_limit[0] = ROBOT.position_upper[0]
+    outward = np.zeros(ROBOT.n_u)
+    outward[0] = 0.5
+    assert limit_command(ROBOT, at_limit, outward, DT)[0][0] == pytest.approx(0.0, abs=1e-12)
+    assert limit_command(ROBOT, at_limit, -outward, DT)[0][0] == pytest.approx(-0.5)
+
+
+def test_bad_inputs() -> None:
+    with pytest.raises(CaroteError):
+        limit_command(ROBOT, ROBOT.home(), np.zeros(3), DT)
+    with pytest.raises(CaroteError):
+        limit_command(ROBOT, ROBOT.home(), np.full(ROBOT.n_u, np.nan), DT)
+    with pytest.raises(CaroteError):
+        limit_command(ROBOT, ROBOT.home(), np.zeros(ROBOT.n_u), 0.0)
