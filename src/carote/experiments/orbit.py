@@ -127,9 +127,8 @@ def _parse_sweep(raw: Any, name: str) -> tuple[str, tuple[float, ...], tuple[flo
         return None
     from carote.teleop import OrbitParams
 
-    numeric = {
-        f.name for f in fields(OrbitParams) if isinstance(getattr(OrbitParams(), f.name), float)
-    }
+    defaults = OrbitParams()
+    numeric = {f.name for f in fields(OrbitParams) if isinstance(getattr(defaults, f.name), float)}
     parameter = raw.get("parameter")
     if parameter not in numeric:
         raise ConfigurationError(
@@ -300,14 +299,17 @@ def run_orbit(
         )
         log["w"].append(w)
         log["scale"].append(scale)
-        if params.self_collision_threshold_m > 0.0 or scenario.sweep is not None:
-            log["self_distance"].append(self_distance)
+        log["self_distance"].append(self_distance)  # NaN unless the self-collision term is on
         if obstacles:
             log["clearance"].append(
                 min(c.distance for c in clearances(robot, state.q, links, obstacles))
             )
     wall = time.perf_counter() - started
-    arrays = {k: np.asarray(v, dtype=np.float64) for k, v in log.items() if v}
+    arrays = {
+        k: np.asarray(v, dtype=np.float64)
+        for k, v in log.items()
+        if v and not (k == "self_distance" and np.isnan(v).all())
+    }
     rcm, tip = arrays["rcm"], arrays["tip"]
     reached = np.flatnonzero((rcm < 5e-3) & (tip < 5e-3))
     first = int(reached[0]) if reached.size else len(rcm)

@@ -36,9 +36,10 @@ from carote.kinematics import (
     pose_and_jacobian,
     skew,
 )
-from carote.redundancy import SNSStackResult, joint_velocity_bounds, sns_stack
+from carote.redundancy import SNSStackResult, sns_stack
 from carote.robots.mobile_manipulator import MobileManipulator
 from carote.teleop.commands import OrbitCommand, OrbitLimits, orbit_position
+from carote.teleop.safety import command_box
 
 __all__ = ["ControlOutput", "OrbitController", "OrbitDiagnostics", "OrbitParams"]
 
@@ -235,7 +236,7 @@ class OrbitController:
         self._previous_u = np.zeros(self.robot.n_u)
         self._previous_desired = None
 
-    def _hold(self, q: FloatArray) -> ControlOutput:
+    def _hold(self) -> ControlOutput:
         """Target lost: stand still, and restart the RCM line from geometry once it is seen."""
         self.reset()
         diagnostics = OrbitDiagnostics(
@@ -328,22 +329,13 @@ class OrbitController:
 
     def _bounds(self, q: FloatArray, dt: float) -> tuple[FloatArray, FloatArray]:
         robot = self.robot
-        arm = slice(0, robot.n_a)
-        lower = -np.asarray(robot.velocity_limit, dtype=np.float64).copy()
-        upper = np.asarray(robot.velocity_limit, dtype=np.float64).copy()
-        finite_speed = np.where(np.isfinite(upper[arm]), upper[arm], 10.0)
         acceleration = self.params.acceleration_limits
-        # A measured configuration may sit a hair outside a limit (servo overshoot, sensor
-        # noise): the box is built at the clamped position, so it only allows moving back in.
-        inside = np.clip(q[arm], robot.position_lower[arm], robot.position_upper[arm])
-        lower[arm], upper[arm] = joint_velocity_bounds(
-            inside,
-            robot.position_lower[arm],
-            robot.position_upper[arm],
-            finite_speed,
+        lower, upper = command_box(
+            robot,
+            q,
             dt,
             ddq_max=None if acceleration is None else np.asarray(acceleration),
-            dq_current=None if acceleration is None else self._previous_u[arm],
+            dq_current=None if acceleration is None else self._previous_u[: robot.n_a],
         )
         for index in self._locked:
             lower[index] = upper[index] = 0.0
@@ -376,7 +368,7 @@ class OrbitController:
         robot, params = self.robot, self.params
         q = robot.check_configuration(q)
         if target is None:
-            return self._hold(q)
+            return self._hold()
         goal = check.vector("target", target, 3)
         dt = check.scalar("dt", dt, minimum=0.0, strict=True)
         age = check.scalar("command_age_s", command_age_s, minimum=0.0)

@@ -17,7 +17,41 @@ from carote._validation import FloatArray
 from carote.redundancy import joint_velocity_bounds
 from carote.robots.mobile_manipulator import MobileManipulator
 
-__all__ = ["limit_command"]
+__all__ = ["command_box", "limit_command"]
+
+#: Speed [rad/s or m/s] assumed for arm joints without a velocity limit when sizing the box.
+_UNLIMITED_SPEED = 10.0
+
+
+def command_box(
+    robot: MobileManipulator,
+    q: FloatArray,
+    dt: float,
+    ddq_max: FloatArray | None = None,
+    dq_current: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """Command bounds ``(lower, upper)`` ``(n_u,)`` that keep one period ``dt`` within limits.
+
+    Arm joints get :func:`carote.redundancy.joint_velocity_bounds` (with the acceleration terms
+    when ``ddq_max`` is given); base commands get their velocity limits. A measured configuration
+    a hair outside a limit (servo overshoot, sensor noise) is clamped first, so the box only
+    allows moving back in. ``q`` must already be checked.
+    """
+    upper = np.asarray(robot.velocity_limit, dtype=np.float64).copy()
+    lower = -upper
+    arm = slice(0, robot.n_a)
+    inside = np.clip(q[arm], robot.position_lower[arm], robot.position_upper[arm])
+    finite_speed = np.where(np.isfinite(upper[arm]), upper[arm], _UNLIMITED_SPEED)
+    lower[arm], upper[arm] = joint_velocity_bounds(
+        inside,
+        robot.position_lower[arm],
+        robot.position_upper[arm],
+        finite_speed,
+        dt,
+        ddq_max=ddq_max,
+        dq_current=dq_current,
+    )
+    return lower, upper
 
 
 def limit_command(
@@ -34,13 +68,6 @@ def limit_command(
     q = robot.check_configuration(q)
     command = robot.check_command(u)
     period = check.scalar("dt", dt, minimum=0.0, strict=True)
-    upper = np.asarray(robot.velocity_limit, dtype=np.float64).copy()
-    lower = -upper
-    arm = slice(0, robot.n_a)
-    inside = np.clip(q[arm], robot.position_lower[arm], robot.position_upper[arm])
-    finite_speed = np.where(np.isfinite(upper[arm]), upper[arm], 10.0)
-    lower[arm], upper[arm] = joint_velocity_bounds(
-        inside, robot.position_lower[arm], robot.position_upper[arm], finite_speed, period
-    )
+    lower, upper = command_box(robot, q, period)
     safe = np.clip(command, lower, upper)
     return safe, bool(np.any(safe != command))
