@@ -122,6 +122,23 @@ def test_cli_orbit_experiment_and_report(tmp_path, capsys: pytest.CaptureFixture
     assert "exactly one of" in capsys.readouterr().err
 
 
+def test_cli_params_file_sets_the_controller(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:  # type: ignore[no-untyped-def]
+    scenario = tmp_path / "brief.toml"
+    scenario.write_text("[operator]\nwaypoints = [[180.0, 0.0, 0.5, 0.3]]\n")
+    params = tmp_path / "gains.yaml"
+    params.write_text("rcm_gain: 3.5\nlimits:\n  radius_max_m: 1.1\n")
+    args = ["experiment", "orbit", "--scenario-file", str(scenario), "--out", str(tmp_path)]
+    assert main([*args, "--params", str(params), "--json"]) == 0
+    capsys.readouterr()
+    used = json.loads((tmp_path / "orbit_brief" / "controller_params.json").read_text())
+    assert used["rcm_gain"] == 3.5
+    assert used["limits"]["radius_max_m"] == 1.1
+    assert used["locked_joints"] == ["arm_joint_5"]  # the experiment default is kept
+    params.write_text("rcm_gian: 3.5\n")
+    assert main([*args, "--params", str(params)]) == 2
+    assert "rcm_gian" in capsys.readouterr().err
+
+
 SWEEP = """
 [operator]
 waypoints = [[180.0, 15.0, 0.5, 4.0]]

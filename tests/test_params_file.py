@@ -80,3 +80,51 @@ rcm_gian = 3.0
     )
     with pytest.raises(ConfigurationError, match="rcm_gian"):
         run_orbit(scenario, tmp_path, progress=False)
+
+
+YAML_TEXT = """
+rcm_gain: 6
+position_gain: 1.5
+clamp_commands: true
+locked_joints: [arm_joint_5]
+acceleration_limits: [4.0, 4.0, 4.0, 4.0, 4.0, 2.0, 2.0, 2.0]
+command_weights: [1, 4.0, 4.0]
+limits:
+  radius_max_m: 1.2
+"""
+
+
+@pytest.mark.parametrize("suffix", [".yaml", ".yml"])
+def test_yaml_file_gives_the_same_parameters_as_toml(tmp_path, suffix) -> None:  # type: ignore[no-untyped-def]
+    toml_path = tmp_path / "orbit.toml"
+    toml_path.write_text(TEXT)
+    yaml_path = (tmp_path / "orbit").with_suffix(suffix)
+    yaml_path.write_text(YAML_TEXT)
+    defaults = OrbitParams(manipulability_gain=0.25)
+    from_yaml = load_orbit_params(yaml_path, defaults)
+    assert from_yaml == load_orbit_params(toml_path, defaults)
+    assert from_yaml.locked_joints == ("arm_joint_5",)
+    assert from_yaml.limits.radius_max_m == 1.2
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("rcm_gain: [1, 2\n", "not valid YAML"),
+        ("- 1\n- 2\n", "must hold a mapping"),
+        ("rcm_gian: 3.0\n", "unknown OrbitParams keys"),
+        ("rcm_gain: fast\n", "rcm_gain must be a number"),
+        ("clamp_commands: 1\n", "true or false"),
+    ],
+)
+def test_bad_yaml_files_are_named(tmp_path, text, message) -> None:  # type: ignore[no-untyped-def]
+    path = tmp_path / "orbit.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigurationError, match=message):
+        load_orbit_params(path)
+
+
+def test_empty_yaml_file_keeps_the_defaults(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    path = tmp_path / "orbit.yml"
+    path.write_text("# nothing set\n")
+    assert load_orbit_params(path) == OrbitParams()

@@ -161,7 +161,12 @@ def _cmd_experiment_orbit(args: argparse.Namespace) -> int:
     if (args.scenario is None) == (args.scenario_file is None):
         raise CaroteError("give exactly one of --scenario NAME or --scenario-file FILE.toml")
     scenario = load_scenario(args.scenario or args.scenario_file)
-    summary = run_orbit(scenario, args.out, progress=not args.json)
+    params = None
+    if args.params is not None:
+        from carote.teleop import OrbitParams, load_orbit_params
+
+        params = load_orbit_params(args.params, OrbitParams(locked_joints=("arm_joint_5",)))
+    summary = run_orbit(scenario, args.out, progress=not args.json, params=params)
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -304,6 +309,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--scenario", help="built-in scenario, e.g. fig3.3, fig3.9a, obstacle, delay"
     )
     orbit.add_argument("--scenario-file", help="a scenario TOML file of your own")
+    orbit.add_argument(
+        "--params",
+        help="controller parameters (TOML, or YAML by suffix) that the scenario's "
+        "[controller] table starts from",
+    )
     orbit.add_argument("--out", required=True, help="output folder")
     orbit.add_argument("--json", action="store_true", help="print the summary as JSON")
     orbit.set_defaults(func=_cmd_experiment_orbit)

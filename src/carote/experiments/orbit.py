@@ -14,13 +14,16 @@ import itertools
 import math
 import time
 import tomllib
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from carote.errors import ConfigurationError
+
+if TYPE_CHECKING:
+    from carote.teleop import OrbitParams
 from carote.experiments._io import save_figure, save_npz, write_json
 from carote.experiments.orbit_scenarios import CLAIMS, SCENARIOS
 
@@ -190,8 +193,16 @@ def run_orbit(
     progress: bool = True,
     frame_size: tuple[int, int] = (320, 240),
     robot_side_limits: bool = True,
+    params: OrbitParams | None = None,
 ) -> dict[str, Any]:
     """Run ``scenario`` and write its outputs under ``out/orbit_<name>/``; returns the summary.
+
+    The folder gets ``orbit.png``, ``timeseries.npz``, ``summary.json``,
+    ``controller_params.json`` (the parameters used) and, for image-strip scenarios,
+    ``frames.png``.
+
+    ``params`` are the controller parameters the scenario's ``[controller]`` table starts from
+    (default: the thesis's values with the wrist roll ``arm_joint_5`` not actuated).
 
     With ``robot_side_limits`` each received command is clipped at the plant's current
     configuration (:func:`carote.teleop.limit_command`), as the robot's own joint-limit guard
@@ -215,7 +226,8 @@ def run_orbit(
     robot = plant.robot
     plant.reset(robot.home() if scenario.initial_q is None else np.asarray(scenario.initial_q))
     params = orbit_params_from_mapping(
-        scenario.controller, OrbitParams(locked_joints=("arm_joint_5",))
+        scenario.controller,
+        OrbitParams(locked_joints=("arm_joint_5",)) if params is None else params,
     )
     links = [
         LinkShape("ee", Sphere(0.05)),
@@ -340,6 +352,8 @@ def run_orbit(
             plant, arrays, scenario, folder / "frames.png", frame_size
         )
     write_json(folder / "summary.json", summary)
+    # The parameters the controller ran with (a swept field at its last value is in the series).
+    write_json(folder / "controller_params.json", asdict(params))
     return summary
 
 

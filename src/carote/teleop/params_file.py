@@ -1,7 +1,7 @@
-"""Orbit-controller parameters from TOML files or plain mappings.
+"""Orbit-controller parameters from TOML or YAML files, or from plain mappings.
 
-A parameter file is a flat TOML table whose keys are the fields of :class:`OrbitParams`, with an
-optional ``[limits]`` sub-table for :class:`OrbitLimits`::
+A parameter file is a flat table whose keys are the fields of :class:`OrbitParams`, with an
+optional ``limits`` sub-table for :class:`OrbitLimits`. In TOML::
 
     rcm_gain = 8.0
     locked_joints = ["arm_joint_5"]
@@ -10,10 +10,19 @@ optional ``[limits]`` sub-table for :class:`OrbitLimits`::
     [limits]
     radius_max_m = 1.2
 
+The same in YAML (``.yaml`` or ``.yml``; needs PyYAML, the ``yaml`` extra)::
+
+    rcm_gain: 8.0
+    locked_joints: [arm_joint_5]
+    acceleration_limits: [4.0, 4.0, 4.0, 4.0, 4.0, 2.0, 2.0, 2.0]
+    limits:
+      radius_max_m: 1.2
+
 Keys are checked against the dataclass fields, values against the field's kind (number, boolean,
 list of numbers, list of joint names), so a typo or a wrong type is reported by name instead of
-silently ignored. Only TOML is read (``tomllib`` is in the standard library); YAML would add a
-dependency for no gain in expressiveness.
+silently ignored. Both formats go through the same checks. YAML is read with ``yaml.safe_load``
+(no arbitrary Python objects); YAML 1.1 spellings such as ``yes``/``no`` for booleans are accepted
+because that is what PyYAML does.
 """
 
 from __future__ import annotations
@@ -92,18 +101,46 @@ def orbit_params_from_mapping(
     return OrbitParams(**values)
 
 
+_YAML_SUFFIXES = (".yaml", ".yml")
+
+
+def _parse_yaml(text: str, source: Path) -> Mapping[str, Any]:
+    try:
+        import yaml
+    except ImportError as exc:  # pragma: no cover - depends on the installed extras
+        raise ConfigurationError(
+            f"{str(source)!r} is YAML, which needs PyYAML: pip install 'carote[yaml]'"
+        ) from exc
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigurationError(f"{str(source)!r} is not valid YAML: {exc}") from exc
+    if data is None:
+        return {}
+    if not isinstance(data, Mapping) or not all(isinstance(key, str) for key in data):
+        raise ConfigurationError(
+            f"{str(source)!r} must hold a mapping of OrbitParams fields at its top level, "
+            f"got {type(data).__name__}"
+        )
+    return data
+
+
 def load_orbit_params(path: str | Path, defaults: OrbitParams | None = None) -> OrbitParams:
-    """Read :class:`OrbitParams` from the TOML file at ``path`` (see the module docstring).
+    """Read :class:`OrbitParams` from the TOML or YAML file at ``path`` (see the module docstring).
+
+    The format follows the suffix: ``.yaml`` and ``.yml`` are YAML, anything else is TOML.
 
     Raises:
-        ConfigurationError: an unreadable file, invalid TOML (with the parser's line and column),
-            or invalid parameters.
+        ConfigurationError: an unreadable file, invalid TOML or YAML (with the parser's line and
+            column), a YAML document that is not a mapping, or invalid parameters.
     """
     source = Path(path)
     try:
         text = source.read_text()
     except OSError as exc:
         raise ConfigurationError(f"cannot read parameter file {str(source)!r}: {exc}") from exc
+    if source.suffix.lower() in _YAML_SUFFIXES:
+        return orbit_params_from_mapping(_parse_yaml(text, source), defaults)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
