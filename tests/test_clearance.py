@@ -136,3 +136,74 @@ def test_bad_shapes() -> None:
         Obstacle(Sphere(0.1), np.ones((4, 4)))
     with pytest.raises(ConfigurationError, match="at least one link"):
         minimum_clearance(youbot(), youbot().home(), [], [Obstacle(Sphere(0.1))])
+
+
+ROBOT_LINKS = [
+    LinkShape("ee", Sphere(0.05)),
+    LinkShape("arm_link_4", Capsule(0.04, 0.06), np.array([0.0, 0.0, 0.065])),
+    LinkShape("arm_link_3", Capsule(0.04, 0.06), np.array([0.0, 0.0, 0.065])),
+    LinkShape("arm_link_2", Cylinder(0.05, 0.08)),
+]
+
+
+def _random_obstacles(rng: np.random.Generator) -> list[Obstacle]:
+    obstacles = []
+    for index in range(int(rng.integers(1, 7))):
+        pose = pin.SE3(pin.exp3(rng.normal(size=3)), rng.uniform([0.0, -0.8, 0.0], [1.2, 0.8, 0.8]))
+        shape = [
+            Sphere(float(rng.uniform(0.02, 0.2))),
+            Box(tuple(rng.uniform(0.02, 0.3, size=3))),
+            Capsule(float(rng.uniform(0.02, 0.1)), float(rng.uniform(0.02, 0.3))),
+            Cylinder(float(rng.uniform(0.02, 0.2)), float(rng.uniform(0.02, 0.3))),
+        ][index % 4]
+        obstacles.append(Obstacle(shape, pose.homogeneous, f"o{index}"))
+    if rng.random() < 0.3:
+        obstacles.append(Obstacle(HalfSpace((0.0, 0.0, 1.0), -0.05), np.eye(4), "floor"))
+    return obstacles
+
+
+@pytest.mark.parametrize("within_m", [0.05, 0.15, 0.4])
+def test_pruned_clearances_equal_the_full_computation(within_m: float) -> None:
+    """The cut-off path returns exactly the near pairs and the closest pair, with equal values."""
+    robot = youbot()
+    rng = np.random.default_rng(31)
+    pruned_some = False
+    for _ in range(60):
+        q = robot.random_configuration(rng)
+        q[robot.n_a :] = rng.uniform([-0.3, -0.3, -np.pi], [0.3, 0.3, np.pi])
+        obstacles = _random_obstacles(rng)
+        full = clearances(robot, q, ROBOT_LINKS, obstacles)
+        near = clearances(robot, q, ROBOT_LINKS, obstacles, within_m=within_m)
+        closest = min(full, key=lambda c: c.distance)
+        expected = [c for c in full if c.distance < within_m or c is closest]
+        assert [(c.link, c.obstacle) for c in near] == [(c.link, c.obstacle) for c in expected]
+        for got, want in zip(near, expected, strict=True):
+            assert got.distance == pytest.approx(want.distance, abs=1e-12)
+            np.testing.assert_allclose(got.jacobian, want.jacobian, atol=1e-12)
+            np.testing.assert_allclose(got.point_link, want.point_link, atol=1e-12)
+        pruned_some |= len(near) < len(full)
+    assert pruned_some
+
+
+def test_rounded_boxes_hold_their_shapes() -> None:
+    """Every boundary sample of a primitive lies inside its rounded box (the bound's premise)."""
+    rng = np.random.default_rng(5)
+    for shape in [Sphere(0.2), Box((0.3, 0.1, 0.2)), Capsule(0.1, 0.25)]:
+        half, radius = shape.rounded_box()
+        local = _surface_samples(shape, np.eye(4), rng, 2000)
+        outside = np.maximum(np.abs(local) - np.asarray(half), 0.0)
+        assert (np.linalg.norm(outside, axis=1) <= radius + 1e-12).all()
+        assert (np.linalg.norm(local, axis=1) <= shape.bounding_radius + 1e-12).all()
+    cylinder = Cylinder(0.1, 0.3)
+    half, radius = cylinder.rounded_box()
+    angle = rng.uniform(0, 2 * np.pi, 500)
+    rim = np.column_stack([0.1 * np.cos(angle), 0.1 * np.sin(angle), rng.uniform(-0.3, 0.3, 500)])
+    assert (np.abs(rim) <= np.asarray(half) + 1e-12).all() and radius == 0.0
+    assert (np.linalg.norm(rim, axis=1) <= cylinder.bounding_radius + 1e-12).all()
+    assert HalfSpace((0.0, 0.0, 1.0)).rounded_box() is None
+
+
+def test_bad_cutoff() -> None:
+    robot = youbot()
+    with pytest.raises(ConfigurationError, match="within_m"):
+        clearances(robot, robot.home(), ROBOT_LINKS, [Obstacle(Sphere(0.1))], within_m=0.0)

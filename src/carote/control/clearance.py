@@ -9,18 +9,23 @@ the link's witness point) lets a repulsive field act in joint space (thesis eq. 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import coal
 import numpy as np
 import numpy.typing as npt
+import pinocchio as pin
 
 from carote import _validation as check
 from carote._validation import FloatArray
 from carote.errors import ConfigurationError, DegenerateGeometryError
 from carote.kinematics import pose_and_jacobian, skew
+from carote.kinematics.forward import command_jacobian_from_pinocchio
 from carote.robots.mobile_manipulator import MobileManipulator
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 __all__ = [
     "Box",
@@ -54,6 +59,15 @@ class Sphere:
     def __post_init__(self) -> None:
         _positive("radius", self.radius)
 
+    @property
+    def bounding_radius(self) -> float:
+        """Radius [m] of the smallest sphere about the local origin that holds the shape."""
+        return float(self.radius)
+
+    def rounded_box(self) -> tuple[tuple[float, float, float], float]:
+        """``(half_extents, radius)`` of a rounded box holding the shape (here: the sphere)."""
+        return (0.0, 0.0, 0.0), float(self.radius)
+
     def to_coal(self) -> coal.CollisionGeometry:
         return coal.Sphere(self.radius)
 
@@ -69,6 +83,16 @@ class Box:
             raise DegenerateGeometryError("a box needs three half-extents (x, y, z)")
         for value in self.half_extents:
             _positive("half_extents", value)
+
+    @property
+    def bounding_radius(self) -> float:
+        """Radius [m] of the smallest sphere about the local origin that holds the shape."""
+        return float(np.linalg.norm(self.half_extents))
+
+    def rounded_box(self) -> tuple[tuple[float, float, float], float]:
+        """``(half_extents, radius)`` of a rounded box holding the shape (here: the box)."""
+        x, y, z = self.half_extents
+        return (float(x), float(y), float(z)), 0.0
 
     def to_coal(self) -> coal.CollisionGeometry:
         x, y, z = self.half_extents
@@ -86,6 +110,15 @@ class Capsule:
         _positive("radius", self.radius)
         _positive("half_length", self.half_length)
 
+    @property
+    def bounding_radius(self) -> float:
+        """Radius [m] of the smallest sphere about the local origin that holds the shape."""
+        return float(self.radius + self.half_length)
+
+    def rounded_box(self) -> tuple[tuple[float, float, float], float]:
+        """``(half_extents, radius)`` of a rounded box holding the shape (here: the capsule)."""
+        return (0.0, 0.0, float(self.half_length)), float(self.radius)
+
     def to_coal(self) -> coal.CollisionGeometry:
         return coal.Capsule(self.radius, 2.0 * self.half_length)
 
@@ -100,6 +133,16 @@ class Cylinder:
     def __post_init__(self) -> None:
         _positive("radius", self.radius)
         _positive("half_height", self.half_height)
+
+    @property
+    def bounding_radius(self) -> float:
+        """Radius [m] of the smallest sphere about the local origin that holds the shape."""
+        return float(math.hypot(self.radius, self.half_height))
+
+    def rounded_box(self) -> tuple[tuple[float, float, float], float]:
+        """``(half_extents, radius)`` of a rounded box holding the shape (its bounding box)."""
+        r = float(self.radius)
+        return (r, r, float(self.half_height)), 0.0
 
     def to_coal(self) -> coal.CollisionGeometry:
         return coal.Cylinder(self.radius, 2.0 * self.half_height)
@@ -117,6 +160,15 @@ class HalfSpace:
         if np.linalg.norm(vector) < 1e-12:
             raise DegenerateGeometryError("a half-space needs a non-zero normal")
         check.scalar("offset", self.offset)
+
+    @property
+    def bounding_radius(self) -> float:
+        """Unbounded: a half-space is never culled by a bounding-sphere test."""
+        return math.inf
+
+    def rounded_box(self) -> None:
+        """None: no box holds a half-space."""
+        return None
 
     def to_coal(self) -> coal.CollisionGeometry:
         vector = np.asarray(self.normal, dtype=np.float64)
@@ -147,16 +199,19 @@ class Obstacle:
         pose: ``world_T_obstacle``, 4x4 (or a translation (3,)) [m].
         name: Label used in results.
         geometry: The primitive as a ``coal`` geometry (derived).
+        transform: ``pose`` as a ``coal`` transform (derived).
     """
 
     shape: Shape
     pose: FloatArray = field(default_factory=lambda: np.eye(4))
     name: str = "obstacle"
     geometry: coal.CollisionGeometry = field(init=False, repr=False, compare=False)
+    transform: coal.Transform3s = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "pose", _pose("pose", self.pose))
         object.__setattr__(self, "geometry", self.shape.to_coal())
+        object.__setattr__(self, "transform", _transform(self.pose))
 
 
 @dataclass(frozen=True)
@@ -169,6 +224,7 @@ class LinkShape:
         placement: ``frame_T_shape``, 4x4 (or a translation (3,)) [m].
         name: Label used in results; defaults to the frame name.
         geometry: The primitive as a ``coal`` geometry (derived).
+        placement_se3: ``placement`` as a Pinocchio ``SE3`` (derived).
     """
 
     frame: str
@@ -176,6 +232,7 @@ class LinkShape:
     placement: FloatArray = field(default_factory=lambda: np.eye(4))
     name: str = ""
     geometry: coal.CollisionGeometry = field(init=False, repr=False, compare=False)
+    placement_se3: pin.SE3 = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if isinstance(self.shape, HalfSpace):
@@ -183,6 +240,7 @@ class LinkShape:
         object.__setattr__(self, "placement", _pose("placement", self.placement))
         object.__setattr__(self, "name", self.name or self.frame)
         object.__setattr__(self, "geometry", self.shape.to_coal())
+        object.__setattr__(self, "placement_se3", pin.SE3(self.placement))
 
 
 @dataclass(frozen=True)
@@ -255,14 +313,177 @@ def clearances(
     q: npt.ArrayLike,
     links: Sequence[LinkShape],
     obstacles: Sequence[Obstacle],
+    within_m: float | None = None,
 ) -> tuple[Clearance, ...]:
-    """Distance, witness points, normal and distance Jacobian for every link-obstacle pair.
+    """Distance, witness points, normal and distance Jacobian for link-obstacle pairs.
 
-    One kinematics pass per link: the witness point's Jacobian is formed from the link frame's
-    Jacobian as ``J_v - [R o]_x J_w``.
+    Without ``within_m`` every pair is computed, in the order (link, obstacle). With it, only
+    the pairs closer than ``within_m`` [m] and the closest pair overall are returned (in the
+    same order). The distance from the centre of a sphere bounding the link to a rounded box
+    holding the obstacle, less that sphere's radius, is a lower bound on the pair's distance;
+    the exact distance (``coal``) is computed only where that bound is below ``within_m`` or
+    below the best exact distance found so far, so the returned minimum is exact and far
+    pairs cost almost nothing. This is what a repulsive field with influence distance
+    ``d0 = within_m`` needs.
+
+    The witness point's Jacobian is formed from the link frame's Jacobian as
+    ``J_v - [R o]_x J_w``; one kinematics pass serves all links.
+
+    Raises:
+        InvalidInputError: ``within_m`` not a positive finite number.
     """
     q = model.check_configuration(q)
-    obstacle_transforms = [_transform(obstacle.pose) for obstacle in obstacles]
+    if within_m is None:
+        return _all_clearances(model, q, links, obstacles)
+    cutoff = check.scalar("within_m", within_m, minimum=0.0, strict=True)
+    return _near_clearances(model, q, links, obstacles, cutoff)
+
+
+def _near_clearances(
+    model: MobileManipulator,
+    q: FloatArray,
+    links: Sequence[LinkShape],
+    obstacles: Sequence[Obstacle],
+    cutoff: float,
+) -> tuple[Clearance, ...]:
+    """:func:`clearances` with ``within_m = cutoff`` on a checked ``q`` (control-loop path)."""
+    if not links or not obstacles:
+        return ()
+    pm, pd = model.pinocchio_model, model.pinocchio_data
+    q_pin = model.to_pinocchio(q)
+    pin.framesForwardKinematics(pm, pd, q_pin)
+    frames = [pin.SE3(pd.oMf[model.frame_id(link.frame)]) for link in links]  # copies
+    placed = [frame * link.placement_se3 for frame, link in zip(frames, links, strict=True)]
+    # Each link primitive's local origin is the centre of its bounding sphere.
+    link_centres = np.array([shape_pose.translation for shape_pose in placed])
+    lower_bounds = _lower_bounds(link_centres, _stacked(links, obstacles))
+    order = np.argsort(lower_bounds, axis=None, kind="stable")
+    exact: dict[tuple[int, int], tuple[float, FloatArray, FloatArray, FloatArray]] = {}
+    best = math.inf
+    link_transforms: dict[int, coal.Transform3s] = {}
+    for flat in order:
+        i, j = divmod(int(flat), len(obstacles))
+        bound = float(lower_bounds[i, j])
+        if bound >= cutoff and bound >= best:
+            break  # sorted: no later pair can be in range or beat the best
+        if i not in link_transforms:
+            link_transforms[i] = coal.Transform3s(placed[i].rotation, placed[i].translation)
+        result = _coal_distance(
+            links[i].geometry, link_transforms[i], obstacles[j].geometry, obstacles[j].transform
+        )
+        exact[i, j] = result
+        best = min(best, result[0])
+    kept = sorted(key for key, value in exact.items() if value[0] < cutoff or value[0] == best)
+    if not kept:
+        return ()
+    pin.computeJointJacobians(pm, pd, q_pin)
+    jacobians: dict[int, FloatArray] = {}
+    results = []
+    for i, j in kept:
+        if i not in jacobians:
+            J_pin = pin.getFrameJacobian(pm, pd, model.frame_id(links[i].frame), _LWA)
+            jacobians[i] = command_jacobian_from_pinocchio(model, J_pin, q)
+        distance, p_link, p_obstacle, normal = exact[i, j]
+        results.append(
+            _clearance(
+                links[i],
+                obstacles[j],
+                frames[i].translation,
+                jacobians[i],
+                distance,
+                p_link,
+                p_obstacle,
+                normal,
+            )
+        )
+    return tuple(results)
+
+
+@dataclass(frozen=True)
+class _PairStack:
+    """Links and obstacles as arrays for the vectorized lower bound.
+
+    Links are bounding spheres about their primitive's origin; obstacles are rounded boxes
+    (``R_j``, ``t_j``, half-extents ``h_j``, radius ``r_j``), half-spaces flagged.
+    """
+
+    links: tuple[LinkShape, ...]
+    obstacles: tuple[Obstacle, ...]
+    link_radii: FloatArray  # (m,)
+    rotations: FloatArray  # (3, 3k): [R_1 ... R_k]
+    offsets: FloatArray  # (k, 3): t_j^T R_j
+    half_extents: FloatArray  # (k, 3)
+    radii: FloatArray  # (k,)
+    unbounded: npt.NDArray[np.bool_]  # (k,) half-spaces: always computed exactly
+
+
+_STACK_CACHE: list[_PairStack] = []
+
+
+def _same(a: Sequence[object], b: Sequence[object]) -> bool:
+    return len(a) == len(b) and all(x is y for x, y in zip(a, b, strict=True))
+
+
+def _stacked(links: Sequence[LinkShape], obstacles: Sequence[Obstacle]) -> _PairStack:
+    """The stack for these links and obstacles, reused while the caller passes the same objects."""
+    if _STACK_CACHE:
+        cached = _STACK_CACHE[0]
+        if _same(cached.links, links) and _same(cached.obstacles, obstacles):
+            return cached
+    boxes = [obstacle.shape.rounded_box() for obstacle in obstacles]
+    stack = _PairStack(
+        links=tuple(links),
+        obstacles=tuple(obstacles),
+        link_radii=np.array([link.shape.bounding_radius for link in links]),
+        rotations=np.hstack([obstacle.pose[:3, :3] for obstacle in obstacles]),
+        offsets=np.array([obstacle.pose[:3, 3] @ obstacle.pose[:3, :3] for obstacle in obstacles]),
+        half_extents=np.array([(0.0, 0.0, 0.0) if b is None else b[0] for b in boxes]),
+        radii=np.array([0.0 if b is None else b[1] for b in boxes]),
+        unbounded=np.array([b is None for b in boxes]),
+    )
+    _STACK_CACHE[:] = [stack]
+    return stack
+
+
+def _lower_bounds(centres: FloatArray, stack: _PairStack) -> FloatArray:
+    """``(m, k)`` lower bounds on link-obstacle distances [m].
+
+    For link ``i`` inside the sphere ``(c_i, r_i)`` and obstacle ``j`` inside a rounded box
+    ``B_j``: ``d(link_i, obstacle_j) >= d(c_i, B_j) - r_i``.
+    """
+    m, k = centres.shape[0], stack.offsets.shape[0]
+    local = (centres @ stack.rotations).reshape(m, k, 3) - stack.offsets  # R_j^T (c_i - t_j)
+    outside = np.maximum(np.abs(local) - stack.half_extents, 0.0)
+    bounds: FloatArray = np.sqrt((outside * outside).sum(axis=2)) - stack.radii
+    bounds -= stack.link_radii[:, np.newaxis]
+    bounds[:, stack.unbounded] = -math.inf
+    return bounds
+
+
+def _clearance(
+    link: LinkShape,
+    obstacle: Obstacle,
+    frame_origin: FloatArray,
+    J: FloatArray,
+    distance: float,
+    p_link: FloatArray,
+    p_obstacle: FloatArray,
+    normal: FloatArray,
+) -> Clearance:
+    lever = p_link - frame_origin  # the witness point relative to the frame origin
+    J_point = J[:3] - skew(lever) @ J[3:]  # (3, n_u)
+    return Clearance(
+        link.name, obstacle.name, distance, p_link, p_obstacle, normal, normal @ J_point
+    )
+
+
+def _all_clearances(
+    model: MobileManipulator,
+    q: FloatArray,
+    links: Sequence[LinkShape],
+    obstacles: Sequence[Obstacle],
+) -> tuple[Clearance, ...]:
+    obstacle_transforms = [obstacle.transform for obstacle in obstacles]
     results = []
     for link in links:
         frame_world, J = pose_and_jacobian(model, q, link.frame)  # (4, 4), (6, n_u)
@@ -271,11 +492,9 @@ def clearances(
             distance, p_link, p_obstacle, normal = _coal_distance(
                 link.geometry, shape_world, obstacle.geometry, transform
             )
-            lever = p_link - frame_world[:3, 3]  # the witness point relative to the frame origin
-            J_point = J[:3] - skew(lever) @ J[3:]  # (3, n_u)
             results.append(
-                Clearance(
-                    link.name, obstacle.name, distance, p_link, p_obstacle, normal, normal @ J_point
+                _clearance(
+                    link, obstacle, frame_world[:3, 3], J, distance, p_link, p_obstacle, normal
                 )
             )
     return tuple(results)

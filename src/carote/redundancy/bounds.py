@@ -66,17 +66,35 @@ def joint_velocity_bounds(
             f"joints {outside.tolist()} are outside their position limits; bring them back "
             "before asking for a velocity box"
         )
+    acceleration = velocity = None
+    if ddq_max is not None:
+        acceleration = check.vector("ddq_max", ddq_max, n)
+        if np.any(acceleration <= 0.0):
+            raise ConfigurationError("ddq_max must be positive for every joint")
+        if dq_current is not None:
+            velocity = check.vector("dq_current", dq_current, n)
+    return _velocity_box(room_up, room_down, speed, T, acceleration, velocity)
+
+
+def _velocity_box(
+    room_up: FloatArray,
+    room_down: FloatArray,
+    speed: FloatArray,
+    T: float,
+    acceleration: FloatArray | None = None,
+    velocity: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray]:
+    """The box of :func:`joint_velocity_bounds` from checked inputs.
+
+    ``room_up = q_max - q >= 0``, ``room_down = q - q_min >= 0``, ``speed > 0``, ``T > 0``.
+    """
     upper = np.minimum(room_up / T, speed)  # inf limits stay inf
     lower = np.maximum(-room_down / T, -speed)
-    if ddq_max is None:
+    if acceleration is None:
         return lower, upper
-    acceleration = check.vector("ddq_max", ddq_max, n)
-    if np.any(acceleration <= 0.0):
-        raise ConfigurationError("ddq_max must be positive for every joint")
     upper_a = np.sqrt(2.0 * acceleration * room_up)
     lower_a = -np.sqrt(2.0 * acceleration * room_down)
-    if dq_current is not None:
-        velocity = check.vector("dq_current", dq_current, n)
+    if velocity is not None:
         upper_a = np.minimum(upper_a, velocity + acceleration * T)
         lower_a = np.maximum(lower_a, velocity - acceleration * T)
     new_upper = np.maximum(np.minimum(upper, upper_a), np.maximum(lower, 0.0))

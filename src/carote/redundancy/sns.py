@@ -501,6 +501,22 @@ def sns_stack(
     n = checked[0][0].shape[1]
     lower, upper = check.bounds(dq_min, dq_max, n)
     reference = np.zeros(n) if dq_null is None else check.joint_vector(dq_null, n, "dq_null")
+    return _sns_stack_checked(checked, lower, upper, reference, rcond)
+
+
+def _sns_stack_checked(
+    checked: Sequence[tuple[FloatArray, FloatArray]],
+    lower: FloatArray,
+    upper: FloatArray,
+    reference: FloatArray,
+    rcond: float = DEFAULT_RCOND,
+) -> SNSStackResult:
+    """:func:`sns_stack` on inputs already checked (finite, consistent shapes, 0 in the box).
+
+    For callers in a control loop that build the tasks themselves and validated their own
+    inputs; everyone else calls :func:`sns_stack`.
+    """
+    n = lower.size
     E = np.zeros((0, n))
     f = np.zeros(0)
     saturated = np.zeros(n, dtype=bool)

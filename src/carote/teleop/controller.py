@@ -27,16 +27,17 @@ import numpy.typing as npt
 
 from carote import _validation as check
 from carote._validation import FloatArray
-from carote.control.clearance import LinkShape, Obstacle, clearances
+from carote.control.clearance import LinkShape, Obstacle, _near_clearances
 from carote.control.potential_fields import repulsive_potential
-from carote.errors import ConfigurationError, UnknownJointError
+from carote.errors import ConfigurationError, NonFiniteError, UnknownJointError
 from carote.kinematics import (
     command_gradient,
     evaluate_manipulability,
     pose_and_jacobian,
     skew,
 )
-from carote.redundancy import SNSStackResult, sns_stack
+from carote.redundancy import SNSStackResult
+from carote.redundancy.sns import _sns_stack_checked
 from carote.robots.mobile_manipulator import MobileManipulator
 from carote.teleop.commands import OrbitCommand, OrbitLimits, orbit_position
 from carote.teleop.safety import command_box
@@ -262,11 +263,13 @@ class OrbitController:
         dq_null: FloatArray,
     ) -> SNSStackResult:
         """SNS stack in the metric of ``command_weights`` (the plain stack when all are 1)."""
+        # The tasks are built here from checked inputs, so the stack's own checks are skipped;
+        # step() verifies that the command it returns is finite.
         S = self._metric
         if S is None:
-            return sns_stack(tasks, lower, upper, dq_null=dq_null)
-        scaled = sns_stack(
-            [(J * S, dx) for J, dx in tasks], lower / S, upper / S, dq_null=S * dq_null
+            return _sns_stack_checked(tasks, lower, upper, dq_null)
+        scaled = _sns_stack_checked(
+            [(J * S, dx) for J, dx in tasks], lower / S, upper / S, S * dq_null
         )
         return replace(scaled, dq=scaled.dq * S)
 
@@ -406,7 +409,8 @@ class OrbitController:
         collision: tuple[FloatArray, FloatArray] | None = None
         min_clearance = None
         if self.links and obstacles:
-            pairs = clearances(robot, q, self.links, obstacles)
+            # Only pairs inside the influence distance act; the closest pair comes too.
+            pairs = _near_clearances(robot, q, self.links, obstacles, params.collision_influence_m)
             min_clearance = min(c.distance for c in pairs)
             rows, rates = [], []
             for pair in pairs:
@@ -429,7 +433,8 @@ class OrbitController:
             J_align, heading_error = self._base_alignment(q, p, J_v)
             tasks.append((J_align, np.array([-params.base_alignment_gain * heading_error])))
         dq0 = params.manipulability_gain * command_gradient(robot, q, evaluation.gradient)
-        dq0[: robot.n_a] += params.joint_limit_gain * self._away_from_limits(q)
+        if params.joint_limit_gain > 0.0:
+            dq0[: robot.n_a] += params.joint_limit_gain * self._away_from_limits(q)
         self_distance = float("nan")
         if params.self_collision_threshold_m > 0.0:
             push, self_distance = self._self_collision_motion(q, p, J_v)
@@ -458,6 +463,11 @@ class OrbitController:
                     solution = self._solve(
                         [(J_c[active], rates_c[active]), *tasks], lower, upper, dq_null
                     )
+            if not np.isfinite(solution.dq).all():  # never send NaN to a robot
+                raise NonFiniteError(
+                    "computed command (u, d alpha/dt)",
+                    np.flatnonzero(~np.isfinite(solution.dq)).tolist(),
+                )
             u = solution.dq[:n_u]
             self.alpha = alpha + float(solution.dq[n_u]) * dt
             scales = solution.scales

@@ -15,6 +15,7 @@ import numpy.typing as npt
 from carote import _validation as check
 from carote._validation import FloatArray
 from carote.redundancy import joint_velocity_bounds
+from carote.redundancy.bounds import _velocity_box
 from carote.robots.mobile_manipulator import MobileManipulator
 
 __all__ = ["command_box", "limit_command"]
@@ -40,16 +41,15 @@ def command_box(
     upper = np.asarray(robot.velocity_limit, dtype=np.float64).copy()
     lower = -upper
     arm = slice(0, robot.n_a)
-    inside = np.clip(q[arm], robot.position_lower[arm], robot.position_upper[arm])
+    q_min, q_max = robot.position_lower[arm], robot.position_upper[arm]
+    inside = np.clip(q[arm], q_min, q_max)
     finite_speed = np.where(np.isfinite(upper[arm]), upper[arm], _UNLIMITED_SPEED)
+    if ddq_max is None and dt > 0.0 and (finite_speed > 0.0).all():
+        # The common control-loop case, from checked inputs: skip the public checks.
+        lower[arm], upper[arm] = _velocity_box(q_max - inside, inside - q_min, finite_speed, dt)
+        return lower, upper
     lower[arm], upper[arm] = joint_velocity_bounds(
-        inside,
-        robot.position_lower[arm],
-        robot.position_upper[arm],
-        finite_speed,
-        dt,
-        ddq_max=ddq_max,
-        dq_current=dq_current,
+        inside, q_min, q_max, finite_speed, dt, ddq_max=ddq_max, dq_current=dq_current
     )
     return lower, upper
 
