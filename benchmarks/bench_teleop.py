@@ -29,11 +29,24 @@ command = OrbitCommand(180.0, 0.0, 0.5)
 for _ in range(50):  # settle on the orbit first
     q = robot.integrate(q, controller.step(q, command, target, 0.01, obstacles=obstacles).u, 0.01)
 
+# The same scene with a ball moved inside the influence distance (0.15 m) of two links, so
+# the collision rows and the active-set re-solves of eq. 3.5 are part of the step.
+near_obstacles = [
+    Obstacle(Sphere(0.05), np.array([0.60, 0.16, 0.32]), "ball"),
+    Obstacle(Box((0.1, 0.1, 0.02)), np.array([0.55, 0.0, 0.12]), "shelf"),
+    *obstacles[2:],
+]
+near_controller = OrbitController(robot, OrbitParams(locked_joints=("arm_joint_5",)), links=links)
+
 CASES = [
     Case(
         "teleop: orbit controller step, 5 obstacles x 3 links",
         lambda: controller.step(q, command, target, 0.01, obstacles=obstacles),
         target_us=250.0,
+    ),
+    Case(
+        "teleop: orbit controller step, 5 obstacles, 2 pairs within 0.15 m",
+        lambda: near_controller.step(q, command, target, 0.01, obstacles=near_obstacles),
     ),
     Case(
         "teleop: orbit controller step, no obstacles",

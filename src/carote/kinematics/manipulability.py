@@ -235,7 +235,17 @@ def command_gradient(
     of equal norm, since ``dH/dt = grad^T diag(I, G) u``.
     """
     q = model.check_configuration(q)
-    gradient = check.vector("gradient", gradient, model.n)
-    return np.concatenate(
-        [gradient[: model.n_a], model.base.command_map(q[model.n_a :]).T @ gradient[model.n_a :]]
+    return _command_gradient_checked(model, q, check.vector("gradient", gradient, model.n))
+
+
+def _command_gradient_checked(
+    model: MobileManipulator, q: FloatArray, gradient: FloatArray
+) -> FloatArray:
+    """:func:`command_gradient` on a checked ``q`` and ``gradient`` (control-loop path)."""
+    n_a = model.n_a
+    if not model.n_b:
+        return gradient.copy()
+    mapped: FloatArray = np.concatenate(
+        [gradient[:n_a], model.base.command_map(q[n_a:]).T @ gradient[n_a:]]
     )
+    return mapped

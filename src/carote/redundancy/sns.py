@@ -250,7 +250,7 @@ def _sns_level_fast(
     rows = M.shape[0]
     rhs = np.zeros((rows, 2))
     rhs[rows - m :, 0] = dx
-    best: tuple[float, list[float], list[float], list[int]] | None = None
+    best: tuple[float, FloatArray, FloatArray, list[int]] | None = None
     iterations = 0
     for iterations in range(1, n + 2):
         if len(free) < rows:
@@ -272,12 +272,20 @@ def _sns_level_fast(
             if iterations == 1:
                 return None
             break
-        columns = (M_F.T @ solution).tolist()
-        b_list = z.tolist()
-        a_list = [0.0] * n
-        for k, joint in enumerate(free):
-            a_list[joint] = columns[k][0]
-            b_list[joint] += columns[k][1]
+        columns = M_F.T @ solution  # (free, 2): the task part a and the offset part b
+        a = np.zeros(n)
+        a[free] = columns[:, 0]
+        b = z.copy()
+        b[free] += columns[:, 1]
+        if iterations == 1:
+            # Most control steps need no saturation at all: decide that with array calls.
+            value = a + b
+            if (value <= upper + _BOUND_TOLERANCE).all() and (
+                value >= lower - _BOUND_TOLERANCE
+            ).all():
+                best = (1.0, a, b, free)
+                break
+        a_list, b_list = a.tolist(), b.tolist()
         # Worst violation at s = 1, and the largest s in [0, 1] keeping a s + b in the box.
         worst, worst_violation, worst_side = -1, _BOUND_TOLERANCE, 0.0
         s_high, s_low, critical, feasible = 1.0, 0.0, -1, True
@@ -301,12 +309,12 @@ def _sns_level_fast(
                 s_high, critical = up, joint
             if down > s_low:
                 s_low = down
-        if worst < 0:
-            best = (1.0, a_list, b_list, free)
+        if worst < 0:  # only within rounding of the tolerance test above
+            best = (1.0, a, b, free)
             break
         feasible = feasible and s_high >= 0.0 and s_high >= s_low - 1e-12
         if feasible and (best is None or s_high > best[0]):
-            best = (s_high, a_list, b_list, list(free))
+            best = (s_high, a, b, list(free))
         if not feasible or critical < 0:
             critical, side = worst, worst_side
         else:
@@ -318,7 +326,7 @@ def _sns_level_fast(
         # No saturation set admits any scale of this task: keep the higher levels' solution.
         return fallback, 0.0, saturated, values, iterations
     scale, a_best, b_best, free_best = best
-    dq = np.array(a_best) * scale + np.array(b_best)
+    dq = a_best * scale + b_best
     # The normal equations square the condition number: accept only an accurate answer.
     target = np.concatenate([f, scale * dx]) if E.shape[0] else scale * dx
     if np.abs(M @ dq - target).max() > 1e-9 * (1.0 + np.abs(target).max()):

@@ -84,13 +84,17 @@ class OrbitCommand:
 
 def orbit_position(target: npt.ArrayLike, command: OrbitCommand) -> FloatArray:
     """World position [m] of the camera for ``command`` around ``target``."""
-    centre = check.vector("target", target, 3)
-    lon = math.radians(command.longitude_deg)
-    lat = math.radians(command.latitude_deg)
-    direction = np.array(
-        [math.cos(lat) * math.cos(lon), math.cos(lat) * math.sin(lon), math.sin(lat)]
+    return _orbit_point(check.vector("target", target, 3), command)
+
+
+def _orbit_point(centre: FloatArray, command: OrbitCommand) -> FloatArray:
+    """:func:`orbit_position` for a checked ``centre`` (control-loop path)."""
+    lon, lat = math.radians(command.longitude_deg), math.radians(command.latitude_deg)
+    r, c = command.radius_m, math.cos(lat)
+    point: FloatArray = centre + np.array(
+        [r * c * math.cos(lon), r * c * math.sin(lon), r * math.sin(lat)]
     )
-    return centre + command.radius_m * direction
+    return point
 
 
 def spherical_coordinates(target: npt.ArrayLike, position: npt.ArrayLike) -> OrbitCommand:

@@ -31,18 +31,24 @@ from carote.control.clearance import LinkShape, Obstacle, _near_clearances
 from carote.control.potential_fields import repulsive_potential
 from carote.errors import ConfigurationError, NonFiniteError, UnknownJointError
 from carote.kinematics import (
-    command_gradient,
     evaluate_manipulability,
     pose_and_jacobian,
     skew,
 )
+from carote.kinematics.manipulability import _command_gradient_checked
 from carote.redundancy import SNSStackResult
 from carote.redundancy.sns import _sns_stack_checked
 from carote.robots.mobile_manipulator import MobileManipulator
-from carote.teleop.commands import OrbitCommand, OrbitLimits, orbit_position
+from carote.teleop.commands import OrbitCommand, OrbitLimits, _orbit_point
 from carote.teleop.safety import command_box
 
 __all__ = ["ControlOutput", "OrbitController", "OrbitDiagnostics", "OrbitParams"]
+
+
+def _norm3(vector: FloatArray) -> float:
+    """Euclidean norm of a 3-vector (cheaper than ``np.linalg.norm`` at this size)."""
+    x, y, z = vector.tolist()
+    return math.sqrt(x * x + y * y + z * z)
 
 
 @dataclass(frozen=True)
@@ -384,13 +390,17 @@ class OrbitController:
             self.alpha = max(float(z @ (goal - p)) / L, 0.0)
         alpha = self.alpha
         # RCM point p + alpha (p - p_back), p_back = p - L z (eq. 3.2).
+        n_u = robot.n_u
         J_v, J_w = J[:3], J[3:]
+        # Orbit task (eq. 3.3), columns (u, d alpha/dt): the tip position, then the RCM point.
         # d(L z)/dt = L omega x z = -L [z]_x J_w u, so the RCM point moves by J_v - alpha J_line.
-        J_line = L * skew(z) @ J_w
-        J_rcm = np.hstack([J_v - alpha * J_line, (L * z)[:, np.newaxis]])
+        J_orbit = np.zeros((6, n_u + 1))
+        J_orbit[:3, :n_u] = J_v
+        J_orbit[3:, :n_u] = J_v - (alpha * L) * (skew(z) @ J_w)
+        J_orbit[3:, n_u] = L * z
         p_rcm = p + alpha * L * z
         rcm_error = goal - p_rcm
-        desired = orbit_position(goal, command)
+        desired = _orbit_point(goal, command)
         # Feed-forward of the commanded motion: the rate of the orbit point *relative to the
         # target*, so that localization noise on the target is not differentiated.
         relative = desired - goal
@@ -399,11 +409,10 @@ class OrbitController:
         self._previous_desired = relative
         tip_error = desired - p
         offset = goal - p
-        line_distance = float(np.linalg.norm(offset - z * float(z @ offset)))
-        k_tip = self._gain(params.position_gain, float(np.linalg.norm(tip_error)))
-        k_rcm = self._gain(params.rcm_gain, float(np.linalg.norm(rcm_error)))
-        n_u = robot.n_u
-        J_orbit = np.vstack([np.hstack([J_v, np.zeros((3, 1))]), J_rcm])
+        line_distance = _norm3(offset - z * float(z @ offset))
+        tip_distance = _norm3(tip_error)
+        k_tip = self._gain(params.position_gain, tip_distance)
+        k_rcm = self._gain(params.rcm_gain, _norm3(rcm_error))
         dx_orbit = np.concatenate([feed + k_tip * tip_error, k_rcm * rcm_error])
         tasks: list[tuple[FloatArray, FloatArray]] = []
         collision: tuple[FloatArray, FloatArray] | None = None
@@ -432,7 +441,7 @@ class OrbitController:
         if params.base_alignment_gain > 0.0:
             J_align, heading_error = self._base_alignment(q, p, J_v)
             tasks.append((J_align, np.array([-params.base_alignment_gain * heading_error])))
-        dq0 = params.manipulability_gain * command_gradient(robot, q, evaluation.gradient)
+        dq0 = params.manipulability_gain * _command_gradient_checked(robot, q, evaluation.gradient)
         if params.joint_limit_gain > 0.0:
             dq0[: robot.n_a] += params.joint_limit_gain * self._away_from_limits(q)
         self_distance = float("nan")
@@ -440,7 +449,7 @@ class OrbitController:
             push, self_distance = self._self_collision_motion(q, p, J_v)
             dq0 += push
         alpha_bar = command.radius_m / L
-        dq_null = np.append(dq0, params.radius_gain * (alpha_bar - alpha))
+        dq_null = np.concatenate([dq0, [params.radius_gain * (alpha_bar - alpha)]])
         lower, upper = self._bounds(q, dt)
         stopped = age > params.command_timeout_s
         if stopped:
@@ -472,16 +481,13 @@ class OrbitController:
             self.alpha = alpha + float(solution.dq[n_u]) * dt
             scales = solution.scales
             orbit_scale = scales[1 if len(scales) > len(tasks) else 0]
-            saturated = tuple(
-                name
-                for name, flag in zip(robot.command_names, solution.saturated[:n_u], strict=True)
-                if flag
-            )
+            names = robot.command_names
+            saturated = tuple(names[i] for i in np.flatnonzero(solution.saturated[:n_u]))
         self._previous_u = u
         diagnostics = OrbitDiagnostics(
             rcm_error_m=line_distance,
-            tip_error_m=float(np.linalg.norm(tip_error)),
-            radius_m=float(np.linalg.norm(offset)),
+            tip_error_m=tip_distance,
+            radius_m=_norm3(offset),
             manipulability=evaluation.w,
             task_scales=scales,
             saturated=saturated,
