@@ -18,7 +18,7 @@ from hypothesis import settings
 from carote.robots import MobileManipulator, youbot
 
 # Property tests draw the same examples on every run (fixed seeds, reproducible CI).
-settings.register_profile("carote", derandomize=True, print_blob=True)
+settings.register_profile("carote", derandomize=True, print_blob=True, deadline=None)
 settings.load_profile("carote")
 
 

@@ -198,7 +198,8 @@ def test_rounded_boxes_hold_their_shapes() -> None:
     half, radius = cylinder.rounded_box()
     angle = rng.uniform(0, 2 * np.pi, 500)
     rim = np.column_stack([0.1 * np.cos(angle), 0.1 * np.sin(angle), rng.uniform(-0.3, 0.3, 500)])
-    assert (np.abs(rim) <= np.asarray(half) + 1e-12).all() and radius == 0.0
+    assert (np.abs(rim) <= np.asarray(half) + 1e-12).all()
+    assert radius == 0.0
     assert (np.linalg.norm(rim, axis=1) <= cylinder.bounding_radius + 1e-12).all()
     assert HalfSpace((0.0, 0.0, 1.0)).rounded_box() is None
 

@@ -191,3 +191,34 @@ def test_bad_input() -> None:
         sns(J, np.ones(2), lower, np.ones(4))
     with pytest.raises(ShapeError):
         sns_stack([(J, np.ones(3))], lower, upper)
+
+
+@pytest.mark.parametrize("higher_rows", [0, 2])
+def test_compiled_level_matches_the_svd_level(higher_rows: int) -> None:
+    """The compiled normal-equation level and the SVD level are one algorithm: same answers."""
+    from carote.redundancy.sns import _sns_level_fast, _solve_level
+
+    rng = np.random.default_rng(17 + higher_rows)
+    compared = saturating = 0
+    for _ in range(400):
+        J, dx, lower, upper, _ = feasible_problem(rng)
+        n = J.shape[1]
+        if J.shape[0] + higher_rows > n:
+            continue
+        E = rng.normal(size=(higher_rows, n))
+        dq_high = rng.uniform(lower, upper) * 0.2
+        f = E @ dq_high
+        start = (np.zeros(n, dtype=bool), np.zeros(n))
+        dq_null = rng.normal(size=n) * 0.3
+        fast = _sns_level_fast(J, dx, E, f, lower, upper, *start, dq_null, dq_high)
+        if fast is None:
+            continue
+        slow = _solve_level(J, dx, E, f, lower, upper, *start, dq_null, dq_high, 1e-10)
+        assert fast[1] == pytest.approx(slow[1], abs=1e-9)  # scale
+        np.testing.assert_allclose(fast[0], slow[0], atol=1e-8)  # dq
+        np.testing.assert_array_equal(fast[2], slow[2])  # saturated set
+        np.testing.assert_allclose(E @ fast[0], f, atol=1e-9)  # higher rows kept
+        compared += 1
+        saturating += int(fast[2].any())
+    assert compared > 150
+    assert saturating > 30

@@ -25,12 +25,12 @@ from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
-from scipy.linalg import lapack
 from scipy.optimize import linprog
 
 from carote._validation import FloatArray
 from carote.errors import ConfigurationError
 from carote.redundancy import _checks as check
+from carote.redundancy._sns_kernel import STATUS_FALLBACK, STATUS_NO_SCALE, sns_level_kernel
 from carote.redundancy.inverses import DEFAULT_RCOND, svd
 
 __all__ = ["SNSResult", "SNSStackResult", "sns", "sns_stack"]
@@ -233,107 +233,33 @@ def _sns_level_fast(
     dq_null: FloatArray,
     fallback: FloatArray,
 ) -> tuple[FloatArray, float, BoolArray, FloatArray, int] | None:
-    """One SNS level on the normal equations of the free joints (no SVD).
+    """One SNS level on the normal equations of the free joints (no SVD), compiled.
 
     Same algorithm as :func:`_solve_level`, for the common case where the stack ``M = [E; J]`` of
     the higher levels and this task keeps full row rank on the free joints: then both hold exactly
-    and ``x_F = z_F + M_F^+ (target - M z)``. The linear algebra runs in LAPACK; the per-joint
-    bookkeeping runs on Python floats, which for a handful of joints costs less than array calls.
+    and ``x_F = z_F + M_F^+ (target - M z)`` (see :mod:`carote.redundancy._sns_kernel`).
     Returns ``None`` when the first solve fails (rank-deficient stack: a conflict with a higher
     level) or the answer is not accurate enough; the caller then runs the SVD-based loop.
     """
-    m, n = J.shape
-    low_bound, high_bound = lower.tolist(), upper.tolist()
-    free = np.flatnonzero(~saturated).tolist()
-    z = np.where(saturated, values, dq_null)  # saturated: their bound; free: the reference
-    M = np.concatenate([E, J]) if E.shape[0] else J
-    rows = M.shape[0]
-    rhs = np.zeros((rows, 2))
-    rhs[rows - m :, 0] = dx
-    best: tuple[float, FloatArray, FloatArray, list[int]] | None = None
-    iterations = 0
-    for iterations in range(1, n + 2):
-        if len(free) < rows:
-            if iterations == 1:
-                return None
-            break  # rank(M W) dropped: no more saturation possible
-        M_F = M[:, free]
-        rhs[:, 1] = -(M @ z)
-        if E.shape[0]:
-            rhs[: E.shape[0], 1] += f
-        factor, solution, info = lapack.dposv(M_F @ M_F.T, rhs)
-        if info != 0:
-            if iterations == 1:
-                return None
-            break
-        pivots = factor.diagonal().tolist()
-        if min(pivots) < _PIVOT_RATIO * max(pivots):
-            # M_F M_F^T is (numerically) singular: the saturations took the task's rank.
-            if iterations == 1:
-                return None
-            break
-        columns = M_F.T @ solution  # (free, 2): the task part a and the offset part b
-        a = np.zeros(n)
-        a[free] = columns[:, 0]
-        b = z.copy()
-        b[free] += columns[:, 1]
-        if iterations == 1:
-            # Most control steps need no saturation at all: decide that with array calls.
-            value = a + b
-            if (value <= upper + _BOUND_TOLERANCE).all() and (
-                value >= lower - _BOUND_TOLERANCE
-            ).all():
-                best = (1.0, a, b, free)
-                break
-        a_list, b_list = a.tolist(), b.tolist()
-        # Worst violation at s = 1, and the largest s in [0, 1] keeping a s + b in the box.
-        worst, worst_violation, worst_side = -1, _BOUND_TOLERANCE, 0.0
-        s_high, s_low, critical, feasible = 1.0, 0.0, -1, True
-        for joint in free:
-            a_j, b_j = a_list[joint], b_list[joint]
-            lo_j, hi_j = low_bound[joint], high_bound[joint]
-            value = a_j + b_j
-            if value - hi_j > worst_violation:
-                worst, worst_violation, worst_side = joint, value - hi_j, hi_j
-            elif lo_j - value > worst_violation:
-                worst, worst_violation, worst_side = joint, lo_j - value, lo_j
-            if a_j > 1e-15:
-                up, down = (hi_j - b_j) / a_j, (lo_j - b_j) / a_j
-            elif a_j < -1e-15:
-                up, down = (lo_j - b_j) / a_j, (hi_j - b_j) / a_j
-            else:
-                if b_j < lo_j - _BOUND_TOLERANCE or b_j > hi_j + _BOUND_TOLERANCE:
-                    feasible = False
-                continue
-            if up < s_high:
-                s_high, critical = up, joint
-            if down > s_low:
-                s_low = down
-        if worst < 0:  # only within rounding of the tolerance test above
-            best = (1.0, a, b, free)
-            break
-        feasible = feasible and s_high >= 0.0 and s_high >= s_low - 1e-12
-        if feasible and (best is None or s_high > best[0]):
-            best = (s_high, a, b, list(free))
-        if not feasible or critical < 0:
-            critical, side = worst, worst_side
-        else:
-            a_c = a_list[critical]
-            side = high_bound[critical] if a_c > 0.0 else low_bound[critical]
-        free.remove(critical)
-        z[critical] = side
-    if best is None:
-        # No saturation set admits any scale of this task: keep the higher levels' solution.
-        return fallback, 0.0, saturated, values, iterations
-    scale, a_best, b_best, free_best = best
-    dq = a_best * scale + b_best
-    # The normal equations square the condition number: accept only an accurate answer.
-    target = np.concatenate([f, scale * dx]) if E.shape[0] else scale * dx
-    if np.abs(M @ dq - target).max() > 1e-9 * (1.0 + np.abs(target).max()):
+    M = np.ascontiguousarray(np.concatenate([E, J]) if E.shape[0] else J)
+    status, dq, scale, mask, iterations = sns_level_kernel()(
+        M,
+        J.shape[0],
+        np.ascontiguousarray(dx),
+        np.ascontiguousarray(f),
+        np.ascontiguousarray(lower),
+        np.ascontiguousarray(upper),
+        np.ascontiguousarray(saturated),
+        np.ascontiguousarray(values),
+        np.ascontiguousarray(dq_null),
+        _PIVOT_RATIO,
+        _BOUND_TOLERANCE,
+    )
+    if status == STATUS_FALLBACK:
         return None
-    mask = np.ones(n, dtype=bool)
-    mask[free_best] = False
-    return dq, scale, mask, np.where(mask, dq, 0.0), iterations
+    if status == STATUS_NO_SCALE:
+        return fallback, 0.0, saturated, values, iterations
+    return dq, float(scale), mask, np.where(mask, dq, 0.0), iterations
 
 
 def _active_set_qp(
