@@ -354,3 +354,75 @@ def test_self_collision_needs_a_known_shoulder_frame() -> None:
         OrbitController(
             youbot(), OrbitParams(self_collision_threshold_m=0.5, shoulder_frame="nowhere")
         )
+
+
+def test_split_task_moves_the_camera_as_the_unsplit_task() -> None:
+    """Where both halves are met, the split orbit task asks the same tip and RCM motion."""
+    robot = youbot()
+    params = OrbitParams(locked_joints=("arm_joint_5",))
+    q, _ = _run(
+        robot, OrbitController(robot, params), robot.home(), [OrbitCommand(175, 5, 0.5)] * 200
+    )
+    command = OrbitCommand(165.0, 10.0, 0.55)  # a fresh error in every direction
+    whole = OrbitController(robot, params)
+    split = OrbitController(robot, OrbitParams(locked_joints=("arm_joint_5",), split_task=True))
+    out_whole = whole.step(q, command, TARGET, DT)
+    out_split = split.step(q, command, TARGET, DT)
+    assert out_whole.diagnostics.task_scales == (1.0,)
+    assert out_split.diagnostics.task_scales == (1.0, 1.0)
+    J = jacobian(robot, q, "ee")
+    np.testing.assert_allclose(J[:3] @ out_split.u, J[:3] @ out_whole.u, atol=1e-9)
+    # The RCM point: p + alpha L z moves by J_v u - alpha L [z]_x J_w u + L z d(alpha)/dt.
+    pose = frame_pose(robot, q, "ee")
+    z = pose[:3, 2]
+    L = params.axis_length_m
+    alpha_whole, alpha_split = whole.alpha, split.alpha
+    assert alpha_whole is not None
+    assert alpha_split is not None
+    start_alpha = max(float(z @ (TARGET - pose[:3, 3])) / L, 0.0)
+
+    def rcm_rate(u: np.ndarray, alpha_next: float) -> np.ndarray:
+        spin = J[3:] @ u
+        return (
+            J[:3] @ u
+            + start_alpha * L * np.cross(spin, z)
+            + L * z * (alpha_next - start_alpha) / DT
+        )
+
+    np.testing.assert_allclose(
+        rcm_rate(out_split.u, alpha_split), rcm_rate(out_whole.u, alpha_whole), atol=1e-8
+    )
+    assert not np.allclose(out_split.u, out_whole.u, atol=1e-6)  # the self-motions differ
+
+
+def test_split_task_maximizes_the_sagittal_manipulability() -> None:
+    robot = youbot()
+    params = OrbitParams(locked_joints=("arm_joint_5",), split_task=True)
+    controller = OrbitController(robot, params)
+    q, log = _run(robot, controller, robot.home(), [OrbitCommand(180.0, -12.0, 0.5)] * 300)
+    out = controller.step(q, OrbitCommand(180.0, -12.0, 0.5), TARGET, DT)
+    z = frame_pose(robot, q, "ee")[:3, 2]
+    s = np.array([z[0], z[1], 0.0]) / np.hypot(z[0], z[1])
+    P = np.vstack([s, [0.0, 0.0, 1.0]])
+    J_plane = P @ jacobian(robot, q, "ee")[:3]
+    assert out.diagnostics.manipulability == pytest.approx(
+        math.sqrt(np.linalg.det(J_plane @ J_plane.T)), rel=1e-9
+    )
+    assert log[-1].rcm_error_m < 5e-3
+    # Transverse orbit (longitude only): the sagittal-plane measure stays constant (fig. 3.3).
+    sweep = [OrbitCommand(180.0 - 30.0 * min(1.0, k * DT / 4.0), -12.0, 0.5) for k in range(600)]
+    q, log = _run(robot, controller, q, sweep)
+    w = np.array([d.manipulability for d in log])
+    assert (w.max() - w.min()) / w.mean() < 0.02
+    assert max(d.rcm_error_m for d in log) < 1.5e-2
+    assert log[-1].tip_error_m < 5e-3
+
+
+def test_split_task_falls_back_where_the_plane_is_undefined() -> None:
+    from carote.teleop.controller import _sagittal_plane
+
+    assert _sagittal_plane(np.array([0.0, 0.0, 1.0])) is None
+    plane = _sagittal_plane(np.array([0.6, 0.0, -0.8]))
+    assert plane is not None
+    rows = np.vstack([plane.sagittal, plane.transverse])
+    np.testing.assert_allclose(rows @ rows.T, np.eye(6), atol=1e-12)  # an orthonormal split

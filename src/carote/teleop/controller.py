@@ -32,6 +32,7 @@ from carote.control.potential_fields import repulsive_potential
 from carote.errors import ConfigurationError, NonFiniteError, UnknownJointError
 from carote.kinematics import (
     evaluate_manipulability,
+    frame_pose,
     pose_and_jacobian,
     skew,
 )
@@ -43,6 +44,40 @@ from carote.teleop.commands import OrbitCommand, OrbitLimits, _orbit_point
 from carote.teleop.safety import command_box
 
 __all__ = ["ControlOutput", "OrbitController", "OrbitDiagnostics", "OrbitParams"]
+
+
+@dataclass(frozen=True)
+class _SagittalPlane:
+    """Row maps of the split orbit task (``split_task``), frozen at the current step.
+
+    Attributes:
+        sagittal: ``(4, 6)``: the tip-position and RCM rows of ``J_O`` onto the plane's
+            horizontal direction ``s`` and the world up axis.
+        transverse: ``(2, 6)``: the same rows onto the plane's normal ``n = up x s``.
+        manipulability_rows: ``(2, 6)`` selection of the twist's linear rows ``(s; up)``.
+    """
+
+    sagittal: FloatArray
+    transverse: FloatArray
+    manipulability_rows: FloatArray
+
+
+def _sagittal_plane(z: FloatArray) -> _SagittalPlane | None:
+    """The vertical plane through the end effector's z axis, or ``None`` if z is vertical."""
+    horizontal = np.array([z[0], z[1], 0.0])
+    length = _norm3(horizontal)
+    if length < 1e-6:
+        return None
+    s = horizontal / length
+    up = np.array([0.0, 0.0, 1.0])
+    n = np.array([-s[1], s[0], 0.0])  # up x s
+    in_plane = np.vstack([s, up])
+    zeros = np.zeros((2, 3))
+    sagittal = np.block([[in_plane, zeros], [zeros, in_plane]])
+    transverse = np.zeros((2, 6))
+    transverse[0, :3] = n
+    transverse[1, 3:] = n
+    return _SagittalPlane(sagittal, transverse, np.hstack([in_plane, zeros]))
 
 
 def _norm3(vector: FloatArray) -> float:
@@ -89,6 +124,15 @@ class OrbitParams:
         base_alignment_gain: Gain [1/s] of the optional secondary task that turns the base's
             sagittal (x) axis toward the end effector's horizontal position, so the arm works in
             front of the base; 0 disables it. Needs a planar base (holonomic or unicycle).
+        split_task: Split the orbit task into two tasks solved one after the other (section
+            3.2.4, for a planar arm such as the youBot's): its components in the end effector's
+            sagittal plane (the vertical plane through its z axis: 4 rows, the arm's shoulder,
+            elbow and wrist pitch with the base's forward motion) first, then those along the
+            plane's normal (2 rows, the arm's yaw with the base's sideways motion and turn).
+            Each is scaled on its own by SNS, and the manipulability self-motion maximizes the
+            sagittal-plane ``w`` (of the two position rows in that plane). Where both tasks are
+            met, the orbit task is met exactly as without the split. When the z axis is
+            vertical the plane is undefined and the step falls back to the unsplit task.
     """
 
     axis_length_m: float = 0.1
@@ -111,6 +155,7 @@ class OrbitParams:
     self_collision_threshold_m: float = 0.0
     self_collision_gain: float = 0.05
     shoulder_frame: str = "arm_link_2"
+    split_task: bool = False
 
     def __post_init__(self) -> None:
         weights = tuple(self.command_weights)
@@ -152,7 +197,8 @@ class OrbitDiagnostics:
         rcm_error_m: Distance [m] of the target from the end effector's sagittal line.
         tip_error_m: Distance [m] of the end effector from the commanded orbit position.
         radius_m: Current distance [m] from the end effector to the target.
-        manipulability: ``w`` of the position rows.
+        manipulability: ``w`` of the position rows (of the sagittal-plane position rows when
+            ``split_task`` is on: the measure the self-motion maximizes).
         task_scales: SNS scale of each task (collision first when active, then orbit, then
             the base alignment when enabled).
         saturated: Names of the commands held at a bound.
@@ -383,7 +429,11 @@ class OrbitController:
         age = check.scalar("command_age_s", command_age_s, minimum=0.0)
         command, clamped = command.validated(params.limits, params.clamp_commands)
         L = params.axis_length_m
-        evaluation = evaluate_manipulability(robot, q, robot.ee_frame, "position")
+        plane = None
+        if params.split_task:
+            plane = _sagittal_plane(frame_pose(robot, q, robot.ee_frame)[:3, 2])
+        selection: str | FloatArray = "position" if plane is None else plane.manipulability_rows
+        evaluation = evaluate_manipulability(robot, q, robot.ee_frame, selection)
         pose, J = evaluation.pose, evaluation.jacobian  # (4, 4), (6, n_u)
         p, z = pose[:3, 3], pose[:3, 2]
         if self.alpha is None:
@@ -436,7 +486,12 @@ class OrbitController:
                 rates.append(-float(field.gradient[0]))  # the field's push along +d
             if rows:
                 collision = (np.vstack(rows), np.array(rates))
-        tasks.append((J_orbit, dx_orbit))
+        if plane is None:
+            tasks.append((J_orbit, dx_orbit))
+        else:
+            for T in (plane.sagittal, plane.transverse):  # (4, 6) and (2, 6) row maps
+                tasks.append((T @ J_orbit, T @ dx_orbit))
+        orbit_levels = 1 if plane is None else 2
         heading_error = float("nan")
         if params.base_alignment_gain > 0.0:
             J_align, heading_error = self._base_alignment(q, p, J_v)
@@ -480,7 +535,8 @@ class OrbitController:
             u = solution.dq[:n_u]
             self.alpha = alpha + float(solution.dq[n_u]) * dt
             scales = solution.scales
-            orbit_scale = scales[1 if len(scales) > len(tasks) else 0]
+            first = 1 if len(scales) > len(tasks) else 0  # after the collision task, if any
+            orbit_scale = min(scales[first : first + orbit_levels])
             names = robot.command_names
             saturated = tuple(names[i] for i in np.flatnonzero(solution.saturated[:n_u]))
         self._previous_u = u
