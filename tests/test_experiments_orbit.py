@@ -205,3 +205,33 @@ def test_image_strip_is_rendered_offscreen(tmp_path) -> None:  # type: ignore[no
 def test_bad_frame_counts_are_rejected(frames: str) -> None:
     with pytest.raises(ConfigurationError, match="frames"):
         load_scenario(SHORT + f"[render]\nframes = {frames}\n", "bad")
+
+
+NOISE_FREE = (
+    "fig3.3", "fig3.4", "fig3.5", "fig3.6", "fig3.7", "fig3.8", "fig3.9a", "fig3.9b",
+    "fig3.10", "fig3.11", "fig3.12", "fig3.13", "obstacle", "delay",
+)  # fmt: skip
+
+
+@pytest.mark.parametrize("name", NOISE_FREE)
+def test_noise_free_scenarios_meet_the_orbit_bounds(tmp_path, name: str) -> None:  # type: ignore[no-untyped-def]
+    """In MuJoCo, from the home pose: on the manifold (RCM and tip error below 5 mm) within 3 s,
+    then an RCM error within 1.5 cm; never past a joint or velocity limit.
+
+    Exceptions, as measured: with the obstacle the collision task holds the tip back and the
+    whole orbit task is scaled, so the RCM bound is 3 cm there; with the delay the run must
+    converge once the operator holds still (the last 5 s).
+    """
+    from dataclasses import replace
+
+    summary = run_orbit(replace(load_scenario(name), frames=0), tmp_path, progress=False)
+    assert summary["joint_limit_violations"] == 0
+    assert summary["velocity_limit_violations"] == 0
+    assert summary["convergence_time_s"] is not None
+    if name == "delay":
+        assert summary["tip_error_final_m"] < 5e-3
+    else:
+        assert summary["convergence_time_s"] <= 3.0
+    assert summary["rcm_error_max_m"] < (3e-2 if name == "obstacle" else 1.5e-2)
+    if name == "obstacle":
+        assert summary["min_clearance_m"] > 0.0

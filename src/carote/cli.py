@@ -163,9 +163,10 @@ def _cmd_experiment_orbit(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario or args.scenario_file)
     params = None
     if args.params is not None:
-        from carote.teleop import OrbitParams, load_orbit_params
+        from carote.experiments.orbit import experiment_params
+        from carote.teleop import load_orbit_params
 
-        params = load_orbit_params(args.params, OrbitParams(locked_joints=("arm_joint_5",)))
+        params = load_orbit_params(args.params, experiment_params())
     summary = run_orbit(scenario, args.out, progress=not args.json, params=params)
     if args.json:
         print(json.dumps(summary, indent=2))

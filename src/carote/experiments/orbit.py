@@ -185,6 +185,23 @@ def _control_obstacles(obstacles: tuple[Any, ...]) -> list[Any]:
     return converted
 
 
+def experiment_params() -> OrbitParams:
+    """Controller parameters of the chapter-3 experiments on the simulated youBot.
+
+    The thesis's defaults and, as in its experiments, the wrist roll ``arm_joint_5`` not
+    actuated and the orbit task split into the end effector's sagittal and transverse planes
+    (``split_task``, section 3.2.4). Arm accelerations are bounded at 10 rad/s^2: the joint
+    servos lag their commands (a 60 rad/s bandwidth against a 100 Hz controller), and a box
+    from position and velocity limits alone lets a joint run into its limit at full speed and
+    overshoot it by the servo's lag.
+    """
+    from carote.teleop import OrbitParams
+
+    return OrbitParams(
+        locked_joints=("arm_joint_5",), acceleration_limits=(10.0,) * 5, split_task=True
+    )
+
+
 def run_orbit(
     scenario: Scenario,
     out: str | Path,
@@ -202,7 +219,7 @@ def run_orbit(
     ``frames.png``.
 
     ``params`` are the controller parameters the scenario's ``[controller]`` table starts from
-    (default: the thesis's values with the wrist roll ``arm_joint_5`` not actuated).
+    (default: :func:`experiment_params`).
 
     With ``robot_side_limits`` each received command is clipped at the plant's current
     configuration (:func:`carote.teleop.limit_command`), as the robot's own joint-limit guard
@@ -213,7 +230,6 @@ def run_orbit(
     from carote.sim import DelayedChannel, LocalizationNoise, YoubotPlant, build_youbot_scene
     from carote.teleop import (
         OrbitController,
-        OrbitParams,
         limit_command,
         orbit_params_from_mapping,
         orbit_position,
@@ -227,7 +243,7 @@ def run_orbit(
     plant.reset(robot.home() if scenario.initial_q is None else np.asarray(scenario.initial_q))
     params = orbit_params_from_mapping(
         scenario.controller,
-        OrbitParams(locked_joints=("arm_joint_5",)) if params is None else params,
+        experiment_params() if params is None else params,
     )
     links = [
         LinkShape("ee", Sphere(0.05)),

@@ -40,7 +40,12 @@ SCENARIOS: dict[str, str] = {
     + '[sweep]\nparameter = "self_collision_threshold_m"\ntimes = [4.0, 18.0]\n'
     + "values = [0.3, 0.7]\n",
     "fig3.11": "[operator]\nwaypoints = [[180.0, 15.0, 0.9, 3.0], [180.0, 15.0, 0.5, 6.0], "
-    "[180.0, 15.0, 0.5, 3.0]]\n" + _TARGET + "[render]\nframes = 6\n",
+    "[180.0, 15.0, 0.5, 3.0]]\n"
+    # 0.9 m out and 15 deg above a target at 0.3 m, the camera would sit at 0.53 m, where the
+    # youBot looks 15 deg down only with its wrist pitch at its limit (the orbit task then loses
+    # rank and SNS scales it to zero); a lower target keeps the whole approach within reach.
+    + "[target]\nposition = [1.1, 0.0, 0.20]\n"
+    + "[render]\nframes = 6\n",
     "fig3.12": "[operator]\nwaypoints = [[180.0, -15.0, 0.5, 3.0], [180.0, 15.0, 0.5, 6.0], "
     "[180.0, 15.0, 0.5, 3.0]]\n" + _TARGET + "[render]\nframes = 6\n",
     "fig3.13": "[operator]\nwaypoints = [[210.0, -15.0, 0.5, 3.0], [150.0, -15.0, 0.5, 8.0], "
@@ -53,7 +58,7 @@ SCENARIOS: dict[str, str] = {
     + '[[obstacles]]\ntype = "sphere"\ncenter = [0.75, 0.28, 0.30]\nsize = [0.08]\n',
     "noise": _transverse(-12.0)
     + "[disturbances]\nlocalization_noise_m = 0.003\noutlier_rate = 0.02\nseed = 7\n",
-    "delay": _transverse(-12.0)
+    "delay": _transverse(-12.0).replace("]]\n", "], [180.0, -12.0, 0.5, 5.0]]\n", 1)
     + "[disturbances]\ndelay_s = 0.1\njitter_s = 0.02\ndrop_rate = 0.05\nseed = 7\n"
     + "[controller]\nrcm_gain = 4.0\nposition_gain = 1.0\n",
 }
@@ -77,5 +82,6 @@ CLAIMS: dict[str, str] = {
     "the base once the task error is small (image strip)",
     "obstacle": "collision avoidance has priority: positive clearance throughout",
     "noise": "localization noise: the controller stays stable",
-    "delay": "100 ms delay with jitter: stable and converging (gains chosen with K RTT < 1)",
+    "delay": "100 ms delay with jitter: stable and converging (gains chosen with K RTT < 1); "
+    "the operator holds still for the last 5 s",
 }

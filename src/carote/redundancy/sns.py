@@ -262,6 +262,42 @@ def _sns_level_fast(
     return dq, float(scale), mask, np.where(mask, dq, 0.0), iterations
 
 
+def _level_with_reference(
+    J: FloatArray,
+    dx: FloatArray,
+    E: FloatArray,
+    f: FloatArray,
+    lower: FloatArray,
+    upper: FloatArray,
+    saturated: BoolArray,
+    values: FloatArray,
+    dq_null: FloatArray,
+    fallback: FloatArray,
+    rcond: float,
+) -> tuple[FloatArray, float, BoolArray, FloatArray, int]:
+    """One level (compiled, else SVD); the task goes before the null-space reference.
+
+    When following ``dq_null`` leaves no room for any positive scale of the task (the
+    reference alone already presses on the box, e.g. a self-motion gradient against a joint
+    held by its limit and acceleration bounds), the level is solved again without it: a
+    secondary motion must never freeze the task it serves.
+    """
+
+    def solve(reference: FloatArray) -> tuple[FloatArray, float, BoolArray, FloatArray, int]:
+        level = _sns_level_fast(J, dx, E, f, lower, upper, saturated, values, reference, fallback)
+        if level is None:
+            level = _solve_level(
+                J, dx, E, f, lower, upper, saturated, values, reference, fallback, rcond
+            )
+        return level
+
+    level = solve(dq_null)
+    if level[1] > 0.0 or not dq_null.any():
+        return level
+    plain = solve(np.zeros_like(dq_null))
+    return plain if plain[1] > 0.0 else level
+
+
 def _active_set_qp(
     J: FloatArray,
     target: FloatArray,
@@ -372,34 +408,11 @@ def sns(
     reference = np.zeros(n) if dq_null is None else check.joint_vector(dq_null, n, "dq_null")
     if variant not in ("basic", "optimal"):
         raise ConfigurationError(f"unknown SNS variant {variant!r}; use 'basic' or 'optimal'")
-    fast = _sns_level_fast(
-        matrix,
-        task,
-        np.zeros((0, n)),
-        np.zeros(0),
-        lower,
-        upper,
-        np.zeros(n, dtype=bool),
-        np.zeros(n),
-        reference,
-        np.zeros(n),
+    start = (np.zeros((0, n)), np.zeros(0))
+    unsaturated = (np.zeros(n, dtype=bool), np.zeros(n))
+    dq, s, saturated, _, iterations = _level_with_reference(
+        matrix, task, *start, lower, upper, *unsaturated, reference, np.zeros(n), rcond
     )
-    if fast is not None:
-        dq, s, saturated, _, iterations = fast
-    else:
-        dq, s, saturated, _, iterations = _solve_level(
-            matrix,
-            task,
-            np.zeros((0, n)),
-            np.zeros(0),
-            lower,
-            upper,
-            np.zeros(n, dtype=bool),
-            np.zeros(n),
-            reference,
-            np.zeros(n),
-            rcond,
-        )
     if variant == "optimal" and s < 1.0:
         optimum = _optimal_scale(matrix, task, lower, upper)
         if optimum is not None and optimum[0] > s:
@@ -459,9 +472,9 @@ def _sns_stack_checked(
     scales = []
     total = 0
     for J, dx in checked:
-        level = _sns_level_fast(J, dx, E, f, lower, upper, saturated, values, reference, dq)
-        if level is None:
-            level = _solve_level(J, dx, E, f, lower, upper, saturated, values, reference, dq, rcond)
+        level = _level_with_reference(
+            J, dx, E, f, lower, upper, saturated, values, reference, dq, rcond
+        )
         dq, s, saturated, values, iterations = level
         total += iterations
         scales.append(float(s))
