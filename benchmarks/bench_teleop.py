@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from carote.control import Box, Capsule, LinkShape, Obstacle, Sphere
+from carote.experiments.orbit import experiment_params
 from carote.robots import youbot
 from carote.teleop import OrbitCommand, OrbitController, OrbitParams
 from harness import Case
@@ -55,34 +56,50 @@ CASES = [
 ]
 
 
-def _simulate_orbit(seconds: float = 3.0) -> float:
-    """Closed loop in MuJoCo (no rendering): controller + 5 physics steps per 10 ms period."""
-    import math
+split_controller = OrbitController(robot, experiment_params(), links=links)
+CASES.insert(
+    1,
+    Case(
+        "teleop: orbit step, experiment params (split task), 5 obstacles",
+        lambda: split_controller.step(q, command, target, 0.01, obstacles=obstacles),
+    ),
+)
 
+
+def _simulate_cyclic(seconds: float = 3.0) -> float:
+    """The fig. 3.9a operator in MuJoCo, no rendering: controller + 5 physics steps per 10 ms."""
+    from carote.experiments.orbit import load_scenario, scripted_command
     from carote.sim import YoubotPlant, build_youbot_scene
 
-    plant = YoubotPlant(build_youbot_scene(target_position=(1.1, 0.0, 0.3)), control_dt=0.01)
-    orbit = OrbitController(plant.robot, OrbitParams(locked_joints=("arm_joint_5",)))
-    for k in range(int(seconds / 0.01)):
+    scenario = load_scenario("fig3.9a")
+    plant = YoubotPlant(build_youbot_scene(target_position=scenario.target), control_dt=0.01)
+    orbit = OrbitController(plant.robot, experiment_params())
+    for k in range(round(seconds / 0.01)):
         state = plant.state()
-        longitude = 180.0 + 30.0 * math.sin(2 * math.pi * k * 0.01 / 8.0)
-        plant.step(orbit.step(state.q, OrbitCommand(longitude, -12.0, 0.5), state.target, 0.01).u)
+        command = scripted_command(scenario, k * 0.01)
+        plant.step(orbit.step(state.q, command, state.target, 0.01).u)
     return seconds
 
 
 def _real_time_note() -> str:
     import time
 
+    from carote.experiments.orbit import load_scenario
+
+    seconds = load_scenario("fig3.9a").duration_s
     started = time.perf_counter()
-    simulated = _simulate_orbit(10.0)
+    simulated = _simulate_cyclic(seconds)
     elapsed = time.perf_counter() - started
-    return f"{simulated:.0f} s simulated in {elapsed:.2f} s: {simulated / elapsed:.1f}x real time"
+    return (
+        f"the {simulated:.0f} s cyclic task of fig. 3.9a simulated in {elapsed:.2f} s: "
+        f"{simulated / elapsed:.1f}x real time"
+    )
 
 
 CASES.append(
     Case(
-        "teleop: 3 s orbit in MuJoCo (closed loop, no rendering)",
-        _simulate_orbit,
+        "teleop: 3 s of the fig. 3.9a task in MuJoCo (closed loop, no rendering)",
+        _simulate_cyclic,
         note=_real_time_note,
     )
 )
