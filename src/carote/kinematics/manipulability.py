@@ -58,7 +58,8 @@ def task_rows(rows: Rows) -> slice | FloatArray:
 def _select(J: FloatArray, rows: slice | FloatArray) -> FloatArray:
     if isinstance(rows, slice):
         return J[rows]
-    return np.tensordot(rows, J, axes=1)
+    selected: FloatArray = rows @ J
+    return selected
 
 
 @dataclass(frozen=True)

@@ -69,15 +69,13 @@ def _sagittal_plane(z: FloatArray) -> _SagittalPlane | None:
     if length < 1e-6:
         return None
     s = horizontal / length
-    up = np.array([0.0, 0.0, 1.0])
     n = np.array([-s[1], s[0], 0.0])  # up x s
-    in_plane = np.vstack([s, up])
-    zeros = np.zeros((2, 3))
-    sagittal = np.block([[in_plane, zeros], [zeros, in_plane]])
+    sagittal = np.zeros((4, 6))
+    sagittal[0, :3] = sagittal[2, 3:] = s  # tip and RCM rows along s ...
+    sagittal[1, 2] = sagittal[3, 5] = 1.0  # ... and along the world up axis
     transverse = np.zeros((2, 6))
-    transverse[0, :3] = n
-    transverse[1, 3:] = n
-    return _SagittalPlane(sagittal, transverse, np.hstack([in_plane, zeros]))
+    transverse[0, :3] = transverse[1, 3:] = n
+    return _SagittalPlane(sagittal, transverse, sagittal[:2].copy())
 
 
 def _norm3(vector: FloatArray) -> float:
@@ -262,7 +260,14 @@ class OrbitController:
                 raise UnknownJointError(joint, names)
             self._locked.append(names.index(joint))
         if self.params.acceleration_limits is not None:
-            check.vector("acceleration_limits", self.params.acceleration_limits, robot.n_a)
+            accelerations = check.vector(
+                "acceleration_limits", self.params.acceleration_limits, robot.n_a
+            )
+            if not (accelerations > 0.0).all():
+                raise ConfigurationError(
+                    "OrbitParams.acceleration_limits must be positive for every arm joint, got "
+                    f"{self.params.acceleration_limits}"
+                )
         if self.params.self_collision_threshold_m > 0.0:
             robot.frame_id(self.params.shoulder_frame)  # unknown frame: a named error now
         if self.params.base_alignment_gain > 0.0 and robot.n_b != 3:
@@ -395,7 +400,11 @@ class OrbitController:
         for index in self._locked:
             lower[index] = upper[index] = 0.0
         alpha_rate = 20.0 / self.params.axis_length_m
-        return np.append(lower, -alpha_rate), np.append(upper, alpha_rate)
+        n_u = robot.n_u
+        box = np.empty((2, n_u + 1))
+        box[0, :n_u], box[1, :n_u] = lower, upper
+        box[0, n_u], box[1, n_u] = -alpha_rate, alpha_rate
+        return box[0], box[1]
 
     def step(
         self,

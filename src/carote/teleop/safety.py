@@ -44,9 +44,22 @@ def command_box(
     q_min, q_max = robot.position_lower[arm], robot.position_upper[arm]
     inside = np.clip(q[arm], q_min, q_max)
     finite_speed = np.where(np.isfinite(upper[arm]), upper[arm], _UNLIMITED_SPEED)
-    if ddq_max is None and dt > 0.0 and (finite_speed > 0.0).all():
-        # The common control-loop case, from checked inputs: skip the public checks.
-        lower[arm], upper[arm] = _velocity_box(q_max - inside, inside - q_min, finite_speed, dt)
+    # The control-loop case (positive dt and speeds, well-formed acceleration terms) skips the
+    # public checks of joint_velocity_bounds; anything else goes through them.
+    checked = dt > 0.0 and bool((finite_speed > 0.0).all())
+    acceleration = velocity = None
+    if ddq_max is not None:
+        acceleration = np.asarray(ddq_max, dtype=np.float64)
+        checked = checked and acceleration.shape == (robot.n_a,)
+        checked = checked and bool((acceleration > 0.0).all())
+        if dq_current is not None:
+            velocity = np.asarray(dq_current, dtype=np.float64)
+            checked = checked and velocity.shape == (robot.n_a,)
+            checked = checked and bool(np.isfinite(velocity).all())
+    if checked:
+        lower[arm], upper[arm] = _velocity_box(
+            q_max - inside, inside - q_min, finite_speed, dt, acceleration, velocity
+        )
         return lower, upper
     lower[arm], upper[arm] = joint_velocity_bounds(
         inside, q_min, q_max, finite_speed, dt, ddq_max=ddq_max, dq_current=dq_current
