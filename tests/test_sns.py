@@ -222,3 +222,44 @@ def test_compiled_level_matches_the_svd_level(higher_rows: int) -> None:
         saturating += int(fast[2].any())
     assert compared > 150
     assert saturating > 30
+
+
+def test_damped_level_is_the_constrained_dls_solution() -> None:
+    """With loose bounds, a damped level solves min |J x - dx|^2 + mu^2 |x - z|^2 s.t. E x = f."""
+    rng = np.random.default_rng(8)
+    for mu in (0.05, 0.5, 3.0):
+        E, dx_e = rng.normal(size=(2, 7)), rng.normal(size=2) * 0.1
+        J, dx = rng.normal(size=(3, 7)), rng.normal(size=3) * 0.1
+        z = rng.normal(size=7) * 0.05
+        box = np.full(7, 50.0)
+        result = sns_stack([(E, dx_e), (J, dx)], -box, box, dq_null=z, damping=[0.0, mu])
+        M = np.vstack([E, J])
+        K = M @ M.T
+        K[2:, 2:] += mu**2 * np.eye(3)
+        expected = z + M.T @ np.linalg.solve(K, np.concatenate([dx_e - E @ z, dx - J @ z]))
+        np.testing.assert_allclose(result.dq, expected, atol=1e-10)
+        np.testing.assert_allclose(E @ result.dq, dx_e, atol=1e-10)  # the level above is exact
+        assert result.scales == (1.0, 1.0)
+        assert np.linalg.norm(result.residuals[1]) > 1e-4  # the damped task is not met exactly
+    with pytest.raises(ConfigurationError, match="one finite value >= 0 per task"):
+        sns_stack([(E, dx_e), (J, dx)], -box, box, damping=[0.1])
+    with pytest.raises(ConfigurationError, match="one finite value >= 0 per task"):
+        sns_stack([(E, dx_e), (J, dx)], -box, box, damping=[0.1, -1.0])
+
+
+def test_damped_levels_keep_the_bounds_and_the_levels_above() -> None:
+    rng = np.random.default_rng(9)
+    for _ in range(300):
+        J, dx, lower, upper, _ = feasible_problem(rng)
+        n = J.shape[1]
+        E = rng.normal(size=(1, n))
+        dq_e = rng.uniform(lower, upper) * 0.5
+        result = sns_stack(
+            [(E, E @ dq_e), (J, dx)], lower, upper, dq_null=rng.normal(size=n), damping=[0, 0.2]
+        )
+        assert np.all(result.dq >= lower - 1e-12)
+        assert np.all(result.dq <= upper + 1e-12)
+        assert np.all(np.isfinite(result.dq))
+        np.testing.assert_allclose(
+            E @ result.dq, result.scales[0] * (E @ dq_e), atol=1e-9
+        )  # the undamped level above holds

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -426,3 +427,23 @@ def test_split_task_falls_back_where_the_plane_is_undefined() -> None:
     assert plane is not None
     rows = np.vstack([plane.sagittal, plane.transverse])
     np.testing.assert_allclose(rows @ rows.T, np.eye(6), atol=1e-12)  # an orthonormal split
+
+
+def test_damped_least_squares_switches_on_only_near_a_singularity() -> None:
+    """Arm straight up, wrist pitch at its limit: the sagittal orbit task is near singular."""
+    robot = youbot()
+    q = np.array([2.967, 1.136, -2.547, 3.573, 2.923, 0.014, 0.0, 0.0])
+    command = OrbitCommand(180.0, 15.0, 0.75)
+    damped = OrbitParams(locked_joints=("arm_joint_5",), split_task=True)
+    out = OrbitController(robot, damped).step(q, command, TARGET, DT)
+    assert out.diagnostics.damping[0] > 0.5 * damped.max_damping  # sagittal level: damped
+    assert out.diagnostics.damping[1] == 0.0  # transverse level: regular
+    assert np.all(np.isfinite(out.u))
+    assert np.all(np.abs(out.u) <= robot.velocity_limit + 1e-12)
+    exact = OrbitController(robot, replace(damped, singularity_threshold=0.0))
+    assert exact.step(q, command, TARGET, DT).diagnostics.damping == (0.0, 0.0)
+    # Away from singularities nothing is damped.
+    home = OrbitController(robot, OrbitParams(locked_joints=("arm_joint_5",)))
+    assert home.step(
+        robot.home(), OrbitCommand(180.0, 0.0, 0.5), TARGET, DT
+    ).diagnostics.damping == (0.0,)

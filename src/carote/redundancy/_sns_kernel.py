@@ -43,12 +43,15 @@ def _level(
     dq_null: FloatArray,
     pivot_ratio: float,
     tolerance: float,
+    damping2: float,
 ) -> tuple[int, FloatArray, float, Any, int]:
     """``(status, dq, scale, saturated, iterations)`` of one SNS level.
 
     ``M`` is ``(rows, n)`` with the ``task_rows`` rows of the task last; ``f`` holds the values
     the higher levels' rows must keep. Saturated joints stay at ``values``; free joints follow
-    ``dq_null`` in the freedom left.
+    ``dq_null`` in the freedom left. ``damping2 = mu^2 > 0`` damps the task rows (DLS, eq.
+    2.21): the free joints then minimize ``|J x - s dx|^2 + mu^2 |x - z|^2`` subject to the
+    higher rows, which stay exact. That is ``mu^2`` added to the task block of ``M_F M_F^T``.
     """
     rows, n = M.shape
     higher = rows - task_rows
@@ -79,6 +82,8 @@ def _level(
                     if free[k]:
                         acc += M[i, k] * M[j, k]
                 gram[i, j] = acc
+            if i >= higher:
+                gram[i, i] += damping2
         # Cholesky factor of M_F M_F^T (lower triangle), with the pivot-ratio rank test.
         singular = False
         largest, smallest = 0.0, math.inf
@@ -171,7 +176,8 @@ def _level(
     dq = best_a * best_scale + best_b
     # The normal equations square the condition number: accept only an accurate answer.
     largest_target, largest_error = 0.0, 0.0
-    for i in range(rows):
+    checked_rows = higher if damping2 > 0.0 else rows  # damped task rows are not met exactly
+    for i in range(checked_rows):
         target = f[i] if i < higher else best_scale * dx[i - higher]
         acc = 0.0
         for k in range(n):

@@ -19,6 +19,7 @@ Three variants:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -232,6 +233,7 @@ def _sns_level_fast(
     values: FloatArray,
     dq_null: FloatArray,
     fallback: FloatArray,
+    damping: float = 0.0,
 ) -> tuple[FloatArray, float, BoolArray, FloatArray, int] | None:
     """One SNS level on the normal equations of the free joints (no SVD), compiled.
 
@@ -254,6 +256,7 @@ def _sns_level_fast(
         np.ascontiguousarray(dq_null),
         _PIVOT_RATIO,
         _BOUND_TOLERANCE,
+        damping * damping,
     )
     if status == STATUS_FALLBACK:
         return None
@@ -274,6 +277,7 @@ def _level_with_reference(
     dq_null: FloatArray,
     fallback: FloatArray,
     rcond: float,
+    damping: float = 0.0,
 ) -> tuple[FloatArray, float, BoolArray, FloatArray, int]:
     """One level (compiled, else SVD); the task goes before the null-space reference.
 
@@ -281,10 +285,15 @@ def _level_with_reference(
     reference alone already presses on the box, e.g. a self-motion gradient against a joint
     held by its limit and acceleration bounds), the level is solved again without it: a
     secondary motion must never freeze the task it serves.
+
+    ``damping > 0`` damps this level (DLS) in the compiled solver; the SVD fallback, which only
+    runs when the stack of higher levels is itself rank deficient, is undamped.
     """
 
     def solve(reference: FloatArray) -> tuple[FloatArray, float, BoolArray, FloatArray, int]:
-        level = _sns_level_fast(J, dx, E, f, lower, upper, saturated, values, reference, fallback)
+        level = _sns_level_fast(
+            J, dx, E, f, lower, upper, saturated, values, reference, fallback, damping
+        )
         if level is None:
             level = _solve_level(
                 J, dx, E, f, lower, upper, saturated, values, reference, fallback, rcond
@@ -431,6 +440,7 @@ def sns_stack(
     dq_max: npt.ArrayLike,
     dq_null: npt.ArrayLike | None = None,
     rcond: float = DEFAULT_RCOND,
+    damping: Sequence[float] | None = None,
 ) -> SNSStackResult:
     """Prioritized SNS: each task is saturated/scaled without disturbing the ones above it.
 
@@ -441,6 +451,14 @@ def sns_stack(
     Args:
         tasks: ``[(J_1, dx_1), (J_2, dx_2), ...]``, highest priority first.
         dq_min, dq_max: Joint-velocity box ``(n,)`` containing zero.
+        damping: Optional DLS damping ``mu_k >= 0`` per task (eq. 2.21; e.g. from
+            :func:`carote.redundancy.adaptive_damping` near a singularity of ``J_k``). A damped
+            level minimizes ``|J_k dq - s dx_k|^2 + mu_k^2 |dq - dq_ref|^2`` over its free
+            joints while the levels above stay exact, so ``J_k dq = s dx_k`` then holds only
+            approximately; its residual is reported.
+
+    Raises:
+        ConfigurationError: ``damping`` of the wrong length, negative or non-finite.
     """
     from carote.redundancy.priority import _validated_tasks
 
@@ -448,7 +466,14 @@ def sns_stack(
     n = checked[0][0].shape[1]
     lower, upper = check.bounds(dq_min, dq_max, n)
     reference = np.zeros(n) if dq_null is None else check.joint_vector(dq_null, n, "dq_null")
-    return _sns_stack_checked(checked, lower, upper, reference, rcond)
+    mu = None
+    if damping is not None:
+        mu = [float(value) for value in damping]
+        if len(mu) != len(checked) or not all(math.isfinite(v) and v >= 0.0 for v in mu):
+            raise ConfigurationError(
+                f"damping must hold one finite value >= 0 per task ({len(checked)}), got {damping!r}"
+            )
+    return _sns_stack_checked(checked, lower, upper, reference, rcond, mu)
 
 
 def _sns_stack_checked(
@@ -457,6 +482,7 @@ def _sns_stack_checked(
     upper: FloatArray,
     reference: FloatArray,
     rcond: float = DEFAULT_RCOND,
+    damping: Sequence[float] | None = None,
 ) -> SNSStackResult:
     """:func:`sns_stack` on inputs already checked (finite, consistent shapes, 0 in the box).
 
@@ -471,9 +497,10 @@ def _sns_stack_checked(
     dq = np.zeros(n)
     scales = []
     total = 0
-    for J, dx in checked:
+    for index, (J, dx) in enumerate(checked):
+        mu = 0.0 if damping is None else damping[index]
         level = _level_with_reference(
-            J, dx, E, f, lower, upper, saturated, values, reference, dq, rcond
+            J, dx, E, f, lower, upper, saturated, values, reference, dq, rcond, mu
         )
         dq, s, saturated, values, iterations = level
         total += iterations

@@ -37,7 +37,7 @@ from carote.kinematics import (
     skew,
 )
 from carote.kinematics.manipulability import _command_gradient_checked
-from carote.redundancy import SNSStackResult
+from carote.redundancy import SNSStackResult, adaptive_damping
 from carote.redundancy.sns import _sns_stack_checked
 from carote.robots.mobile_manipulator import MobileManipulator
 from carote.teleop.commands import OrbitCommand, OrbitLimits, _orbit_point
@@ -122,6 +122,13 @@ class OrbitParams:
         base_alignment_gain: Gain [1/s] of the optional secondary task that turns the base's
             sagittal (x) axis toward the end effector's horizontal position, so the arm works in
             front of the base; 0 disables it. Needs a planar base (holonomic or unicycle).
+        singularity_threshold: Smallest singular value of an orbit task's Jacobian (over the
+            commands that move, in the metric of ``command_weights``) below which damped least
+            squares switches on for that task (eq. 2.21 with the adaptive damping of
+            :func:`carote.redundancy.adaptive_damping`); 0 disables it. Away from singularities
+            the task is met exactly; inside the region, bounded velocities at the price of a
+            small task residual.
+        max_damping: ``mu_max`` of that damping, reached at a singular value of zero.
         split_task: Split the orbit task into two tasks solved one after the other (section
             3.2.4, for a planar arm such as the youBot's): its components in the end effector's
             sagittal plane (the vertical plane through its z axis: 4 rows, the arm's shoulder,
@@ -154,6 +161,8 @@ class OrbitParams:
     self_collision_gain: float = 0.05
     shoulder_frame: str = "arm_link_2"
     split_task: bool = False
+    singularity_threshold: float = 0.02
+    max_damping: float = 0.02
 
     def __post_init__(self) -> None:
         weights = tuple(self.command_weights)
@@ -180,6 +189,8 @@ class OrbitParams:
             "base_alignment_gain",
             "self_collision_threshold_m",
             "self_collision_gain",
+            "singularity_threshold",
+            "max_damping",
         ):
             if not float(getattr(self, name)) >= 0.0:
                 raise ConfigurationError(f"OrbitParams.{name} must be >= 0")
@@ -210,6 +221,7 @@ class OrbitDiagnostics:
             when the alignment task is disabled).
         self_distance_m: End-effector to shoulder distance [m] (NaN when the self-collision
             term is disabled).
+        damping: DLS damping applied to each orbit-task level (0 away from singularities).
     """
 
     rcm_error_m: float
@@ -226,6 +238,7 @@ class OrbitDiagnostics:
     orbit_scale: float = float("nan")
     base_alignment_rad: float = float("nan")
     self_distance_m: float = float("nan")
+    damping: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -277,6 +290,8 @@ class OrbitController:
             )
         self._previous_u = np.zeros(robot.n_u)
         self._previous_desired: FloatArray | None = None
+        # Columns that can move: every command but the locked joints, and d alpha / dt.
+        self._moving = np.setdiff1d(np.arange(robot.n_u + 1), self._locked)
         arm_w, linear_w, angular_w = self.params.command_weights
         weights = [arm_w] * robot.n_a + [
             angular_w if name.endswith("omega") else linear_w for name in robot.base.command_names
@@ -318,17 +333,29 @@ class OrbitController:
         lower: FloatArray,
         upper: FloatArray,
         dq_null: FloatArray,
+        damping: Sequence[float] | None = None,
     ) -> SNSStackResult:
         """SNS stack in the metric of ``command_weights`` (the plain stack when all are 1)."""
         # The tasks are built here from checked inputs, so the stack's own checks are skipped;
         # step() verifies that the command it returns is finite.
         S = self._metric
         if S is None:
-            return _sns_stack_checked(tasks, lower, upper, dq_null)
+            return _sns_stack_checked(tasks, lower, upper, dq_null, damping=damping)
         scaled = _sns_stack_checked(
-            [(J * S, dx) for J, dx in tasks], lower / S, upper / S, S * dq_null
+            [(J * S, dx) for J, dx in tasks], lower / S, upper / S, S * dq_null, damping=damping
         )
         return replace(scaled, dq=scaled.dq * S)
+
+    def _damping(self, J: FloatArray) -> float:
+        """Adaptive DLS damping of one orbit level from its smallest singular value."""
+        threshold = self.params.singularity_threshold
+        if threshold <= 0.0:
+            return 0.0
+        moving = J[:, self._moving] if self._metric is None else (J * self._metric)[:, self._moving]
+        if moving.shape[0] > moving.shape[1]:
+            return self.params.max_damping  # more rows than commands: singular by construction
+        sigma_min = float(np.linalg.svd(moving, compute_uv=False)[-1])
+        return adaptive_damping(sigma_min, threshold, self.params.max_damping)
 
     def _self_collision_motion(
         self, q: FloatArray, p_ee: FloatArray, J_v: FloatArray
@@ -501,6 +528,7 @@ class OrbitController:
             for T in (plane.sagittal, plane.transverse):  # (4, 6) and (2, 6) row maps
                 tasks.append((T @ J_orbit, T @ dx_orbit))
         orbit_levels = 1 if plane is None else 2
+        orbit_damping = tuple(self._damping(J_task) for J_task, _ in tasks)
         heading_error = float("nan")
         if params.base_alignment_gain > 0.0:
             J_align, heading_error = self._base_alignment(q, p, J_v)
@@ -514,6 +542,7 @@ class OrbitController:
             dq0 += push
         alpha_bar = command.radius_m / L
         dq_null = np.concatenate([dq0, [params.radius_gain * (alpha_bar - alpha)]])
+        damping = [*orbit_damping, *[0.0] * (len(tasks) - orbit_levels)]
         lower, upper = self._bounds(q, dt)
         stopped = age > params.command_timeout_s
         if stopped:
@@ -522,7 +551,7 @@ class OrbitController:
             saturated: tuple[str, ...] = ()
             orbit_scale = float("nan")
         else:
-            solution = self._solve(tasks, lower, upper, dq_null)
+            solution = self._solve(tasks, lower, upper, dq_null, damping)
             if collision is not None:
                 # Eq. 3.5 where it is needed: a pair whose distance would grow slower than the
                 # repulsive field asks joins the top-priority collision task (an active set).
@@ -534,7 +563,11 @@ class OrbitController:
                         break
                     active |= violated
                     solution = self._solve(
-                        [(J_c[active], rates_c[active]), *tasks], lower, upper, dq_null
+                        [(J_c[active], rates_c[active]), *tasks],
+                        lower,
+                        upper,
+                        dq_null,
+                        [0.0, *damping],
                     )
             if not np.isfinite(solution.dq).all():  # never send NaN to a robot
                 raise NonFiniteError(
@@ -563,5 +596,6 @@ class OrbitController:
             orbit_scale=orbit_scale,
             base_alignment_rad=heading_error,
             self_distance_m=self_distance,
+            damping=orbit_damping,
         )
         return ControlOutput(u, diagnostics)
