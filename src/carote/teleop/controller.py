@@ -24,6 +24,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import numpy.typing as npt
+from scipy.linalg import lapack
 
 from carote import _validation as check
 from carote._validation import FloatArray
@@ -354,7 +355,11 @@ class OrbitController:
         moving = J[:, self._moving] if self._metric is None else (J * self._metric)[:, self._moving]
         if moving.shape[0] > moving.shape[1]:
             return self.params.max_damping  # more rows than commands: singular by construction
-        sigma_min = float(np.linalg.svd(moving, compute_uv=False)[-1])
+        # sigma_min^2 is the smallest eigenvalue of the (small) Gram matrix.
+        eigenvalues, _, info = lapack.dsyevd(moving @ moving.T, compute_v=0)
+        if info != 0:
+            return self.params.max_damping
+        sigma_min = math.sqrt(max(float(eigenvalues[0]), 0.0))
         return adaptive_damping(sigma_min, threshold, self.params.max_damping)
 
     def _self_collision_motion(
