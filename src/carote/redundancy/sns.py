@@ -505,8 +505,9 @@ def _sns_stack_checked(
         dq, s, saturated, values, iterations = level
         total += iterations
         scales.append(float(s))
-        E = np.vstack([E, J])
-        f = np.concatenate([f, J @ dq])
+        if index + 1 < len(checked):  # the next level keeps this one's achieved value
+            E = np.vstack([E, J])
+            f = np.concatenate([f, J @ dq])
     dq = np.clip(dq, lower, upper)
     residuals = tuple(J @ dq - s * dx for (J, dx), s in zip(checked, scales, strict=True))
     return SNSStackResult(dq, tuple(scales), residuals, saturated, total)
