@@ -218,9 +218,9 @@ def test_noise_free_scenarios_meet_the_orbit_bounds(tmp_path, name: str) -> None
     """In MuJoCo, from the home pose: on the manifold (RCM and tip error below 5 mm) within 3 s,
     then an RCM error within 1.5 cm; never past a joint or velocity limit.
 
-    Exceptions, as measured: with the obstacle the collision task holds the tip back and the
-    whole orbit task is scaled, so the RCM bound is 3 cm there; with the delay the run must
-    converge once the operator holds still (the last 5 s).
+    With the obstacle the tip is held back (the commanded end point lies inside it) and the
+    clearance must stay positive; with the delay the run must converge once the operator holds
+    still (the last 5 s).
     """
     from dataclasses import replace
 
@@ -232,6 +232,6 @@ def test_noise_free_scenarios_meet_the_orbit_bounds(tmp_path, name: str) -> None
         assert summary["tip_error_final_m"] < 5e-3
     else:
         assert summary["convergence_time_s"] <= 3.0
-    assert summary["rcm_error_max_m"] < (3e-2 if name == "obstacle" else 1.5e-2)
+    assert summary["rcm_error_max_m"] < 1.5e-2
     if name == "obstacle":
         assert summary["min_clearance_m"] > 0.0

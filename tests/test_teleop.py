@@ -447,3 +447,27 @@ def test_damped_least_squares_switches_on_only_near_a_singularity() -> None:
     assert home.step(
         robot.home(), OrbitCommand(180.0, 0.0, 0.5), TARGET, DT
     ).diagnostics.damping == (0.0,)
+
+
+def test_tip_speed_is_bounded_near_obstacles() -> None:
+    """A large tip error near an obstacle asks at most position_gain x near_obstacle_tip_error_m."""
+    robot = youbot()
+    links = [LinkShape("ee", Sphere(0.05))]
+    params = OrbitParams(locked_joints=("arm_joint_5",))
+    q, _ = _run(
+        robot, OrbitController(robot, params), robot.home(), [OrbitCommand(180, 0, 0.5)] * 300
+    )
+    ee = frame_pose(robot, q, "ee")[:3, 3]
+    nearby = [Obstacle(Sphere(0.05), ee + np.array([0.0, 0.0, -0.30]), "below")]  # 0.2 m gap
+    far_command = OrbitCommand(160.0, 0.0, 0.5)  # about 0.17 m away along the orbit
+    J_v = jacobian(robot, q, "ee")[:3]
+
+    def tip_speed(cap: float, obstacles) -> float:  # type: ignore[no-untyped-def]
+        controller = OrbitController(robot, replace(params, near_obstacle_tip_error_m=cap), links)
+        controller.step(q, far_command, TARGET, DT, obstacles=obstacles)  # feed-forward primed
+        out = controller.step(q, far_command, TARGET, DT, obstacles=obstacles)
+        return float(np.linalg.norm(J_v @ out.u))
+
+    assert tip_speed(0.05, nearby) <= params.position_gain * 0.05 + 1e-9
+    assert tip_speed(0.0, nearby) > 2.0 * params.position_gain * 0.05  # off: the full P-term
+    assert tip_speed(0.05, []) > 2.0 * params.position_gain * 0.05  # far from obstacles: unbounded

@@ -15,6 +15,8 @@ __all__ = ["orbit_verdicts", "render_orbit_report"]
 RCM_TOLERANCE_M = 5e-3
 #: Final tip-position tolerance [m].
 TIP_TOLERANCE_M = 5e-3
+#: RCM bound [m] while an obstacle holds the tip back (the issue's bound during self-motion).
+BLOCKED_RCM_M = 1.5e-2
 #: RMS RCM error [m] accepted under localization noise.
 NOISY_RCM_RMS_M = 1e-2
 #: Manipulability at the end relative to the start regarded as "kept high".
@@ -78,18 +80,31 @@ def orbit_verdicts(summary: dict[str, Any]) -> list[tuple[str, str, bool]]:
                 rcm_rms is not None and rcm_rms <= NOISY_RCM_RMS_M,
             )
         )
+    elif name == "obstacle":
+        rows.append(
+            (
+                f"camera on target: RCM error <= {BLOCKED_RCM_M * 1e3:.0f} mm after convergence, "
+                "while the collision task holds the tip back",
+                show(rcm_max, " m"),
+                rcm_max is not None and rcm_max <= BLOCKED_RCM_M,
+            )
+        )
     else:
         rows.append(
             (
-                f"camera on target: RCM error <= {RCM_TOLERANCE_M * 1e3:.0f} mm after convergence"
-                + (" (may yield to the collision task)" if name == "obstacle" else ""),
+                f"camera on target: RCM error <= {RCM_TOLERANCE_M * 1e3:.0f} mm after convergence",
                 show(rcm_max, " m"),
                 rcm_max is not None and rcm_max <= RCM_TOLERANCE_M,
             )
         )
     rows.append(
         (
-            f"final tip error <= {TIP_TOLERANCE_M * 1e3:.0f} mm",
+            f"final tip error <= {TIP_TOLERANCE_M * 1e3:.0f} mm"
+            + (
+                " (not reachable: the command ends inside the obstacle)"
+                if name == "obstacle"
+                else ""
+            ),
             show(tip, " m"),
             tip is not None and tip <= TIP_TOLERANCE_M,
         )

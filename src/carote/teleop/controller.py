@@ -109,6 +109,11 @@ class OrbitParams:
             separation speed ``k / d^2 (1/d - 1/d0)`` [m/s]: the default asks 0.1 m/s at 11 cm
             with ``d0 = 0.15`` m. Much larger gains demand metres per second, take all the
             freedom the orbit task needs, and push the camera off the target.
+        near_obstacle_tip_error_m: Near obstacles (a link closer than twice
+            ``collision_influence_m``) the tip error in the proportional term is clipped to this
+            length [m], so the camera moves there at most at ``position_gain`` times it plus the
+            commanded motion. A large error built up while an obstacle held the tip back then
+            cannot become a lurch at full speed when the obstacle's rows switch off; 0 disables.
         command_timeout_s: Commands older than this [s] stop the robot.
         limits: Bounds on operator commands; ``clamp_commands`` clamps instead of rejecting.
         command_weights: Weights ``(arm joints, base linear, base angular)`` of the weighted
@@ -153,6 +158,7 @@ class OrbitParams:
     locked_joints: tuple[str, ...] = ()
     collision_influence_m: float = 0.15
     collision_gain: float = 0.0005
+    near_obstacle_tip_error_m: float = 0.05
     command_timeout_s: float = 0.5
     limits: OrbitLimits = field(default_factory=OrbitLimits)
     clamp_commands: bool = False
@@ -192,6 +198,7 @@ class OrbitParams:
             "self_collision_gain",
             "singularity_threshold",
             "max_damping",
+            "near_obstacle_tip_error_m",
         ):
             if not float(getattr(self, name)) >= 0.0:
                 raise ConfigurationError(f"OrbitParams.{name} must be >= 0")
@@ -527,6 +534,10 @@ class OrbitController:
                 rates.append(-float(field.gradient[0]))  # the field's push along +d
             if rows:
                 collision = (np.vstack(rows), np.array(rates))
+        cap = params.near_obstacle_tip_error_m
+        near = min_clearance is not None and min_clearance < 2.0 * params.collision_influence_m
+        if near and 0.0 < cap < tip_distance:
+            dx_orbit[:3] = feed + k_tip * (cap / tip_distance) * tip_error
         if plane is None:
             tasks.append((J_orbit, dx_orbit))
         else:
