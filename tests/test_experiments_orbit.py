@@ -225,6 +225,11 @@ def test_noise_free_scenarios_meet_the_orbit_bounds(tmp_path, name: str) -> None
     from dataclasses import replace
 
     summary = run_orbit(replace(load_scenario(name), frames=0), tmp_path, progress=False)
+    if name != "delay":  # no two-period limit cycle in the commands (jitter excepted)
+        with np.load(tmp_path / f"orbit_{name}" / "timeseries.npz") as series:
+            t, u = series["t"], series["u"]
+        kinks = np.abs(u[2:] - 2.0 * u[1:-1] + u[:-2])[t[2:] > 3.5]
+        assert np.count_nonzero((kinks > 0.05).any(axis=1)) <= 0.02 * len(kinks)
     assert summary["joint_limit_violations"] == 0
     assert summary["velocity_limit_violations"] == 0
     assert summary["convergence_time_s"] is not None

@@ -471,3 +471,30 @@ def test_tip_speed_is_bounded_near_obstacles() -> None:
     assert tip_speed(0.05, nearby) <= params.position_gain * 0.05 + 1e-9
     assert tip_speed(0.0, nearby) > 2.0 * params.position_gain * 0.05  # off: the full P-term
     assert tip_speed(0.05, []) > 2.0 * params.position_gain * 0.05  # far from obstacles: unbounded
+
+
+def test_velocity_change_bound_is_optional_and_holds() -> None:
+    """With limit_velocity_change, each arm command changes by at most a dt per period, except
+    toward zero (a stop is always allowed); without it the approach changes faster."""
+    robot = youbot()
+    accelerations = (10.0,) * 5
+    sweep = [OrbitCommand(180.0 + 20.0 * math.sin(k * DT), 5.0, 0.5) for k in range(400)]
+    for limited in (True, False):
+        params = OrbitParams(
+            locked_joints=("arm_joint_5",),
+            acceleration_limits=accelerations,
+            limit_velocity_change=limited,
+        )
+        controller = OrbitController(robot, params)
+        q, previous, worst = robot.home(), np.zeros(robot.n_a), 0.0
+        for command in sweep:
+            u = controller.step(q, command, TARGET, DT).u
+            arm = u[: robot.n_a]
+            braking = (arm * previous >= 0.0) & (np.abs(arm) <= np.abs(previous))
+            change = np.where(braking, 0.0, np.abs(arm - previous))
+            worst = max(worst, float(change.max()))
+            previous, q = arm, robot.integrate(q, u, DT)
+        if limited:
+            assert worst <= 10.0 * DT + 1e-9
+        else:
+            assert worst > 10.0 * DT  # the approach from home changes faster than a dt

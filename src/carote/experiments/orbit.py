@@ -190,10 +190,10 @@ def experiment_params() -> OrbitParams:
 
     The thesis's defaults and, as in its experiments, the wrist roll ``arm_joint_5`` not
     actuated and the orbit task split into the end effector's sagittal and transverse planes
-    (``split_task``, section 3.2.4). Arm accelerations are bounded at 10 rad/s^2: the joint
-    servos lag their commands (a 60 rad/s bandwidth against a 100 Hz controller), and a box
-    from position and velocity limits alone lets a joint run into its limit at full speed and
-    overshoot it by the servo's lag.
+    (``split_task``, section 3.2.4). Arm joints brake for their position limits as if their
+    accelerations were bounded at 10 rad/s^2: the joint servos lag their commands (a 60 rad/s
+    bandwidth against a 100 Hz controller), and a box from position and velocity limits alone
+    lets a joint run into its limit at full speed and overshoot it by the servo's lag.
     """
     from carote.teleop import OrbitParams
 

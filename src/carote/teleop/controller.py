@@ -102,7 +102,15 @@ class OrbitParams:
         joint_limit_gain: Gain of the self-motion away from the arm's joint limits (the gradient
             of ``-sum ((q - q_mid) / (q_max - q_min))^2``); 0 disables it.
         radius_gain: ``eta_rho`` of the line-parameter self-motion [1/s].
-        acceleration_limits: Joint acceleration bounds for the velocity box, or ``None``.
+        acceleration_limits: Arm joint acceleration bounds [rad/s^2] for the velocity box, or
+            ``None``. They bound the speed toward a position limit by the braking speed
+            ``sqrt(2 a (q_max - q))``, so a joint slows down before its limit instead of running
+            into it at full speed.
+        limit_velocity_change: Also bound each command's change per period by ``a dt`` (the
+            box around the previous command). Off by default: with greedy SNS this box moves
+            with the previous solution and the active set can alternate from one period to the
+            next (a two-period limit cycle, seen on the youBot's arm yaw during transverse
+            orbits).
         locked_joints: Arm joints that never move (e.g. the wrist roll, not actuated in the thesis).
         collision_influence_m: Influence distance ``d0`` [m] of the repulsive field.
         collision_gain: Gain ``k`` of the repulsive field. The collision rows ask for a
@@ -155,6 +163,7 @@ class OrbitParams:
     joint_limit_gain: float = 0.0
     radius_gain: float = 2.0
     acceleration_limits: tuple[float, ...] | None = None
+    limit_velocity_change: bool = False
     locked_joints: tuple[str, ...] = ()
     collision_influence_m: float = 0.15
     collision_gain: float = 0.0005
@@ -434,7 +443,11 @@ class OrbitController:
             q,
             dt,
             ddq_max=None if acceleration is None else np.asarray(acceleration),
-            dq_current=None if acceleration is None else self._previous_u[: robot.n_a],
+            dq_current=(
+                self._previous_u[: robot.n_a]
+                if acceleration is not None and self.params.limit_velocity_change
+                else None
+            ),
         )
         for index in self._locked:
             lower[index] = upper[index] = 0.0

@@ -42,7 +42,7 @@ __all__ = ["load_orbit_params", "orbit_params_from_mapping"]
 
 _NUMBER_LISTS = {"acceleration_limits", "command_weights"}
 _NAME_LISTS = {"locked_joints"}
-_BOOLEANS = {"clamp_commands", "split_task"}
+_BOOLEANS = {"clamp_commands", "split_task", "limit_velocity_change"}
 
 
 def _number(owner: str, key: str, value: object) -> float:
