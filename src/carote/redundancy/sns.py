@@ -287,24 +287,19 @@ def _level_with_reference(
     secondary motion must never freeze the task it serves.
 
     ``damping > 0`` damps this level (DLS) in the compiled solver; the SVD fallback, which only
-    runs when the stack of higher levels is itself rank deficient, is undamped.
+    runs when the stack with the higher levels is rank deficient (a conflict the reference
+    cannot cause), is undamped and not retried.
     """
 
-    def solve(reference: FloatArray) -> tuple[FloatArray, float, BoolArray, FloatArray, int]:
-        level = _sns_level_fast(
-            J, dx, E, f, lower, upper, saturated, values, reference, fallback, damping
-        )
-        if level is None:
-            level = _solve_level(
-                J, dx, E, f, lower, upper, saturated, values, reference, fallback, rcond
-            )
-        return level
-
-    level = solve(dq_null)
-    if level[1] > 0.0 or not dq_null.any():
-        return level
-    plain = solve(np.zeros_like(dq_null))
-    return plain if plain[1] > 0.0 else level
+    fast = _sns_level_fast(J, dx, E, f, lower, upper, saturated, values, dq_null, fallback, damping)
+    if fast is None:  # rank-deficient stack: the SVD loop, reference kept
+        return _solve_level(J, dx, E, f, lower, upper, saturated, values, dq_null, fallback, rcond)
+    if fast[1] > 0.0 or not dq_null.any():
+        return fast
+    plain = _sns_level_fast(
+        J, dx, E, f, lower, upper, saturated, values, np.zeros_like(dq_null), fallback, damping
+    )
+    return plain if plain is not None and plain[1] > 0.0 else fast
 
 
 def _active_set_qp(
