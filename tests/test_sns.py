@@ -263,3 +263,27 @@ def test_damped_levels_keep_the_bounds_and_the_levels_above() -> None:
         np.testing.assert_allclose(
             E @ result.dq, result.scales[0] * (E @ dq_e), atol=1e-9
         )  # the undamped level above holds
+
+
+def test_a_null_space_reference_never_freezes_the_task() -> None:
+    """Where the task can move at all without the reference, it moves with it too; the random
+    problems include many where following the reference alone would leave no scale."""
+    from carote.redundancy.sns import _sns_level_fast
+
+    rng = np.random.default_rng(21)
+    blocked = 0
+    for _ in range(3000):
+        m = int(rng.integers(1, 4))
+        n = m + int(rng.integers(1, 4))
+        J, dx = rng.normal(size=(m, n)), rng.normal(size=m)
+        lower, upper = -rng.uniform(0.1, 1.0, size=n), rng.uniform(0.1, 1.0, size=n)
+        reference = rng.normal(size=n) * rng.uniform(0.5, 5.0)
+        plain = sns(J, dx, lower, upper)
+        guided = sns(J, dx, lower, upper, dq_null=reference)
+        _assert_guarantees(J, dx, lower, upper, guided)
+        if plain.scale > 0.0:
+            assert guided.scale > 0.0
+            start = (np.zeros((0, n)), np.zeros(0), lower, upper, np.zeros(n, dtype=bool))
+            raw = _sns_level_fast(J, dx, *start, np.zeros(n), reference, np.zeros(n))
+            blocked += int(raw is not None and raw[1] == 0.0)
+    assert blocked > 50
