@@ -15,6 +15,8 @@ clamp_commands = true
 locked_joints = ["arm_joint_5"]
 acceleration_limits = [4.0, 4.0, 4.0, 4.0, 4.0, 2.0, 2.0, 2.0]
 command_weights = [1, 4.0, 4.0]
+shoulder_frame = "arm_link_3"
+split_task = true
 
 [limits]
 radius_max_m = 1.2
@@ -33,6 +35,8 @@ def test_file_sets_the_named_fields_and_keeps_the_rest(tmp_path) -> None:  # typ
     assert params.acceleration_limits == (4.0,) * 5 + (2.0,) * 3
     assert params.limits.radius_max_m == 1.2
     assert params.command_weights == (1.0, 4.0, 4.0)
+    assert params.shoulder_frame == "arm_link_3"
+    assert params.split_task is True
     assert params.limits.radius_min_m == OrbitParams().limits.radius_min_m
     assert params.manipulability_gain == 0.25  # from the defaults given
     assert params.axis_length_m == OrbitParams().axis_length_m
@@ -52,6 +56,8 @@ def test_file_sets_the_named_fields_and_keeps_the_rest(tmp_path) -> None:  # typ
         ({"limits": {"radius_max": 1.0}}, "unknown OrbitLimits keys"),
         ({"limits": {"radius_max_m": 0.1}}, "radius_min_m < radius_max_m"),
         ({"limits": 3}, "must be a table"),
+        ({"shoulder_frame": 2}, "shoulder_frame must be a string"),
+        ({"level_axis": "z"}, "level_axis must be 'x' or 'y'"),
     ],
 )
 def test_bad_parameters_are_named(data, message) -> None:  # type: ignore[no-untyped-def]
@@ -89,6 +95,8 @@ clamp_commands: true
 locked_joints: [arm_joint_5]
 acceleration_limits: [4.0, 4.0, 4.0, 4.0, 4.0, 2.0, 2.0, 2.0]
 command_weights: [1, 4.0, 4.0]
+shoulder_frame: arm_link_3
+split_task: true
 limits:
   radius_max_m: 1.2
 """

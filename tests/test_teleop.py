@@ -498,3 +498,54 @@ def test_velocity_change_bound_is_optional_and_holds() -> None:
             assert worst <= 10.0 * DT + 1e-9
         else:
             assert worst > 10.0 * DT  # the approach from home changes faster than a dt
+
+
+def test_level_row_matches_finite_differences() -> None:
+    from carote.teleop.controller import _level_row
+
+    robot = get_robot("ur5-holonomic")
+    rng = np.random.default_rng(4)
+    for axis in (0, 1):
+        for _ in range(5):
+            q = robot.random_configuration(rng)
+            u = rng.normal(size=robot.n_u)
+            J_w = jacobian(robot, q, robot.ee_frame)[3:]
+            row, value = _level_row(frame_pose(robot, q, robot.ee_frame)[:3, :3], J_w, axis)
+            eps = 1e-6
+
+            def h(qq: np.ndarray, column: int = axis) -> float:
+                return float(frame_pose(robot, qq, robot.ee_frame)[2, column])
+
+            fd = (h(robot.integrate(q, u, eps)) - h(robot.integrate(q, u, -eps))) / (2 * eps)
+            assert row[: robot.n_u] @ u == pytest.approx(fd, abs=1e-7)
+            assert value == pytest.approx(h(q), abs=1e-15)
+            assert row[-1] == 0.0  # the RCM line parameter does not turn the camera
+
+
+def test_level_task_keeps_the_camera_level_on_an_arm_with_a_wrist_roll() -> None:
+    robot = get_robot("ur5-holonomic")
+    q = robot.neutral()
+    q[: robot.n_a] = np.array([0.3, -1.2, 1.5, -1.0, 1.2, 0.6])  # camera rolled
+    pose = frame_pose(robot, q, robot.ee_frame)
+    target = pose[:3, 3] + 0.5 * pose[:3, 2]
+    command = spherical_coordinates(target, pose[:3, 3])
+    commands = [OrbitCommand(command.longitude_deg, command.latitude_deg, 0.5)] * 400
+    limits = OrbitLimits(latitude_max_deg=85.0)
+    level = OrbitParams(limits=limits, level_gain=2.0, level_axis="x")
+    _, log = _run(robot, OrbitController(robot, level), q, commands, target)
+    assert abs(log[0].level_error) > 0.1
+    assert abs(log[-1].level_error) < 1e-3
+    assert log[-1].rcm_error_m < 5e-3
+    assert log[-1].tip_error_m < 5e-3
+    assert len(log[-1].task_scales) == 2  # orbit, then level
+    _, free = _run(robot, OrbitController(robot, OrbitParams(limits=limits)), q, commands, target)
+    assert np.isnan(free[-1].level_error)  # the task is off by default
+
+
+def test_level_task_is_idle_where_the_structure_keeps_the_camera_level() -> None:
+    """The youBot with its wrist roll locked keeps the y axis horizontal by construction."""
+    robot = youbot()
+    params = OrbitParams(locked_joints=("arm_joint_5",), level_gain=2.0, level_axis="y")
+    out = OrbitController(robot, params).step(robot.home(), OrbitCommand(180, 0, 0.5), TARGET, DT)
+    assert out.diagnostics.level_error == pytest.approx(0.0, abs=1e-12)
+    assert len(out.diagnostics.task_scales) == 1  # nothing to add: the row is zero

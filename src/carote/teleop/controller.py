@@ -79,6 +79,16 @@ def _sagittal_plane(z: FloatArray) -> _SagittalPlane | None:
     return _SagittalPlane(sagittal, transverse, sagittal[:2].copy())
 
 
+def _level_row(rotation: FloatArray, J_w: FloatArray, axis: int) -> tuple[FloatArray, float]:
+    """Row ``(n_u + 1,)`` and value of ``h = a . e_z``, ``a`` the end effector's ``axis``.
+
+    ``da/dt = omega x a``, so ``dh/dt = (omega x a) . e_z = omega . (a x e_z)``.
+    """
+    a = rotation[:, axis]
+    lever = np.array([a[1], -a[0], 0.0])  # a x e_z
+    return np.append(lever @ J_w, 0.0), float(a[2])
+
+
 def _norm3(vector: FloatArray) -> float:
     """Euclidean norm of a 3-vector (cheaper than ``np.linalg.norm`` at this size)."""
     x, y, z = vector.tolist()
@@ -143,6 +153,12 @@ class OrbitParams:
             the task is met exactly; inside the region, bounded velocities at the price of a
             small task residual.
         max_damping: ``mu_max`` of that damping, reached at a singular value of zero.
+        level_gain: Gain [1/s] of the secondary task that keeps the camera level: the end
+            effector's ``level_axis`` horizontal, so the other lateral axis (the camera's up
+            vector) stays in the plane of the sagittal axis and the world up axis (section
+            3.2.1). 0 disables it; with the wrist roll locked, as on the thesis's youBot, the
+            arm keeps the camera level by its structure and the task has nothing to do.
+        level_axis: ``"x"`` or ``"y"``: the end-effector axis kept horizontal.
         split_task: Split the orbit task into two tasks solved one after the other (section
             3.2.4, for a planar arm such as the youBot's): its components in the end effector's
             sagittal plane (the vertical plane through its z axis: 4 rows, the arm's shoulder,
@@ -177,6 +193,8 @@ class OrbitParams:
     self_collision_gain: float = 0.05
     shoulder_frame: str = "arm_link_2"
     split_task: bool = False
+    level_gain: float = 0.0
+    level_axis: str = "y"
     singularity_threshold: float = 0.02
     max_damping: float = 0.02
 
@@ -208,9 +226,14 @@ class OrbitParams:
             "singularity_threshold",
             "max_damping",
             "near_obstacle_tip_error_m",
+            "level_gain",
         ):
             if not float(getattr(self, name)) >= 0.0:
                 raise ConfigurationError(f"OrbitParams.{name} must be >= 0")
+        if self.level_axis not in ("x", "y"):
+            raise ConfigurationError(
+                f"OrbitParams.level_axis must be 'x' or 'y', got {self.level_axis!r}"
+            )
         if not 0.0 < self.gain_floor <= 1.0:
             raise ConfigurationError("OrbitParams.gain_floor must lie in (0, 1]")
 
@@ -236,6 +259,8 @@ class OrbitDiagnostics:
         orbit_scale: SNS scale of the orbit task (NaN when no task was solved).
         base_alignment_rad: Heading error [rad] of the base toward the end effector (NaN
             when the alignment task is disabled).
+        level_error: Vertical component of the end effector's ``level_axis`` (0: the camera
+            is level; NaN when the level task is disabled).
         self_distance_m: End-effector to shoulder distance [m] (NaN when the self-collision
             term is disabled).
         damping: DLS damping applied to each orbit-task level (0 away from singularities).
@@ -256,6 +281,7 @@ class OrbitDiagnostics:
     base_alignment_rad: float = float("nan")
     self_distance_m: float = float("nan")
     damping: tuple[float, ...] = ()
+    level_error: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -558,6 +584,11 @@ class OrbitController:
                 tasks.append((T @ J_orbit, T @ dx_orbit))
         orbit_levels = 1 if plane is None else 2
         orbit_damping = tuple(self._damping(J_task) for J_task, _ in tasks)
+        level_error = float("nan")
+        if params.level_gain > 0.0:
+            row, level_error = _level_row(pose[:3, :3], J_w, 0 if params.level_axis == "x" else 1)
+            if np.abs(row[self._moving]).max() > 1e-9:  # else nothing that moves can level it
+                tasks.append((row[np.newaxis, :], np.array([-params.level_gain * level_error])))
         heading_error = float("nan")
         if params.base_alignment_gain > 0.0:
             J_align, heading_error = self._base_alignment(q, p, J_v)
@@ -626,5 +657,6 @@ class OrbitController:
             base_alignment_rad=heading_error,
             self_distance_m=self_distance,
             damping=orbit_damping,
+            level_error=level_error,
         )
         return ControlOutput(u, diagnostics)

@@ -43,6 +43,7 @@ __all__ = ["load_orbit_params", "orbit_params_from_mapping"]
 _NUMBER_LISTS = {"acceleration_limits", "command_weights"}
 _NAME_LISTS = {"locked_joints"}
 _BOOLEANS = {"clamp_commands", "split_task", "limit_velocity_change"}
+_STRINGS = {"shoulder_frame", "level_axis"}
 
 
 def _number(owner: str, key: str, value: object) -> float:
@@ -85,6 +86,10 @@ def orbit_params_from_mapping(
         elif key in _BOOLEANS:
             if not isinstance(value, bool):
                 raise ConfigurationError(f"OrbitParams.{key} must be true or false, got {value!r}")
+            values[key] = value
+        elif key in _STRINGS:
+            if not isinstance(value, str):
+                raise ConfigurationError(f"OrbitParams.{key} must be a string, got {value!r}")
             values[key] = value
         elif key in _NAME_LISTS:
             if not isinstance(value, list | tuple) or not all(isinstance(v, str) for v in value):
