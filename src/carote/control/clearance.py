@@ -352,8 +352,8 @@ def _near_clearances(
     pm, pd = model.pinocchio_model, model.pinocchio_data
     q_pin = model.to_pinocchio(q)
     pin.framesForwardKinematics(pm, pd, q_pin)
-    frames = [pin.SE3(pd.oMf[model.frame_id(link.frame)]) for link in links]  # copies
-    placed = [frame * link.placement_se3 for frame, link in zip(frames, links, strict=True)]
+    frame_ids = [model.frame_id(link.frame) for link in links]
+    placed = [pd.oMf[fid] * link.placement_se3 for fid, link in zip(frame_ids, links, strict=True)]
     # Each link primitive's local origin is the centre of its bounding sphere.
     link_centres = np.array([shape_pose.translation for shape_pose in placed])
     lower_bounds = _lower_bounds(link_centres, _stacked(links, obstacles))
@@ -381,14 +381,15 @@ def _near_clearances(
     results = []
     for i, j in kept:
         if i not in jacobians:
-            J_pin = pin.getFrameJacobian(pm, pd, model.frame_id(links[i].frame), _LWA)
+            J_pin = pin.getFrameJacobian(pm, pd, frame_ids[i], _LWA)
             jacobians[i] = command_jacobian_from_pinocchio(model, J_pin, q)
         distance, p_link, p_obstacle, normal = exact[i, j]
         results.append(
             _clearance(
                 links[i],
                 obstacles[j],
-                frames[i].translation,
+                # computeJointJacobians at the same q leaves the frame placements as they were.
+                np.array(pd.oMf[frame_ids[i]].translation),
                 jacobians[i],
                 distance,
                 p_link,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 from scipy.linalg import lapack
@@ -58,12 +60,18 @@ def adaptive_damping(sigma_min: float, threshold: float, max_damping: float) -> 
         threshold: ``epsilon > 0``: size of the singular region.
         max_damping: ``mu_max >= 0``: damping reached at the singularity.
     """
-    sigma_min = check.damping(sigma_min, "sigma_min")
-    threshold = check.positive(threshold, "threshold")
-    max_damping = check.damping(max_damping, "max_damping")
+    return _adaptive_damping_checked(
+        check.damping(sigma_min, "sigma_min"),
+        check.positive(threshold, "threshold"),
+        check.damping(max_damping, "max_damping"),
+    )
+
+
+def _adaptive_damping_checked(sigma_min: float, threshold: float, max_damping: float) -> float:
+    """:func:`adaptive_damping` on checked arguments (control-loop path)."""
     if sigma_min >= threshold:
         return 0.0
-    return float(max_damping * np.sqrt(1.0 - (sigma_min / threshold) ** 2))
+    return max_damping * math.sqrt(1.0 - (sigma_min / threshold) ** 2)
 
 
 def dls_adaptive(J: npt.ArrayLike, threshold: float, max_damping: float) -> FloatArray:

@@ -38,7 +38,8 @@ from carote.kinematics import (
     skew,
 )
 from carote.kinematics.manipulability import _command_gradient_checked
-from carote.redundancy import SNSStackResult, adaptive_damping
+from carote.redundancy import SNSStackResult
+from carote.redundancy.damped import _adaptive_damping_checked
 from carote.redundancy.sns import _sns_stack_checked
 from carote.robots.mobile_manipulator import MobileManipulator
 from carote.teleop.commands import OrbitCommand, OrbitLimits, _orbit_point
@@ -333,6 +334,7 @@ class OrbitController:
             )
         self._previous_u = np.zeros(robot.n_u)
         self._previous_desired: FloatArray | None = None
+        self._command_names = robot.command_names
         # Columns that can move: every command but the locked joints, and d alpha / dt.
         self._moving = np.setdiff1d(np.arange(robot.n_u + 1), self._locked)
         arm_w, linear_w, angular_w = self.params.command_weights
@@ -402,7 +404,7 @@ class OrbitController:
         if info != 0:
             return self.params.max_damping
         sigma_min = math.sqrt(max(float(eigenvalues[0]), 0.0))
-        return adaptive_damping(sigma_min, threshold, self.params.max_damping)
+        return _adaptive_damping_checked(sigma_min, threshold, self.params.max_damping)
 
     def _self_collision_motion(
         self, q: FloatArray, p_ee: FloatArray, J_v: FloatArray
@@ -639,7 +641,7 @@ class OrbitController:
             scales = solution.scales
             first = 1 if len(scales) > len(tasks) else 0  # after the collision task, if any
             orbit_scale = min(scales[first : first + orbit_levels])
-            names = robot.command_names
+            names = self._command_names
             saturated = tuple(names[i] for i in np.flatnonzero(solution.saturated[:n_u]))
         self._previous_u = u
         diagnostics = OrbitDiagnostics(
