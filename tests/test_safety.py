@@ -48,3 +48,28 @@ def test_bad_inputs() -> None:
         limit_command(ROBOT, ROBOT.home(), np.full(ROBOT.n_u, np.nan), DT)
     with pytest.raises(CaroteError):
         limit_command(ROBOT, ROBOT.home(), np.zeros(ROBOT.n_u), 0.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.booleans())
+def test_controller_commands_stay_within_every_limit(seed: int, experiment: bool) -> None:
+    """Any configuration, target, command and obstacle: one period of u stays within limits."""
+    from carote.control import LinkShape, Obstacle, Sphere
+    from carote.experiments.orbit import experiment_params
+    from carote.teleop import OrbitCommand, OrbitController, OrbitParams
+
+    rng = np.random.default_rng(seed)
+    params = experiment_params() if experiment else OrbitParams(level_gain=1.0)
+    controller = OrbitController(ROBOT, params, links=[LinkShape("ee", Sphere(0.05))])
+    q = ROBOT.random_configuration(rng)
+    target = np.array([1.1, 0.0, 0.3]) + rng.uniform(-0.3, 0.3, size=3)
+    ball = Obstacle(Sphere(0.06), target + rng.uniform(-0.4, 0.4, size=3))
+    for _ in range(5):  # a few periods, so the feed-forward and alpha are live
+        command = OrbitCommand(
+            float(rng.uniform(-180.0, 180.0)), float(rng.uniform(-60.0, 60.0)), 0.5
+        )
+        u = controller.step(q, command, target, DT, obstacles=[ball]).u
+        assert np.all(np.isfinite(u))
+        assert np.all(np.abs(u) <= ROBOT.velocity_limit + 1e-12)
+        q = ROBOT.integrate(q, u, DT)
+        assert ROBOT.within_limits(q, tolerance=1e-9)
