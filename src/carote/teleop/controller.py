@@ -4,16 +4,22 @@ Each step builds, from the robot state and the operator's spherical command:
 
 * the *orbit task* ``J_O`` (eq. 3.3): the tip position (3 rows) and the RCM constraint with the
   target as remote centre, the point at ``alpha`` beyond the end effector on its sagittal (z) axis
-  (eq. 3.2, 3 rows and one extra column for ``d alpha / dt``);
+  (eq. 3.2, 3 rows and one extra column for ``d alpha / dt``), with the feed-forward of the
+  commanded motion plus a proportional term (eq. 3.4). Optionally it is split into its
+  components in the end effector's sagittal plane and along that plane's normal, two levels
+  scaled separately (``split_task``, section 3.2.4);
 * the *collision task* (eq. 3.5, top priority): for the link-obstacle pairs inside the influence
   distance whose distance would otherwise grow slower than the repulsive field asks (an active
   set, so the orbit is disturbed only where safety needs it), that distance rate;
-* the *self-motion* (section 3.2.4): the gradient of ``w^2`` (manipulability) for the joints and
+* optional secondary levels: the camera-level task and the base-to-end-effector alignment;
+* the *self-motion* (section 3.2.4): the gradient of ``w^2`` (manipulability) for the joints,
+  optionally the end-effector/shoulder repulsion and the joint-limit term, and
   ``eta_rho (alpha_bar(rho) - alpha)`` for the line parameter;
 
 and solves them with the prioritized SNS (:func:`carote.redundancy.sns_stack`) within the joint
-position, velocity (and optionally acceleration) bounds, so limits hold by construction and the
-orbit task is scaled, never distorted, when the bounds bite.
+position, velocity (and optionally braking-acceleration) bounds, so limits hold by construction
+and the orbit task is scaled, never distorted, when the bounds bite. Near a singularity of an
+orbit level, that level is damped (DLS, eq. 2.21) instead of asking for unbounded velocities.
 """
 
 from __future__ import annotations
