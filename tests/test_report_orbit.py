@@ -52,11 +52,6 @@ def test_obstacle_and_noise_scenarios_get_their_own_checks() -> None:
     obstacle = _holds({**GOOD, "scenario": "obstacle", "min_clearance_m": -0.01})
     assert not obstacle["collision avoidance"]
     assert _holds({**GOOD, "scenario": "obstacle", "min_clearance_m": 0.12})["collision avoidance"]
-    # While the tip is held back the RCM bound is 1.5 cm, not 5 mm.
-    blocked = {**GOOD, "scenario": "obstacle", "min_clearance_m": 0.12, "rcm_error_max_m": 0.0126}
-    assert _holds(blocked)["camera on target"]
-    assert not _holds({**blocked, "rcm_error_max_m": 0.016})["camera on target"]
-    assert not _holds({**GOOD, "rcm_error_max_m": 0.0126})["camera on target"]
     # Under noise a single 12 mm spike is tolerated when the RMS stays below 1 cm.
     noisy = {**GOOD, "scenario": "noise", "rcm_error_max_m": 0.0127, "rcm_error_rms_m": 0.0029}
     assert all(_holds(noisy).values())

@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from carote.control import LinkShape, Obstacle, Sphere
+from carote.control import LinkShape, Obstacle, Sphere, clearances
 from carote.errors import CaroteError
 from carote.kinematics import frame_pose, jacobian
 from carote.robots import MobileManipulator, youbot
@@ -449,8 +449,8 @@ def test_damped_least_squares_switches_on_only_near_a_singularity() -> None:
     ).diagnostics.damping == (0.0,)
 
 
-def test_tip_speed_is_bounded_near_obstacles() -> None:
-    """A large tip error near an obstacle asks at most position_gain x near_obstacle_tip_error_m."""
+def test_velocity_damper_bounds_the_approach_outside_the_influence_distance() -> None:
+    """In the band d0 < d < d0 + delta a link approaches at most at xi (d - d0) / delta."""
     robot = youbot()
     links = [LinkShape("ee", Sphere(0.05))]
     params = OrbitParams(locked_joints=("arm_joint_5",))
@@ -458,19 +458,28 @@ def test_tip_speed_is_bounded_near_obstacles() -> None:
         robot, OrbitController(robot, params), robot.home(), [OrbitCommand(180, 0, 0.5)] * 300
     )
     ee = frame_pose(robot, q, "ee")[:3, 3]
-    nearby = [Obstacle(Sphere(0.05), ee + np.array([0.0, 0.0, -0.30]), "below")]  # 0.2 m gap
-    far_command = OrbitCommand(160.0, 0.0, 0.5)  # about 0.17 m away along the orbit
-    J_v = jacobian(robot, q, "ee")[:3]
-
-    def tip_speed(cap: float, obstacles) -> float:  # type: ignore[no-untyped-def]
-        controller = OrbitController(robot, replace(params, near_obstacle_tip_error_m=cap), links)
-        controller.step(q, far_command, TARGET, DT, obstacles=obstacles)  # feed-forward primed
-        out = controller.step(q, far_command, TARGET, DT, obstacles=obstacles)
-        return float(np.linalg.norm(J_v @ out.u))
-
-    assert tip_speed(0.05, nearby) <= params.position_gain * 0.05 + 1e-9
-    assert tip_speed(0.0, nearby) > 2.0 * params.position_gain * 0.05  # off: the full P-term
-    assert tip_speed(0.05, []) > 2.0 * params.position_gain * 0.05  # far from obstacles: unbounded
+    d0, delta, xi = (
+        params.collision_influence_m,
+        params.collision_band_m,
+        params.collision_approach_speed,
+    )
+    command = OrbitCommand(150.0, 0.0, 0.5)  # the orbit point moves toward the ball
+    for gap in (0.16, 0.18, 0.195):  # link-obstacle distance inside the band
+        # The ball sits on the orbit ahead of the camera.
+        ahead = orbit_position(TARGET, OrbitCommand(172.0, 0.0, 0.5)) - ee
+        centre = ee + ahead / np.linalg.norm(ahead) * (gap + 0.05 + 0.05)
+        ball = [Obstacle(Sphere(0.05), centre, "ball")]
+        pair = clearances(robot, q, links, ball)[0]
+        assert pair.distance == pytest.approx(gap, abs=1e-9)
+        for band in (delta, 0.0):
+            controller = OrbitController(robot, replace(params, collision_band_m=band), links)
+            controller.step(q, command, TARGET, DT, obstacles=ball)  # feed-forward primed
+            u = controller.step(q, command, TARGET, DT, obstacles=ball).u
+            approach = -float(pair.jacobian @ u)  # > 0: closing in
+            if band > 0.0:
+                assert approach <= xi * (gap - d0) / delta + 1e-9
+            else:
+                assert approach > xi * (gap - d0) / delta  # without the band: unbounded
 
 
 def test_velocity_change_bound_is_optional_and_holds() -> None:

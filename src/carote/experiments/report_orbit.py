@@ -15,8 +15,6 @@ __all__ = ["orbit_verdicts", "render_orbit_report"]
 RCM_TOLERANCE_M = 5e-3
 #: Final tip-position tolerance [m].
 TIP_TOLERANCE_M = 5e-3
-#: RCM bound [m] while an obstacle holds the tip back (the issue's bound during self-motion).
-BLOCKED_RCM_M = 1.5e-2
 #: RMS RCM error [m] accepted under localization noise.
 NOISY_RCM_RMS_M = 1e-2
 #: Manipulability at the end relative to the start regarded as "kept high".
@@ -78,15 +76,6 @@ def orbit_verdicts(summary: dict[str, Any]) -> list[tuple[str, str, bool]]:
                 f"camera on target: RCM RMS <= {NOISY_RCM_RMS_M * 1e3:.0f} mm under noise",
                 show(rcm_rms, " m"),
                 rcm_rms is not None and rcm_rms <= NOISY_RCM_RMS_M,
-            )
-        )
-    elif name == "obstacle":
-        rows.append(
-            (
-                f"camera on target: RCM error <= {BLOCKED_RCM_M * 1e3:.0f} mm after convergence, "
-                "while the collision task holds the tip back",
-                show(rcm_max, " m"),
-                rcm_max is not None and rcm_max <= BLOCKED_RCM_M,
             )
         )
     else:

@@ -10,7 +10,8 @@ Each step builds, from the robot state and the operator's spherical command:
   scaled separately (``split_task``, section 3.2.4);
 * the *collision task* (eq. 3.5, top priority): for the link-obstacle pairs inside the influence
   distance whose distance would otherwise grow slower than the repulsive field asks (an active
-  set, so the orbit is disturbed only where safety needs it), that distance rate;
+  set, so the orbit is disturbed only where safety needs it), that distance rate; just outside
+  the influence distance a velocity damper bounds how fast a pair may approach;
 * optional secondary levels: the camera-level task and the base-to-end-effector alignment;
 * the *self-motion* (section 3.2.4): the gradient of ``w^2`` (manipulability) for the joints,
   optionally the end-effector/shoulder repulsion and the joint-limit term, and
@@ -134,11 +135,15 @@ class OrbitParams:
             separation speed ``k / d^2 (1/d - 1/d0)`` [m/s]: the default asks 0.1 m/s at 11 cm
             with ``d0 = 0.15`` m. Much larger gains demand metres per second, take all the
             freedom the orbit task needs, and push the camera off the target.
-        near_obstacle_tip_error_m: Near obstacles (a link closer than twice
-            ``collision_influence_m``) the tip error in the proportional term is clipped to this
-            length [m], so the camera moves there at most at ``position_gain`` times it plus the
-            commanded motion. A large error built up while an obstacle held the tip back then
-            cannot become a lurch at full speed when the obstacle's rows switch off; 0 disables.
+        collision_band_m: Width ``delta`` [m] of a band just outside ``d0`` where a link may
+            approach an obstacle at most at ``collision_approach_speed * (d - d0) / delta`` (a
+            velocity damper). The allowed approach speed then falls continuously to zero at
+            ``d0``, where the repulsive field takes over, so a pair's row never switches on
+            abruptly: without the band a link reaches ``d0`` at full speed, is stopped there in
+            one period, and a motion the obstacle held back turns into a lurch when the row
+            drops out. 0 disables the band.
+        collision_approach_speed: ``xi`` [m/s]: the approach speed allowed at the band's outer
+            edge.
         command_timeout_s: Commands older than this [s] stop the robot.
         limits: Bounds on operator commands; ``clamp_commands`` clamps instead of rejecting.
         command_weights: Weights ``(arm joints, base linear, base angular)`` of the weighted
@@ -190,7 +195,8 @@ class OrbitParams:
     locked_joints: tuple[str, ...] = ()
     collision_influence_m: float = 0.15
     collision_gain: float = 0.0005
-    near_obstacle_tip_error_m: float = 0.05
+    collision_band_m: float = 0.05
+    collision_approach_speed: float = 0.2
     command_timeout_s: float = 0.5
     limits: OrbitLimits = field(default_factory=OrbitLimits)
     clamp_commands: bool = False
@@ -232,7 +238,8 @@ class OrbitParams:
             "self_collision_gain",
             "singularity_threshold",
             "max_damping",
-            "near_obstacle_tip_error_m",
+            "collision_band_m",
+            "collision_approach_speed",
             "level_gain",
         ):
             if not float(getattr(self, name)) >= 0.0:
@@ -564,27 +571,27 @@ class OrbitController:
         min_clearance = None
         if self.links and obstacles:
             # Only pairs inside the influence distance act; the closest pair comes too.
-            pairs = _near_clearances(robot, q, self.links, obstacles, params.collision_influence_m)
+            d0, band = params.collision_influence_m, params.collision_band_m
+            pairs = _near_clearances(robot, q, self.links, obstacles, d0 + band)
             min_clearance = min(c.distance for c in pairs)
             rows, rates = [], []
             for pair in pairs:
-                if pair.distance >= params.collision_influence_m:
+                if pair.distance >= d0 + band:
                     continue
-                distance = max(pair.distance, 1e-3)
-                field = repulsive_potential(
-                    distance,
-                    np.ones(1),
-                    max(params.collision_gain, 1e-12),
-                    params.collision_influence_m,
-                )
+                if pair.distance < d0:
+                    field = repulsive_potential(
+                        max(pair.distance, 1e-3),
+                        np.ones(1),
+                        max(params.collision_gain, 1e-12),
+                        d0,
+                    )
+                    rate = -float(field.gradient[0])  # the field's push along +d
+                else:  # the velocity damper: approach slower the nearer d0
+                    rate = -params.collision_approach_speed * (pair.distance - d0) / band
                 rows.append(np.append(pair.jacobian, 0.0))
-                rates.append(-float(field.gradient[0]))  # the field's push along +d
+                rates.append(rate)
             if rows:
                 collision = (np.vstack(rows), np.array(rates))
-        cap = params.near_obstacle_tip_error_m
-        near = min_clearance is not None and min_clearance < 2.0 * params.collision_influence_m
-        if near and 0.0 < cap < tip_distance:
-            dx_orbit[:3] = feed + k_tip * (cap / tip_distance) * tip_error
         if plane is None:
             tasks.append((J_orbit, dx_orbit))
         else:
