@@ -570,7 +570,7 @@ class OrbitController:
         collision: tuple[FloatArray, FloatArray] | None = None
         min_clearance = None
         if self.links and obstacles:
-            # Only pairs inside the influence distance act; the closest pair comes too.
+            # Pairs inside the influence distance and the damper band act; the closest comes too.
             d0, band = params.collision_influence_m, params.collision_band_m
             pairs = _near_clearances(robot, q, self.links, obstacles, d0 + band)
             min_clearance = min(c.distance for c in pairs)

@@ -14,7 +14,6 @@ import numpy.typing as npt
 
 from carote import _validation as check
 from carote._validation import FloatArray
-from carote.redundancy import joint_velocity_bounds
 from carote.redundancy.bounds import _velocity_box
 from carote.robots.mobile_manipulator import MobileManipulator
 
@@ -33,10 +32,14 @@ def command_box(
 ) -> tuple[FloatArray, FloatArray]:
     """Command bounds ``(lower, upper)`` ``(n_u,)`` that keep one period ``dt`` within limits.
 
-    Arm joints get :func:`carote.redundancy.joint_velocity_bounds` (with the acceleration terms
-    when ``ddq_max`` is given); base commands get their velocity limits. A measured configuration
-    a hair outside a limit (servo overshoot, sensor noise) is clamped first, so the box only
-    allows moving back in. ``q`` must already be checked.
+    Arm joints get the box of :func:`carote.redundancy.joint_velocity_bounds` (with the
+    acceleration terms when ``ddq_max`` is given); base commands get their velocity limits. A
+    measured configuration a hair outside a limit (servo overshoot, sensor noise) is clamped
+    first, so the box only allows moving back in.
+
+    For control loops, on checked inputs: ``q`` checked, ``dt > 0``, ``ddq_max`` ``(n_a,)``
+    positive and ``dq_current`` ``(n_a,)`` finite. The robot's arm speeds are positive by
+    construction (an unlimited joint is sized at ``_UNLIMITED_SPEED``).
     """
     upper = np.asarray(robot.velocity_limit, dtype=np.float64).copy()
     lower = -upper
@@ -44,25 +47,10 @@ def command_box(
     q_min, q_max = robot.position_lower[arm], robot.position_upper[arm]
     inside = np.clip(q[arm], q_min, q_max)
     finite_speed = np.where(np.isfinite(upper[arm]), upper[arm], _UNLIMITED_SPEED)
-    # The control-loop case (positive dt and speeds, well-formed acceleration terms) skips the
-    # public checks of joint_velocity_bounds; anything else goes through them.
-    checked = dt > 0.0 and bool((finite_speed > 0.0).all())
-    acceleration = velocity = None
-    if ddq_max is not None:
-        acceleration = np.asarray(ddq_max, dtype=np.float64)
-        checked = checked and acceleration.shape == (robot.n_a,)
-        checked = checked and bool((acceleration > 0.0).all())
-        if dq_current is not None:
-            velocity = np.asarray(dq_current, dtype=np.float64)
-            checked = checked and velocity.shape == (robot.n_a,)
-            checked = checked and bool(np.isfinite(velocity).all())
-    if checked:
-        lower[arm], upper[arm] = _velocity_box(
-            q_max - inside, inside - q_min, finite_speed, dt, acceleration, velocity
-        )
-        return lower, upper
-    lower[arm], upper[arm] = joint_velocity_bounds(
-        inside, q_min, q_max, finite_speed, dt, ddq_max=ddq_max, dq_current=dq_current
+    acceleration = None if ddq_max is None else np.asarray(ddq_max, dtype=np.float64)
+    velocity = None if ddq_max is None or dq_current is None else np.asarray(dq_current, np.float64)
+    lower[arm], upper[arm] = _velocity_box(
+        q_max - inside, inside - q_min, finite_speed, dt, acceleration, velocity
     )
     return lower, upper
 
