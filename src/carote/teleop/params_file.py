@@ -5,7 +5,7 @@ optional ``limits`` sub-table for :class:`OrbitLimits`. In TOML::
 
     rcm_gain = 8.0
     locked_joints = ["arm_joint_5"]
-    acceleration_limits = [4.0, 4.0, 4.0, 4.0, 4.0, 2.0, 2.0, 2.0]
+    acceleration_limits = [4.0, 4.0, 4.0, 4.0, 2.0]
 
     [limits]
     radius_max_m = 1.2
@@ -14,7 +14,7 @@ The same in YAML (``.yaml`` or ``.yml``; needs PyYAML, the ``yaml`` extra)::
 
     rcm_gain: 8.0
     locked_joints: [arm_joint_5]
-    acceleration_limits: [4.0, 4.0, 4.0, 4.0, 4.0, 2.0, 2.0, 2.0]
+    acceleration_limits: [4.0, 4.0, 4.0, 4.0, 2.0]
     limits:
       radius_max_m: 1.2
 
