@@ -13,6 +13,7 @@ from carote.datasets.episode_task import (
     episode_seed,
     simulate_episode,
 )
+from carote.datasets.episodes import DatasetEpisode, dataset_episodes, dataset_folders
 from carote.datasets.generate import DatasetSummary, generate_dataset
 from carote.datasets.manifest import (
     MANIFEST_FORMAT_VERSION,
@@ -29,6 +30,7 @@ __all__ = [
     "MANIFEST_FORMAT_VERSION",
     "MANIFEST_NAME",
     "DatasetConfig",
+    "DatasetEpisode",
     "DatasetError",
     "DatasetSummary",
     "EpisodeOutcome",
@@ -36,6 +38,8 @@ __all__ = [
     "ObserverSettings",
     "course_of_manifest",
     "dataset_config",
+    "dataset_episodes",
+    "dataset_folders",
     "episode_file_name",
     "episode_seed",
     "generate_dataset",
