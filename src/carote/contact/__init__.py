@@ -9,6 +9,13 @@ Needs the ``contact`` extra (PyWavelets, scikit-learn).
 """
 
 from carote.contact.errors import ContactError, ContactInputError, WaveletDepthError
+from carote.contact.event_metrics import (
+    ChannelEvents,
+    EventMetrics,
+    channel_events,
+    contact_intervals,
+    event_metrics,
+)
 from carote.contact.fgm import FGMResult, fit_fgm, worst_case_subset
 from carote.contact.fgm_selector import FGMSelector
 from carote.contact.group_lasso import (
@@ -38,10 +45,12 @@ from carote.contact.window_threshold import WindowThresholdClassifier, window_st
 from carote.contact.windows import ResidualWindows, window_residual
 
 __all__ = [
+    "ChannelEvents",
     "ContactDetector",
     "ContactError",
     "ContactInputError",
     "DetectorOutput",
+    "EventMetrics",
     "FGMResult",
     "FGMSelector",
     "GroupLassoSolution",
@@ -53,7 +62,10 @@ __all__ = [
     "WaveletPacketLayout",
     "WindowThresholdClassifier",
     "calibrate_logistic",
+    "channel_events",
     "coefficients_per_leaf",
+    "contact_intervals",
+    "event_metrics",
     "fgm_rbf_svm",
     "fit_fgm",
     "frequency_index",
