@@ -10,6 +10,7 @@ from carote.contact import (
     ContactDetector,
     ContactInputError,
     RBFSVMScorer,
+    block_mean,
     calibrate_logistic,
     fgm_rbf_svm,
     synthetic_residual,
@@ -107,3 +108,87 @@ def test_detector_arguments_are_checked(model: object) -> None:
         detector.update([1.0])
     with pytest.raises(ContactInputError, match="2 finite values"):
         detector.update([1.0, np.nan])
+
+
+def test_decimated_detector_equals_the_pipeline_on_block_mean_windows(model: object) -> None:
+    """q = 2: one evaluation per two calls, on the window of block means; same decisions."""
+    residual = synthetic_residual(4.0, seed=6).residual
+    detector = ContactDetector(model, exponent=EXPONENT, height=HEIGHT, decimation=2)
+    outputs = [detector.update(r) for r in residual]
+    evaluated = [k for k, o in enumerate(outputs) if o.evaluated]
+    span = 2 * 2**EXPONENT
+    assert evaluated == list(range(span - 1, residual.size - residual.size % 2, 2))
+    decisions = np.array([outputs[k].decision[0] for k in evaluated])
+    batch = _batch_decisions(model, block_mean(residual, 2))
+    np.testing.assert_allclose(decisions, batch, rtol=0, atol=1e-10)
+    predicted = model.predict(  # type: ignore[attr-defined]
+        wavelet_packet_features(
+            window_residual(
+                block_mean(residual, 2), np.zeros(residual.size // 2), EXPONENT, hop=1
+            ).windows,
+            HEIGHT,
+        )
+    )
+    np.testing.assert_array_equal(decisions > 0, predicted == 1)
+
+
+def test_block_mean_sums_in_the_online_order() -> None:
+    values = np.random.default_rng(1).normal(size=(9, 2))
+    np.testing.assert_array_equal(
+        block_mean(values, 3), (values[0::3] + values[1::3] + values[2::3]) / 3
+    )
+    assert block_mean(values, 4).shape == (2, 2)
+    with pytest.raises(ContactInputError, match="decimation"):
+        block_mean(values, 0)
+
+
+def test_debounce_needs_confirm_hits_and_release_misses(model: object) -> None:
+    """The held decision switches on after 3 raw contacts in a row and off after 2 misses."""
+    residual = synthetic_residual(8.0, seed=7).residual
+    plain = ContactDetector(model, exponent=EXPONENT, height=HEIGHT)
+    debounced = ContactDetector(model, exponent=EXPONENT, height=HEIGHT, confirm=3, release=2)
+    raw = np.array([plain.update(r).contact[0] for r in residual])
+    held = np.array([debounced.update(r).contact[0] for r in residual])
+    expected, state, hits, misses = [], False, 0, 0
+    for value in raw:
+        hits, misses = (hits + 1, 0) if value else (0, misses + 1)
+        state = misses < 2 if state else hits >= 3
+        expected.append(state)
+    np.testing.assert_array_equal(held, expected)
+    assert raw.sum() > held.sum() > 0
+
+
+def test_extra_signals_are_windowed_and_appended() -> None:
+    """A model on [WPD, mean of an extra signal over the span]: online equals batch."""
+    episode = synthetic_residual(30.0, seed=8)
+    windows = window_residual(episode.residual, episode.tags, EXPONENT, hop=8)
+    level = np.cumsum(np.random.default_rng(2).normal(size=episode.residual.size)) * 0.01
+    spans = np.lib.stride_tricks.sliding_window_view(level, 2**EXPONENT)
+    features = np.hstack(
+        [wavelet_packet_features(windows.windows, HEIGHT), spans[windows.starts].mean(1)[:, None]]
+    )
+    logistic = LogisticRegression(max_iter=3000).fit(features, windows.labels)
+
+    def mean_of_signal(extra: np.ndarray) -> np.ndarray:
+        return extra.mean(axis=1)  # (F, S, 1) -> (F, 1)
+
+    detector = ContactDetector(
+        logistic, exponent=EXPONENT, height=HEIGHT, n_extra_signals=1, extra_features=mean_of_signal
+    )
+    outputs = [
+        detector.update(r, [[x]]) for r, x in zip(episode.residual[:300], level[:300], strict=True)
+    ]
+    every = window_residual(episode.residual[:300], np.zeros(300), EXPONENT, hop=1)
+    batch = logistic.decision_function(
+        np.hstack(
+            [
+                wavelet_packet_features(every.windows, HEIGHT),
+                spans[every.starts].mean(1)[:, None],
+            ]
+        )
+    )
+    np.testing.assert_allclose([o.decision[0] for o in outputs if o.evaluated], batch, atol=1e-9)
+    with pytest.raises(ContactInputError, match="extra signals"):
+        detector.update(0.0)
+    with pytest.raises(ContactInputError, match="extra_features"):
+        ContactDetector(logistic, exponent=EXPONENT, height=HEIGHT, n_extra_signals=1)

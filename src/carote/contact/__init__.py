@@ -4,7 +4,9 @@ Windows of a residual channel (:func:`window_residual`) become wavelet-packet fe
 (:func:`wavelet_packet_features`, eq. 4.7), the Feature Generating Machine selects among them
 (:func:`fit_fgm`, :class:`FGMSelector`, eq. 4.9) and an RBF SVM classifies the selection
 (:func:`fgm_rbf_svm`). Baselines: :class:`WindowThresholdClassifier`, :func:`l1_rbf_svm`. Online:
-:class:`ContactDetector`. Test data: :func:`synthetic_residual`.
+:class:`ContactDetector`, built from a trained :class:`ContactModel` (:func:`load_model`; the
+shipped one by default; trained by ``carote contact train``, :mod:`carote.contact.training`);
+event scores :func:`event_metrics`. Test data: :func:`synthetic_residual`.
 Needs the ``contact`` extra (PyWavelets, scikit-learn).
 """
 
@@ -23,7 +25,22 @@ from carote.contact.group_lasso import (
     prox_squared_group_norm,
     solve_squared_group_lasso,
 )
-from carote.contact.online import ContactDetector, DetectorOutput, RBFSVMScorer, calibrate_logistic
+from carote.contact.model_file import (
+    ContactModel,
+    FeatureSettings,
+    ModelFileError,
+    default_model_path,
+    load_model,
+    save_model,
+)
+from carote.contact.online import (
+    ContactDetector,
+    DetectorOutput,
+    ExtraFeatureMap,
+    RBFSVMScorer,
+    block_mean,
+    calibrate_logistic,
+)
 from carote.contact.pipelines import fgm_rbf_svm, l1_rbf_svm
 from carote.contact.synthetic import SyntheticResidual, synthetic_residual
 from carote.contact.wavelet_packets import (
@@ -49,11 +66,15 @@ __all__ = [
     "ContactDetector",
     "ContactError",
     "ContactInputError",
+    "ContactModel",
     "DetectorOutput",
     "EventMetrics",
+    "ExtraFeatureMap",
     "FGMResult",
     "FGMSelector",
+    "FeatureSettings",
     "GroupLassoSolution",
+    "ModelFileError",
     "RBFSVMScorer",
     "ResidualWindows",
     "SyntheticResidual",
@@ -61,10 +82,12 @@ __all__ = [
     "WaveletLeaf",
     "WaveletPacketLayout",
     "WindowThresholdClassifier",
+    "block_mean",
     "calibrate_logistic",
     "channel_events",
     "coefficients_per_leaf",
     "contact_intervals",
+    "default_model_path",
     "event_metrics",
     "fgm_rbf_svm",
     "fit_fgm",
@@ -72,9 +95,11 @@ __all__ = [
     "gray_code",
     "l1_rbf_svm",
     "leaf_nodes",
+    "load_model",
     "max_useful_height",
     "packet_cascade",
     "prox_squared_group_norm",
+    "save_model",
     "solve_squared_group_lasso",
     "synthetic_residual",
     "wavelet_packet_features",

@@ -122,5 +122,6 @@ def add_contact_commands(sub: Any) -> Any:
     show.add_argument("--frames", type=int, default=6, help="images in the strip (default 6)")
     show.set_defaults(func=_cmd_show)
     from carote.contact.model_cli import add_model_commands  # train | evaluate (issue 12)
+
     add_model_commands(commands)
     return commands
