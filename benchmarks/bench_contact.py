@@ -1,5 +1,7 @@
 """Chapter 4: batched wavelet packets against pywt.WaveletPacket; the online contact detector.
 
+The online cases time ``ContactDetector.update`` with the synthetic test model and with the
+shipped model (``carote.contact.load_model()``), whose cost grows with its support vectors.
 ``benchmarks/run.py`` picks up ``CASES`` (each call decomposes the same 256 windows, so the ratio is
 also the per-window ratio). Run this file directly for per-window medians over several (N, h):
 ``PYTHONPATH=src python benchmarks/bench_contact.py [--repeats R]``.
@@ -20,6 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from carote.contact import (
     ContactDetector,
     fgm_rbf_svm,
+    load_model,
     synthetic_residual,
     wavelet_packet_features,
     wavelet_packet_features_reference,
@@ -54,6 +57,39 @@ def _detector_case(flippers: int, stride: int) -> object:
     return call
 
 
+# The shipped model (N = 6, h = 3, q = 2, FGM + RBF SVM, debounced): per call as deployed
+# (an evaluation every q = 2 calls), and its scorer evaluated on every call (q = 1).
+_shipped = load_model()
+_shipped_settings = _shipped.features
+
+
+def _shipped_case(decimation: int) -> object:
+    if decimation == _shipped_settings.decimation:
+        detector = _shipped.detector(4)
+    else:
+        detector = ContactDetector(
+            _shipped.scorer,
+            exponent=_shipped_settings.exponent,
+            height=_shipped_settings.height,
+            n_flippers=4,
+            decimation=decimation,
+            calibration=_shipped.calibration,
+            threshold=_shipped.threshold,
+            confirm=_shipped.confirm,
+            release=_shipped.release,
+        )
+    samples = np.repeat(_stream[:, None], 4, axis=1)
+    state = {"k": 0}
+
+    def call() -> object:
+        k = state["k"] = (state["k"] + 1) % len(samples)
+        return detector.update(samples[k])
+
+    for _ in range(400):  # fill the window
+        call()
+    return call
+
+
 def _pipeline_per_window() -> object:
     window = _stream[None, :64]
     return _model.decision_function(wavelet_packet_features(window, 3))
@@ -81,6 +117,16 @@ CASES = [
         target_us=50.0,
     ),
     Case("contact: WPD + Pipeline.decision_function, one window", _pipeline_per_window),
+    Case(
+        "contact: ContactDetector.update, shipped model, 4 flippers, as deployed (q=2)",
+        _shipped_case(2),  # type: ignore[arg-type]
+        target_us=50.0,
+    ),
+    Case(
+        "contact: ContactDetector.update, shipped model, 4 flippers, every call (q=1)",
+        _shipped_case(1),  # type: ignore[arg-type]
+        target_us=50.0,
+    ),
 ]
 
 

@@ -142,7 +142,7 @@ def add_model_commands(commands: Any) -> None:
     train.add_argument("--exponent", type=int, help="window exponent N, L = 2^N (default 6)")
     train.add_argument("--height", type=int, help="wavelet-packet height h (default 3)")
     train.add_argument("--decimation", type=int, help="block-mean decimation q (default 2)")
-    train.add_argument("--max-windows", type=int, help="cap on training windows (3000)")
+    train.add_argument("--max-windows", type=int, help="cap on training windows (2000)")
     train.add_argument("--json", action="store_true", help="print the summary as JSON")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.set_defaults(func=_cmd_train)

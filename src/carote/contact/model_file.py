@@ -300,6 +300,8 @@ class _Reader:
 def _open_arrays(path: Path) -> dict[str, npt.NDArray[Any]]:
     if not path.is_file():
         raise ModelFileError(f"{path}: no such model file")
+    if not zipfile.is_zipfile(path):
+        raise ModelFileError(f"{path}: not a readable model file (not a .npz archive)")
     try:
         with np.load(path, allow_pickle=False) as archive:
             if not hasattr(archive, "files"):

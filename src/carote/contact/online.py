@@ -227,9 +227,11 @@ class RBFSVMScorer:
         r"""A scorer of raw (F, L) windows, with the feature map and the scaler folded in.
 
         With :math:`z = A x - c` (:math:`A = W_I / \sigma`, :math:`c = m / \sigma`) the kernel
-        needs :math:`z` and :math:`S z`. When the selection d is smaller than the window L it
-        computes z (L d products per window) then :math:`S z` (d K); otherwise one product of x
-        with the stacked :math:`[A; S A]` (L (d + K)) gives both.
+        needs :math:`z` and :math:`S z`, with the kernel's exponent
+        :math:`-\gamma \|s_k - z\|^2 = 2 \gamma s_k^\top z - \gamma \|s_k\|^2 - \gamma \|z\|^2`
+        (the factor 2 gamma folded into the matrices). When the selection d is smaller than the
+        window L it computes z (L d products per window) then :math:`S z` (d K); otherwise one
+        product of x with the stacked :math:`[A; 2 \gamma S A]` (L (d + K)) gives both.
 
         Args:
             operator: (m, L) full feature map, features = operator @ window.
@@ -240,27 +242,32 @@ class RBFSVMScorer:
         A = operator[self.columns] / self.scale[:, None]  # (d, L)
         c = self.mean / self.scale  # (d,)
         d, length = A.shape
-        support_sq, gamma = self.support_sq, self.gamma
-        coefficients, intercept = self.coefficients, self.intercept
-        minus_two_support_t = np.ascontiguousarray(-2.0 * self.support.T)  # (d, K)
-        if length * (d + self.support.shape[0]) <= length * d + d * self.support.shape[0]:
-            stacked = np.ascontiguousarray(np.vstack([A, self.support @ A]).T)  # (L, d + K)
-            offset = support_sq + 2.0 * (self.support @ c)  # (K,)
+        gamma, coefficients, intercept = self.gamma, self.coefficients, self.intercept
+        # -gamma ||s_k - z||^2 = 2 gamma s_k^T z - gamma ||s_k||^2 - gamma ||z||^2
+        bias = -gamma * self.support_sq  # (K,)
+        if length <= d:
+            stacked = np.ascontiguousarray(
+                np.vstack([A, 2.0 * gamma * (self.support @ A)]).T
+            )  # (L, d + K)
+            bias = bias - 2.0 * gamma * (self.support @ c)  # S z = S A x - S c
 
             def score_stacked(windows: FloatArray) -> FloatArray:
                 product = windows @ stacked  # (F, d + K)
                 z = product[:, :d] - c
-                distance = offset - 2.0 * product[:, d:] + np.einsum("fd,fd->f", z, z)[:, None]
-                values: FloatArray = np.exp(-gamma * distance) @ coefficients + intercept
+                exponent = product[:, d:] + bias
+                exponent -= gamma * np.einsum("fd,fd->f", z, z)[:, None]
+                values: FloatArray = np.exp(exponent, out=exponent) @ coefficients + intercept
                 return values
 
             return score_stacked
         projection = np.ascontiguousarray(A.T)  # (L, d)
+        scaled_support_t = np.ascontiguousarray(2.0 * gamma * self.support.T)  # (d, K)
 
         def score_two_step(windows: FloatArray) -> FloatArray:
             z = windows @ projection - c  # (F, d)
-            distance = z @ minus_two_support_t + support_sq + np.einsum("fd,fd->f", z, z)[:, None]
-            values: FloatArray = np.exp(-gamma * distance) @ coefficients + intercept
+            exponent = z @ scaled_support_t + bias
+            exponent -= gamma * np.einsum("fd,fd->f", z, z)[:, None]
+            values: FloatArray = np.exp(exponent, out=exponent) @ coefficients + intercept
             return values
 
         return score_two_step
@@ -271,6 +278,14 @@ def calibrate_logistic(decision: npt.ArrayLike, labels: npt.ArrayLike) -> tuple[
     values = np.asarray(decision, dtype=np.float64).reshape(-1, 1)
     model = LogisticRegression(C=1e6).fit(values, np.asarray(labels) == 1)
     return float(model.coef_[0, 0]), float(model.intercept_[0])
+
+
+def _logistic(value: float) -> float:
+    """1 / (1 + e^-v) without overflow (math on floats: cheaper than NumPy for a few flippers)."""
+    if value >= 0.0:
+        return 1.0 / (1.0 + math.exp(-value))
+    grown = math.exp(value)
+    return grown / (1.0 + grown)
 
 
 def _positive(name: str, value: int) -> int:
@@ -385,7 +400,7 @@ class ContactDetector:
         self.calibration = (float(calibration[0]), float(calibration[1]))
         self.threshold = float(threshold)
         self._shape = (n_flippers,)
-        self._buffer = np.zeros((n_flippers, 2 * self.length))
+        self._buffer = np.zeros((2 * self.length, n_flippers))  # rows: samples (cheap writes)
         self._accumulator = np.zeros(n_flippers)
         self._extra_shape = (n_flippers, self.n_extra_signals)
         self._extra_buffer = np.zeros((n_flippers, 2 * self.span, self.n_extra_signals))
@@ -396,9 +411,9 @@ class ContactDetector:
         self._buffer[:] = 0.0
         self._extra_buffer[:] = 0.0
         self._accumulator[:] = 0.0
-        self._state = np.zeros(self.n_flippers, dtype=bool)
-        self._on_count = np.zeros(self.n_flippers, dtype=np.int64)
-        self._off_count = np.zeros(self.n_flippers, dtype=np.int64)
+        self._state = [False] * self.n_flippers  # debounced decision per flipper
+        self._hits = [0] * self.n_flippers  # consecutive raw contacts
+        self._misses = [0] * self.n_flippers  # consecutive raw misses
         self._calls = 0  # recording-rate samples seen
         self._count = 0  # window (decimated) samples seen
         self._phase = 0  # samples in the current block
@@ -464,13 +479,13 @@ class ContactDetector:
             self._accumulator[:] = 0.0
             self._phase = 0
         slot = self._count % self.length
-        self._buffer[:, slot] = sample
-        self._buffer[:, slot + self.length] = sample
+        self._buffer[slot] = sample
+        self._buffer[slot + self.length] = sample
         self._count += 1
         if self._count < self.length or (self._count - self.length) % self.stride:
             return self._repeat()
         start = self._count % self.length
-        window = self._buffer[:, start : start + self.length]  # (F, L), oldest sample first
+        window = self._buffer[start : start + self.length].T  # (F, L) view, oldest sample first
         if self._window_score is not None:
             decision = self._window_score(window)
         else:
@@ -484,7 +499,7 @@ class ContactDetector:
             else:
                 decision = np.asarray(self._model.decision_function(features), dtype=np.float64)
         a, b = self.calibration
-        probability = 1.0 / (1.0 + np.exp(-(a * decision + b)))
+        probability = np.array([_logistic(a * value + b) for value in decision.tolist()])
         contact = probability >= self.threshold
         if self.confirm > 1 or self.release > 1:
             contact = self._debounce(contact)
@@ -499,13 +514,19 @@ class ContactDetector:
 
     def _debounce(self, raw: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
         """Hysteresis: on after ``confirm`` raw contacts in a row, off after ``release`` misses."""
-        self._on_count = (self._on_count + 1) * raw
-        self._off_count = (self._off_count + 1) * ~raw
-        state = self._state
-        self._state = np.where(
-            state, self._off_count < self.release, self._on_count >= self.confirm
-        )
-        return self._state.copy()
+        state, hits, misses = self._state, self._hits, self._misses
+        for i, value in enumerate(raw.tolist()):
+            if value:
+                hits[i] += 1
+                misses[i] = 0
+                if hits[i] >= self.confirm:
+                    state[i] = True
+            else:
+                misses[i] += 1
+                hits[i] = 0
+                if misses[i] >= self.release:
+                    state[i] = False
+        return np.array(state)
 
     def _repeat(self) -> DetectorOutput:
         """The last answer, marked as not evaluated on this call."""

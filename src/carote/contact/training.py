@@ -93,7 +93,7 @@ class TrainingSettings:
     decimation: int = 2
     label_threshold: float = 0.5
     train_hop: int = 16
-    max_windows: int = 3000
+    max_windows: int = 2000
     fgm_c: float = 0.5
     fgm_max_iterations: int = 10
     fgm_subproblem_tol: float = 1e-3
