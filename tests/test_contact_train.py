@@ -173,7 +173,7 @@ def test_cli_refuses_bad_inputs_with_one_line(
         (["train", "--data", str(collection), "--out", str(tmp_path / "m.txt")], ".npz"),
         (
             ["train", "--data", str(collection), "--out", str(tmp_path / "m.npz"), "--height", "0"],
-            "height",
+            "--height: height must be an integer in 1..9",
         ),
         (["evaluate", "--model", str(tmp_path / "nope.npz"), "--data", str(collection)], "nope"),
     ]

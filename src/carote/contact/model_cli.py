@@ -61,7 +61,13 @@ def _cmd_train(args: argparse.Namespace) -> int:
         raise CaroteError(f"--out {out}: is a folder; name a model file (.npz)")
     if out.parent.exists() and not out.parent.is_dir():
         raise CaroteError(f"--out {out}: {out.parent} is not a folder")
-    settings = TrainingSettings(**_setting_overrides(args))
+    overrides = _setting_overrides(args)
+    try:
+        settings = TrainingSettings(**overrides)
+    except CaroteError as exc:
+        name = str(exc).split(" ", 1)[0]
+        option = f"--{name.replace('_', '-')}" if name in overrides else "training settings"
+        raise CaroteError(f"{option}: {exc}") from exc
     episodes = _episodes(args.data)
     result = train_contact_model(episodes, settings, seed=args.seed, progress=not args.quiet)
     save_model(result.model, out)

@@ -456,7 +456,7 @@ class ContactDetector:
             type(sample) is not np.ndarray
             or sample.shape != self._shape
             or sample.dtype != np.float64
-            or not math.isfinite(sample.sum())
+            or not math.isfinite(sum(sample.tolist()))  # NaN or inf propagate to the sum
         ):
             sample = self._check("residual", residual, self._shape)
         if self.n_extra_signals:
