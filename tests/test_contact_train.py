@@ -199,3 +199,19 @@ def test_trained_model_file_round_trips(collection: Path, tmp_path: Path) -> Non
     np.testing.assert_array_equal(a.probability, b.probability)
     with pytest.raises(CaroteError):
         load_model(tmp_path / "missing.npz")
+
+
+def test_an_episode_without_residual_is_named_before_training(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import dataclasses
+
+    _dataset(tmp_path / "data", "bumpy", [1, 2])
+    broken = tmp_path / "data" / "episode_00001.npz"
+    record = dataclasses.replace(_record("bumpy", 2), residual_nm=np.full((6000, 4), np.nan))
+    save_episode(broken, record)
+    out = tmp_path / "model.npz"
+    assert main(["contact", "train", "--data", str(tmp_path / "data"), "--out", str(out)]) == 2
+    error = capsys.readouterr().err
+    assert "episode_00001.npz: residual_nm must be finite" in error
+    assert not out.exists()

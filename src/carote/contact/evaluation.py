@@ -38,6 +38,8 @@ __all__ = [
     "DetectorEvaluation",
     "EpisodeDetections",
     "WindowScores",
+    "check_episodes",
+    "check_record",
     "detect_episode",
     "evaluate_model",
     "window_scores",
@@ -202,6 +204,26 @@ def check_record(record: EpisodeRecord, name: str, *, rate_hz: float | None, spa
         )
 
 
+def check_episodes(
+    episodes: Sequence[DatasetEpisode], *, rate_hz: float | None, span: int
+) -> float:
+    """Load and :func:`check_record` every episode before any work; all must share one rate.
+
+    Returns:
+        The episodes' recording rate [Hz].
+
+    Raises:
+        ContactInputError: Naming the first episode that cannot be used.
+    """
+    for episode in episodes:
+        record = episode.load()
+        check_record(record, str(episode.path), rate_hz=rate_hz, span=span)
+        rate_hz = 1.0 / record.dt_s if rate_hz is None else rate_hz
+    if rate_hz is None:
+        raise ContactInputError("no finished episodes to check")
+    return rate_hz
+
+
 def detect_episode(model: ContactModel, record: EpisodeRecord) -> EpisodeDetections:
     """Run a fresh online detector over a record, one sample per call.
 
@@ -259,6 +281,7 @@ def evaluate_model(
         raise ContactInputError("no finished episodes to evaluate on")
     from rich.progress import Progress
 
+    check_episodes(episodes, rate_hz=model.rate_hz, span=model.features.span)
     labels: dict[str, list[BoolArray]] = {}
     decisions: dict[str, list[BoolArray]] = {}
     probabilities: dict[str, list[FloatArray]] = {}

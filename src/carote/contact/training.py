@@ -46,7 +46,7 @@ from sklearn.preprocessing import StandardScaler  # type: ignore[import-untyped]
 from sklearn.svm import SVC  # type: ignore[import-untyped]
 
 from carote.contact.errors import ContactInputError
-from carote.contact.evaluation import DetectorEvaluation, check_record, evaluate_model
+from carote.contact.evaluation import DetectorEvaluation, check_episodes, evaluate_model
 from carote.contact.fgm_selector import FGMSelector
 from carote.contact.model_file import ContactModel, FeatureSettings
 from carote.contact.online import RBFSVMScorer, block_mean, calibrate_logistic
@@ -271,13 +271,11 @@ def train_contact_model(
         )
     started = time.perf_counter()
     train, test = split_episodes(episodes, settings.test_fraction, seed)
+    span = settings.features().span
+    rate_hz = check_episodes(episodes, rate_hz=None, span=span)  # every one, before any work
     windows, labels, groups = [], [], []
-    rate_hz = float("nan")
     for index, episode in enumerate(train):
         record = episode.load()
-        span = settings.features().span
-        check_record(record, str(episode.path), rate_hz=None if index == 0 else rate_hz, span=span)
-        rate_hz = 1.0 / record.dt_s if index == 0 else rate_hz
         cut, tags = episode_windows(record, settings)
         windows.append(cut)
         labels.append(tags)
