@@ -215,3 +215,71 @@ def test_an_episode_without_residual_is_named_before_training(
     error = capsys.readouterr().err
     assert "episode_00001.npz: residual_nm must be finite" in error
     assert not out.exists()
+
+
+def _fake_extra_module() -> object:
+    """A stand-in for carote.contact.extra_features: |r| and r^2 of the flipper, mean and std."""
+    import types
+
+    module = types.ModuleType("carote.contact.extra_features")
+    module.EXTRA_SIGNALS = ("abs_residual", "squared_residual")  # type: ignore[attr-defined]
+
+    def flipper_extra_signals(record: EpisodeRecord, flipper: int) -> np.ndarray:
+        r = record.residual_nm[:, flipper]
+        return np.column_stack([np.abs(r), r * r])
+
+    def window_extra_features(windows: np.ndarray) -> np.ndarray:
+        values = np.asarray(windows, dtype=np.float64)
+        return np.stack([values.mean(1), values.std(1)], axis=2).reshape(values.shape[0], -1)
+
+    module.flipper_extra_signals = flipper_extra_signals  # type: ignore[attr-defined]
+    module.window_extra_features = window_extra_features  # type: ignore[attr-defined]
+    return module
+
+
+def test_extra_features_train_and_run_online(
+    collection: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """With the extra-features module present, --extra trains on [WPD, extras]; online agrees."""
+    import dataclasses
+    import sys
+
+    from carote.contact.training import episode_extra_features
+
+    monkeypatch.setitem(sys.modules, "carote.contact.extra_features", _fake_extra_module())
+    settings = dataclasses.replace(FAST, extra=True)
+    episodes = dataset_episodes([collection])
+    model = train_contact_model(episodes, settings, seed=0, evaluate=False).model
+    assert model.features.extra_signals == ("abs_residual", "squared_residual")
+    record = episodes[0].load()
+    windows, _ = episode_windows(record, settings)
+    extras = episode_extra_features(record, settings)
+    assert extras.shape == (windows.shape[0], 4)
+    from carote.contact import wavelet_packet_features
+
+    batch = model.scorer(np.hstack([wavelet_packet_features(windows, 3), extras]))
+    found = detect_episode(model, record)
+    detector = model.detector(4)
+    module = sys.modules["carote.contact.extra_features"]
+    signals = np.stack([module.flipper_extra_signals(record, f) for f in range(4)], axis=1)
+    span = model.features.span
+    outputs = [detector.update(record.residual_nm[k], signals[k]) for k in range(span)]
+    assert outputs[-1].evaluated
+    np.testing.assert_allclose(outputs[-1].decision[0], batch[0], rtol=0, atol=1e-9)
+    assert found.contact.any()
+
+
+def test_extra_without_its_module_is_refused(
+    collection: Path,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import sys
+
+    monkeypatch.setitem(sys.modules, "carote.contact.extra_features", None)  # import fails
+    out = tmp_path / "m.npz"
+    args = ["contact", "train", "--data", str(collection), "--out", str(out), "--extra"]
+    assert main(args) == 2
+    assert "carote.contact.extra_features" in capsys.readouterr().err
+    assert not out.exists()

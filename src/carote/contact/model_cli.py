@@ -64,6 +64,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     overrides = _setting_overrides(args)
     try:
         settings = TrainingSettings(**overrides)
+        settings.features()  # --extra without its module
     except CaroteError as exc:
         name = str(exc).split(" ", 1)[0]
         option = f"--{name.replace('_', '-')}" if name in overrides else "training settings"
@@ -103,7 +104,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 def _setting_overrides(args: argparse.Namespace) -> dict[str, Any]:
     names = ("exponent", "height", "decimation", "max_windows")
-    return {name: getattr(args, name) for name in names if getattr(args, name) is not None}
+    overrides = {name: getattr(args, name) for name in names if getattr(args, name) is not None}
+    if args.extra:
+        overrides["extra"] = True
+    return overrides
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
@@ -149,6 +153,12 @@ def add_model_commands(commands: Any) -> None:
     train.add_argument("--height", type=int, help="wavelet-packet height h (default 3)")
     train.add_argument("--decimation", type=int, help="block-mean decimation q (default 2)")
     train.add_argument("--max-windows", type=int, help="cap on training windows (2000)")
+    train.add_argument(
+        "--extra",
+        action="store_true",
+        help="add the terrain signals' features (flipper angle and rate, base roll and pitch "
+        "rates, track speed; needs carote.contact.extra_features)",
+    )
     train.add_argument("--json", action="store_true", help="print the summary as JSON")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.set_defaults(func=_cmd_train)

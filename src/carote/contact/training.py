@@ -33,6 +33,7 @@ under 100 ms; the sweep of issue 12 section 3 explores the grid.
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
@@ -48,7 +49,7 @@ from sklearn.svm import SVC  # type: ignore[import-untyped]
 from carote.contact.errors import ContactInputError
 from carote.contact.evaluation import DetectorEvaluation, check_episodes, evaluate_model
 from carote.contact.fgm_selector import FGMSelector
-from carote.contact.model_file import ContactModel, FeatureSettings
+from carote.contact.model_file import EXTRA_FEATURES_MODULE, ContactModel, FeatureSettings
 from carote.contact.online import RBFSVMScorer, block_mean, calibrate_logistic
 from carote.contact.wavelet_packets import wavelet_packet_features, wavelet_packet_layout
 from carote.contact.windows import window_residual
@@ -58,6 +59,7 @@ from carote.vehicles.episode import EpisodeRecord
 __all__ = [
     "TrainingResult",
     "TrainingSettings",
+    "episode_extra_features",
     "episode_windows",
     "split_episodes",
     "train_contact_model",
@@ -86,6 +88,9 @@ class TrainingSettings:
         calibration_folds: Grouped folds of the out-of-fold calibration.
         confirm: Consecutive raw contacts (evaluations) before the decision turns on.
         release: Consecutive raw misses before it turns off.
+        extra: Append the terrain signals' window features (flipper angle and rate, base roll
+            and pitch rates, track speed; :mod:`carote.contact.extra_features`) to the
+            wavelet-packet features.
     """
 
     exponent: int = 6
@@ -102,6 +107,7 @@ class TrainingSettings:
     calibration_folds: int = 3
     confirm: int = 5
     release: int = 5
+    extra: bool = False
 
     def __post_init__(self) -> None:
         """Check the ranges (:class:`ContactInputError` naming the setting)."""
@@ -139,7 +145,18 @@ class TrainingSettings:
             height=self.height,
             decimation=self.decimation,
             label_threshold=self.label_threshold,
+            extra_signals=tuple(_extra_module().EXTRA_SIGNALS) if self.extra else (),
         )
+
+
+def _extra_module() -> Any:
+    """:mod:`carote.contact.extra_features`, or a :class:`ContactInputError` saying it is absent."""
+    try:
+        return importlib.import_module(EXTRA_FEATURES_MODULE)
+    except ImportError as exc:
+        raise ContactInputError(
+            f"extra features need {EXTRA_FEATURES_MODULE}, which this installation lacks"
+        ) from exc
 
 
 @dataclass(frozen=True)
@@ -225,6 +242,29 @@ def episode_windows(
     return np.vstack(windows), np.concatenate(labels)
 
 
+def episode_extra_features(record: EpisodeRecord, settings: TrainingSettings) -> FloatArray:
+    """Window features of the extra signals, row for row beside :func:`episode_windows`.
+
+    Each training window covers recording-rate samples [start, start + L q); the extra signals
+    of its flipper (``flipper_extra_signals``) over that span go through
+    ``window_extra_features``, as the online detector does with its buffer.
+
+    Returns:
+        (M, k) features.
+    """
+    module = _extra_module()
+    q, length = settings.decimation, 2**settings.exponent
+    span = length * q
+    rows = []
+    for flipper in range(record.residual_nm.shape[1]):
+        blocks = record.residual_nm.shape[0] // q
+        starts = np.arange((blocks - length) // settings.train_hop + 1) * settings.train_hop * q
+        signals = np.asarray(module.flipper_extra_signals(record, flipper), dtype=np.float64)
+        windows = np.lib.stride_tricks.sliding_window_view(signals, span, axis=0)[starts]
+        rows.append(module.window_extra_features(np.swapaxes(windows, 1, 2)))  # (M, S, E)
+    return np.vstack(rows).astype(np.float64)
+
+
 def _calibration(
     features: FloatArray, labels: IntArray, groups: IntArray, svm: SVC, folds: int
 ) -> tuple[float, float]:
@@ -273,26 +313,31 @@ def train_contact_model(
     train, test = split_episodes(episodes, settings.test_fraction, seed)
     span = settings.features().span
     rate_hz = check_episodes(episodes, rate_hz=None, span=span)  # every one, before any work
-    windows, labels, groups = [], [], []
+    feature_settings = settings.features()  # fails early if extra features are asked and absent
+    windows, labels, groups, extras = [], [], [], []
     for index, episode in enumerate(train):
         record = episode.load()
         cut, tags = episode_windows(record, settings)
+        if settings.extra:
+            extras.append(episode_extra_features(record, settings))
         windows.append(cut)
         labels.append(tags)
         groups.append(np.full(tags.size, index, dtype=np.int64))
     all_windows, all_labels = np.vstack(windows), np.concatenate(labels)
     all_groups = np.concatenate(groups)
+    all_extras = np.vstack(extras) if extras else np.zeros((all_labels.size, 0))
     rng = np.random.default_rng(seed)
     if all_labels.size > settings.max_windows:
         keep = np.sort(rng.choice(all_labels.size, settings.max_windows, replace=False))
         all_windows, all_labels, all_groups = all_windows[keep], all_labels[keep], all_groups[keep]
+        all_extras = all_extras[keep]
     if np.unique(all_labels).size < 2:
         raise ContactInputError(
             "the training windows hold one class only (no contact or only contact): record "
             "episodes with both"
         )
     layout = wavelet_packet_layout(2**settings.exponent, settings.height)
-    features = wavelet_packet_features(all_windows, settings.height)
+    features = np.hstack([wavelet_packet_features(all_windows, settings.height), all_extras])
     selector = FGMSelector(
         subset_size=layout.coefficients_per_leaf,
         C=settings.fgm_c,
@@ -329,7 +374,7 @@ def train_contact_model(
         "support_vectors": int(svm.support_vectors_.shape[0]),
     }
     model = ContactModel(
-        features=settings.features(),
+        features=feature_settings,
         scorer=RBFSVMScorer(pipeline),
         calibration=(a, b),
         threshold=threshold,
