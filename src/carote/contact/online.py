@@ -498,35 +498,38 @@ class ContactDetector:
                 decision = self._scorer(features)
             else:
                 decision = np.asarray(self._model.decision_function(features), dtype=np.float64)
-        a, b = self.calibration
-        probability = np.array([_logistic(a * value + b) for value in decision.tolist()])
-        contact = probability >= self.threshold
-        if self.confirm > 1 or self.release > 1:
-            contact = self._debounce(contact)
+        probabilities, contacts = self._decide(decision.tolist())
         self._last = DetectorOutput(
-            probability=probability,
-            contact=contact,
+            probability=np.array(probabilities),
+            contact=np.array(contacts),
             decision=decision,
             ready=True,
             evaluated=True,
         )
         return self._last
 
-    def _debounce(self, raw: npt.NDArray[np.bool_]) -> npt.NDArray[np.bool_]:
-        """Hysteresis: on after ``confirm`` raw contacts in a row, off after ``release`` misses."""
+    def _decide(self, decision: list[float]) -> tuple[list[float], list[bool]]:
+        """Probability, raw contact (p >= threshold) and debounced contact, flipper by flipper.
+
+        The debounce is a hysteresis: on after ``confirm`` raw contacts in a row, off after
+        ``release`` misses (plain Python on the few flippers: cheaper than NumPy calls).
+        """
+        a, b = self.calibration
+        threshold, confirm, release = self.threshold, self.confirm, self.release
         state, hits, misses = self._state, self._hits, self._misses
-        for i, value in enumerate(raw.tolist()):
-            if value:
+        probabilities = [_logistic(a * value + b) for value in decision]
+        for i, probability in enumerate(probabilities):
+            if probability >= threshold:
                 hits[i] += 1
                 misses[i] = 0
-                if hits[i] >= self.confirm:
+                if hits[i] >= confirm:
                     state[i] = True
             else:
                 misses[i] += 1
                 hits[i] = 0
-                if misses[i] >= self.release:
+                if misses[i] >= release:
                     state[i] = False
-        return np.array(state)
+        return probabilities, list(state)
 
     def _repeat(self) -> DetectorOutput:
         """The last answer, marked as not evaluated on this call."""
