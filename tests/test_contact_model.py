@@ -162,6 +162,8 @@ def test_extra_signal_models_need_their_feature_module(model: ContactModel) -> N
     if importlib.util.find_spec("carote.contact.extra_features") is None:
         with pytest.raises(ModelFileError, match="extra_features"):
             extra.detector(1)
+    else:  # merged: the detector buffers one extra signal per flipper
+        assert extra.detector(1).n_extra_signals == 1
 
 
 def test_shipped_model_loads_and_runs() -> None:
