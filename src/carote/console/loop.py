@@ -70,6 +70,7 @@ class ConsoleLoop:
         control_dt: Control period [s].
         recorder: A :class:`carote.recording.RosbagRecorder`, or ``None``.
         meter: Periods measured by :meth:`run`.
+        contact_status: The contact monitor's state for the status line, or ``None``.
     """
 
     def __init__(
@@ -78,6 +79,7 @@ class ConsoleLoop:
         control_dt: float = 0.01,
         physics_dt: float = 0.002,
         clock: Callable[[], float] = time.perf_counter,
+        meter_window: int | None = None,
     ) -> None:
         """Build the scene of ``scenario`` and start disabled at its first waypoint.
 
@@ -86,6 +88,8 @@ class ConsoleLoop:
             control_dt: Control period [s].
             physics_dt: Physics time step [s].
             clock: Wall clock [s] (inputs and staleness are timed with it).
+            meter_window: Periods the meter keeps (``None``: all; a long session keeps the
+                latest).
         """
         from carote.control.link_shapes import link_shapes
         from carote.experiments.orbit import experiment_params
@@ -112,7 +116,11 @@ class ConsoleLoop:
             OrbitCommand(*first[:3]), self.params.limits, self.params.command_timeout_s, clock()
         )
         self.recorder: Any = None
-        self.meter = PeriodMeter(control_dt)
+        #: The contact monitor's state for the status line (``None``: no monitor runs). A hook:
+        #: the contact-aware monitor (:mod:`carote.aware`) runs at the physics rate with a
+        #: calibrated detector, which this loop does not do yet.
+        self.contact_status: Callable[[], str] | None = None
+        self.meter = PeriodMeter(control_dt, window=meter_window)
         self._lock = threading.Lock()
         self._step = 0
         self._snapshot = self._take(self.plant.reset(self._initial_q()), None, None, False)

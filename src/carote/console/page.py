@@ -8,15 +8,18 @@ loop never waits for the page.
 Inputs go to the loop's :class:`~carote.console.safety.CommandGate` only:
 
 - sliders *longitude*, *latitude*, *radius* set the absolute command (the browser's arrow keys
-  move a focused slider);
+  move a focused slider); they follow the command when keys or a gamepad change it;
+- held keys and a gamepad set rates (:mod:`carote.console.input_mapping`), through the page's
+  input script and :class:`~carote.console.input_bridge.InputBridge`, which also sends the
+  page's heartbeat and its visibility;
 - *enable (dead-man)* must be ticked for any motion; unticking it stops the robot;
-- *STOP* latches a stop and unticks the enable;
+- *STOP* (or Escape, or the gamepad's B button) latches a stop and unticks the enable;
+- *scenario* loads another built-in scenario (stopped, at its start);
 - *reset* puts the robot back at the scenario's start, stopped;
 - *record* starts and stops a rosbag2 recording (with ``--record DIR``).
 
-While a page is connected it keeps the gate's input fresh (a heartbeat); when the last page
-disconnects the gate drops the enable at once, and without a page the command goes stale
-after ``command_timeout_s`` anyway.
+When the last page disconnects, or a page is hidden, the gate drops the enable at once; with no
+input message for ``command_timeout_s`` (a frozen page) the command goes stale.
 """
 
 from __future__ import annotations
@@ -24,25 +27,39 @@ from __future__ import annotations
 import threading
 import time
 from collections import deque
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from carote.console.status_line import StatusContext, status_line
 
 if TYPE_CHECKING:
     import viser
 
     from carote.console.camera import CameraStream
     from carote.console.camera_process import CameraProcess
+    from carote.console.input_bridge import InputBridge
     from carote.console.loop import ConsoleLoop, LoopSnapshot
+    from carote.console.scene_view import SceneView
 
 __all__ = ["ConsolePage"]
 
-#: Series of the live plots: ``(label, what it shows)``.
-PLOTS = ("RCM error [mm]", "tip error [mm]", "manipulability", "orbit scale", "clearance [m]")
+#: Series of the live plots other than the SNS scales.
+PLOTS = ("RCM error [mm]", "tip error [mm]", "manipulability", "clearance [m]")
+
+#: Title of the plot of the SNS scale of each level.
+SCALES_PLOT = "SNS scale of each level"
+
+#: Levels of the SNS plot (by priority, highest first).
+SCALE_LEVELS = 4
 
 #: Samples kept in the plots (at the page's refresh rate).
 PLOT_WINDOW = 200
+
+#: Colours of the SNS levels' series.
+LEVEL_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728")
 
 
 class ConsolePage:
@@ -54,6 +71,9 @@ class ConsolePage:
         loop: ConsoleLoop,
         camera: CameraStream | CameraProcess | None,
         record_dir: Path | None = None,
+        bridge: InputBridge | None = None,
+        scenarios: tuple[str, ...] = (),
+        on_scenario: Callable[[str], None] | None = None,
     ) -> None:
         """Build the controls, the image, the plots and the scene.
 
@@ -62,28 +82,44 @@ class ConsolePage:
             loop: The control loop.
             camera: The camera stream (``None``: no image).
             record_dir: Folder under which the record toggle creates recordings.
+            bridge: The input bridge of the keys, gamepad and heartbeat (``None``: no input
+                script; a replay).
+            scenarios: Names the scenario selector offers (empty: no selector).
+            on_scenario: Called with the chosen name (in a viser callback thread).
         """
         self.server, self.loop, self.camera = server, loop, camera
         self.record_dir = record_dir
+        self.bridge = bridge
         self._recording_index = 0
         self._history: deque[tuple[float, ...]] = deque(maxlen=PLOT_WINDOW)
         self._clients = 0
         self._lock = threading.Lock()
-        gate = loop.gate
+        self._pushed: tuple[float, float, float] | None = None
+        self._refreshes = 0
         limits = loop.params.limits
-        start = gate.decide(loop.clock(), 0.0).command
+        start = loop.gate.decide(loop.clock(), 0.0).command
         gui = server.gui
         gui.configure_theme(control_width="large")
         # STOP and the enable come first, so that no changing text above moves them.
         self.stop_button = gui.add_button("STOP", color="red")
         self.enable = gui.add_checkbox("enable (dead-man)", False)
         self.reset_button = gui.add_button("reset")
+        self.scenario = (
+            gui.add_dropdown("scenario", scenarios, initial_value=loop.scenario.name)
+            if scenarios and loop.scenario.name in scenarios
+            else None
+        )
         self.longitude = gui.add_slider("longitude [deg]", -180.0, 360.0, 0.5, start.longitude_deg)
         bound = limits.latitude_max_deg
         self.latitude = gui.add_slider("latitude [deg]", -bound, bound, 0.5, start.latitude_deg)
         self.radius = gui.add_slider(
             "radius [m]", limits.radius_min_m, limits.radius_max_m, 0.01, start.radius_m
         )
+        if bridge is not None:
+            from carote.console.input_script import input_frame_html
+
+            gui.add_markdown("keys (held): A/D longitude, W/S latitude, Q/E radius, Esc STOP")
+            self.input_frame = gui.add_html(input_frame_html(bridge.port))
         self.record = gui.add_checkbox("record", False, disabled=record_dir is None)
         self.status = gui.add_markdown("**status:** starting")
         self.image = (
@@ -101,31 +137,59 @@ class ConsolePage:
             )
             for name in PLOTS
         }
+        self.scales_plot = gui.add_uplot(
+            tuple(np.zeros(1) for _ in range(SCALE_LEVELS + 1)),
+            self._level_series(),
+            title=SCALES_PLOT,
+            scales={"x": {"time": False}},
+            aspect=3.0,
+        )
+        self._on_scenario = on_scenario
         self._connect_inputs()
-        self._build_scene()
+        self.view = self._build_scene()
+
+    @staticmethod
+    def _level_series() -> tuple[Any, ...]:
+        levels = [
+            {"label": f"level {k + 1}", "stroke": LEVEL_COLOURS[k]} for k in range(SCALE_LEVELS)
+        ]
+        return ({"label": "t [s]"}, *levels)
+
+    def _build_scene(self) -> SceneView:
+        from carote.console.scene_view import SceneView
+
+        return SceneView(self.server, self.loop)
+
+    def attach(self, loop: ConsoleLoop, camera: CameraStream | CameraProcess | None) -> None:
+        """Show another loop (a new scenario): the scene is drawn again, the plots restart."""
+        self.loop, self.camera = loop, camera
+        self._history.clear()
+        self.server.scene.reset()
+        self.view = self._build_scene()
+        self._pushed = None
 
     # ------------------------------------------------------------------------------ inputs
     def _connect_inputs(self) -> None:
         from carote.teleop import OrbitCommand
 
-        gate, clock = self.loop.gate, self.loop.clock
-
         def on_slider(_: Any) -> None:
-            gate.set_command(
-                OrbitCommand(
-                    float(self.longitude.value),
-                    float(self.latitude.value),
-                    float(self.radius.value),
-                ),
-                clock(),
+            values = (
+                float(self.longitude.value),
+                float(self.latitude.value),
+                float(self.radius.value),
             )
+            if values == self._pushed:  # the page following the command, not the operator
+                return
+            self.loop.gate.set_command(OrbitCommand(*values), self.loop.clock())
 
         for slider in (self.longitude, self.latitude, self.radius):
             slider.on_update(on_slider)
-        self.enable.on_update(lambda _: gate.set_enabled(bool(self.enable.value), clock()))
+        self.enable.on_update(
+            lambda _: self.loop.gate.set_enabled(bool(self.enable.value), self.loop.clock())
+        )
 
         def on_stop(_: Any) -> None:
-            gate.press_stop()
+            self.loop.gate.press_stop()
             self.enable.value = False  # type: ignore[misc]
 
         self.stop_button.on_click(on_stop)
@@ -135,6 +199,15 @@ class ConsolePage:
             self.enable.value = False  # type: ignore[misc]
 
         self.reset_button.on_click(on_reset)
+        if self.scenario is not None:
+            selector = self.scenario
+
+            def on_scenario(_: Any) -> None:
+                self.enable.value = False  # type: ignore[misc]
+                if self._on_scenario is not None and selector.value != self.loop.scenario.name:
+                    self._on_scenario(str(selector.value))
+
+            selector.on_update(on_scenario)
         self.record.on_update(lambda _: self._toggle_recording(bool(self.record.value)))
 
         def connected(_: Any) -> None:
@@ -146,10 +219,15 @@ class ConsolePage:
                 self._clients -= 1
                 alone = self._clients <= 0
             if alone:
-                gate.connection_lost()
+                self.loop.gate.connection_lost("page lost")
 
         self.server.on_client_connect(connected)
         self.server.on_client_disconnect(disconnected)
+
+    def released(self, why: str) -> None:
+        """The bridge dropped the enable (STOP, page hidden, page lost): untick it on the page."""
+        if self.enable.value:
+            self.enable.value = False  # type: ignore[misc]
 
     def _toggle_recording(self, on: bool) -> None:
         from carote.recording import RosbagRecorder
@@ -164,143 +242,82 @@ class ConsolePage:
         if previous is not None:
             previous.close()
 
-    # ------------------------------------------------------------------------------- scene
-    def _build_scene(self) -> None:
-        import mujoco
-
-        scene = self.server.scene
-        model: Any = self.loop.plant.model
-        self._data = mujoco.MjData(model)
-        self._parents = np.asarray(model.body_parentid)
-        # Links: every body hung below another body (not the world: the base, the target).
-        self._children = np.flatnonzero(self._parents > 0)
-        self._ee_site = model.site("ee").id
-        scene.add_grid("/ground", width=6.0, height=6.0, cell_size=0.5)
-        snapshot = self.loop.snapshot
-        scene.add_icosphere("/target", radius=0.03, color=(230, 60, 40), position=snapshot.target)
-        self.sphere = scene.add_icosphere(
-            "/orbit_sphere",
-            radius=1.0,
-            color=(80, 140, 230),
-            wireframe=True,
-            opacity=0.25,
-            position=snapshot.target,
-        )
-        for k, obstacle in enumerate(self.loop.scenario.obstacles):
-            size = np.asarray(obstacle.size, dtype=np.float64)
-            if obstacle.type == "box":
-                scene.add_box(
-                    f"/obstacles/{k}", (150, 150, 150), tuple(2 * size), position=obstacle.center
-                )
-            elif obstacle.type == "sphere":
-                scene.add_icosphere(
-                    f"/obstacles/{k}", float(size[0]), (150, 150, 150), position=obstacle.center
-                )
-            else:
-                scene.add_cylinder(
-                    f"/obstacles/{k}",
-                    radius=float(size[0]),
-                    height=float(2 * size[1]),
-                    color=(150, 150, 150),
-                    position=obstacle.center,
-                )
-        self.commanded = scene.add_icosphere("/camera/commanded", 0.02, (60, 200, 90))
-        self.actual = scene.add_icosphere("/camera/actual", 0.02, (240, 200, 40))
-        self.frustum = scene.add_camera_frustum(
-            "/camera/frustum", fov=np.radians(60.0), aspect=4 / 3, scale=0.08
-        )
-        self.links: Any = None
-        self.rcm_line: Any = None
-
-    def _update_scene(self, snapshot: LoopSnapshot) -> None:
-        import mujoco
-
-        from carote.teleop import orbit_position
-
-        model: Any = self.loop.plant.model
-        data = self._data
-        data.qpos[:] = snapshot.qpos
-        mujoco.mj_kinematics(model, data)
-        xpos = np.array(data.xpos)
-        children = self._children
-        segments = np.stack([xpos[self._parents[children]], xpos[children]], axis=1)
-        scene = self.server.scene
-        self.links = scene.add_line_segments(
-            "/robot/links", segments.astype(np.float32), (40, 40, 40), thickness=0.02
-        )
-        command = snapshot.decision.command
-        self.sphere.scale = float(command.radius_m)
-        self.sphere.position = snapshot.target
-        self.commanded.position = orbit_position(snapshot.target, command)
-        position = np.array(data.site_xpos[self._ee_site])
-        rotation = np.array(data.site_xmat[self._ee_site]).reshape(3, 3)
-        self.actual.position = position
-        wxyz = np.empty(4)
-        mujoco.mju_mat2Quat(wxyz, rotation.ravel())
-        self.frustum.position, self.frustum.wxyz = position, wxyz
-        axis = rotation[:, 2]
-        line = np.array([[position, position + axis * 1.5 * command.radius_m]], dtype=np.float32)
-        self.rcm_line = scene.add_line_segments("/rcm_line", line, (230, 60, 40), thickness=0.005)
-
     # ----------------------------------------------------------------------------- refresh
-    def refresh(self) -> None:
-        """Copy the newest snapshot, image and statistics into the page (the page's thread)."""
-        loop = self.loop
-        with self._lock:
-            connected = self._clients > 0
-        if connected:
-            loop.gate.heartbeat(loop.clock())
-        snapshot = loop.snapshot
+    def _follow_command(self, snapshot: LoopSnapshot) -> None:
+        """Move the sliders to the command when something else than them changed it."""
+        c = snapshot.decision.command
+        shown = (float(self.longitude.value), float(self.latitude.value), float(self.radius.value))
+        lon_off = abs((shown[0] - c.longitude_deg + 180.0) % 360.0 - 180.0) > 0.26
+        if lon_off or abs(shown[1] - c.latitude_deg) > 0.26 or abs(shown[2] - c.radius_m) > 0.006:
+            lon = c.longitude_deg if lon_off else shown[0]
+            self._pushed = (lon, c.latitude_deg, c.radius_m)
+            self.longitude.value = lon  # type: ignore[misc]
+            self.latitude.value = c.latitude_deg  # type: ignore[misc]
+            self.radius.value = c.radius_m  # type: ignore[misc]
+
+    def _sample(self, snapshot: LoopSnapshot) -> tuple[float, ...]:
         d = snapshot.diagnostics
         nan = float("nan")
-        clearance = nan if d is None or d.min_clearance_m is None else d.min_clearance_m
-        self._history.append(
-            (
-                snapshot.time_s,
-                nan if d is None else d.rcm_error_m * 1e3,
-                nan if d is None else d.tip_error_m * 1e3,
-                nan if d is None else d.manipulability,
-                nan if d is None else d.orbit_scale,
-                clearance,
-            )
+        if d is None:
+            return (snapshot.time_s, *([nan] * (len(PLOTS) + SCALE_LEVELS)))
+        clearance = nan if d.min_clearance_m is None else d.min_clearance_m
+        scales = list(d.task_scales[:SCALE_LEVELS])
+        scales += [nan] * (SCALE_LEVELS - len(scales))
+        return (
+            snapshot.time_s,
+            d.rcm_error_m * 1e3,
+            d.tip_error_m * 1e3,
+            d.manipulability,
+            clearance,
+            *scales,
         )
+
+    def refresh(self) -> None:
+        """Copy the newest snapshot, image and statistics into the page (the page's thread)."""
+        snapshot = self.loop.snapshot
+        with self._lock:
+            connected = self._clients > 0
+        self._history.append(self._sample(snapshot))
+        self._refreshes += 1
         with self.server.atomic():
             self.status.content = self.status_line(snapshot, connected)
             if self.image is not None and self.camera is not None:
                 rgb = self.camera.latest_rgb
                 if rgb is not None:
                     self.image.image = rgb
-            if snapshot.step % 10 == 0 or len(self._history) < 3:
+            if self._refreshes % 10 == 0 or len(self._history) < 3:  # plots at about 2 Hz
                 history = np.asarray(self._history, dtype=np.float64)
                 for k, name in enumerate(PLOTS):
                     self.plots[name].data = (history[:, 0], history[:, k + 1])
-            self._update_scene(snapshot)
+                first = 1 + len(PLOTS)
+                self.scales_plot.data = (
+                    history[:, 0],
+                    *(history[:, first + k] for k in range(SCALE_LEVELS)),
+                )
+            self._follow_command(snapshot)
+            self.view.update(snapshot)
+
+    def contact_text(self) -> str:
+        """The contact alarms: the loop's contact monitor, or what stands in for it."""
+        status = self.loop.contact_status
+        if status is not None:
+            return status()
+        if self.loop.scenario.unseen_obstacles:
+            return (
+                "contact alarms: not monitored here (the contact-aware monitor does not run in "
+                "the console; hook: ConsoleLoop.contact_status)"
+            )
+        return ""
 
     def status_line(self, snapshot: LoopSnapshot, connected: bool) -> str:
-        """The status line: motion, why not, clamping, refusals, guard clips, loop timing."""
-        decision = snapshot.decision
-        c = decision.command
-        parts = [
-            f"t = {snapshot.time_s:.2f} s",
-            "**moving**" if decision.moving else f"**held: {decision.reason}**",
-            f"command ({c.longitude_deg:.1f} deg, {c.latitude_deg:.1f} deg, {c.radius_m:.3f} m)",
-        ]
-        if decision.clamped:
-            parts.append("command clamped into the limits")
-        if decision.refused:
-            parts.append(f"refused: {decision.refused}")
-        d = snapshot.diagnostics
-        if d is not None and d.saturated:
-            parts.append(f"limit clips: {', '.join(d.saturated)}")
-        if snapshot.clipped:
-            parts.append("robot-side guard clipped the command")
-        if d is not None and d.stopped:
-            parts.append("controller stopped (stale command or lost target)")
-        stats = self.loop.meter.stats()
-        if stats.count:
-            parts.append(f"period p99 {stats.p99_s * 1e3:.1f} ms")
-        if self.camera is not None and self.camera.error:
-            parts.append(self.camera.error)
-        if not connected:
-            parts.append("no page connected")
-        return " · ".join(parts)
+        """The status line (:func:`carote.console.status_line.status_line`)."""
+        line = status_line(
+            snapshot,
+            StatusContext(
+                self.loop.meter.stats(),
+                self.camera.error if self.camera is not None else "",
+                None if self.bridge is None else self.bridge.connections,
+                self.contact_text(),
+            ),
+        )
+        return line if connected else line + " · no page connected"

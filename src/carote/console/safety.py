@@ -7,9 +7,11 @@ through :class:`CommandGate`, which the 100 Hz loop asks once per period for a
 - **No motion unless enabled.** The dead-man enable must be held; releasing it stops the robot.
 - **STOP** latches: the robot stops, the rates are zeroed and the enable is dropped; motion
   needs the enable again (a fresh press), so a stuck key cannot restart the robot.
-- **Stale input zeroes the command.** Without any input for ``command_timeout_s`` (the page
-  sends a heartbeat while it is visible and enabled) the rates are zeroed and the robot stops:
-  a closed, hidden or frozen page stops the robot within the timeout.
+- **Stale input zeroes the command.** Without any input for ``command_timeout_s`` (the page's
+  input script sends its state about 20 times a second while the page is visible) the rates
+  are zeroed and the robot stops: a closed, hidden or frozen page stops the robot within the
+  timeout. A page that says it was hidden (Page Visibility API) or that disconnects drops the
+  enable at once (:meth:`CommandGate.connection_lost`).
 - **Validation.** Malformed values (NaN, a radius <= 0, |latitude| >= 90 deg) are refused and
   the previous command kept; values outside :class:`carote.teleop.OrbitLimits` are clamped
   (:meth:`carote.teleop.OrbitCommand.validated`); the decision says which (the page shows it).
@@ -61,6 +63,8 @@ class GateDecision:
         clamped: Whether the last input was clamped into the limits.
         refused: The last refused input's problem ("" if none since the last accepted one).
         input_age_s: Time since the last input [s].
+        notice: Why the enable was last dropped by the console itself (``"page hidden"``,
+            ``"page lost"``; "" once the operator enables again).
     """
 
     command: OrbitCommand
@@ -69,6 +73,7 @@ class GateDecision:
     clamped: bool
     refused: str
     input_age_s: float
+    notice: str = ""
 
 
 class CommandGate:
@@ -108,6 +113,7 @@ class CommandGate:
         self._enabled = False
         self._stopped = False
         self._refused = ""
+        self._notice = ""
         self._last_input_s = now_s
 
     # ------------------------------------------------------------------------------ inputs
@@ -136,6 +142,12 @@ class CommandGate:
                 return
             self._rates = rates
 
+    def refuse(self, problem: str) -> None:
+        """A malformed input: zero the rates and show ``problem`` on the page."""
+        with self._lock:
+            self._refused = problem
+            self._rates = OrbitRates()
+
     def set_enabled(self, enabled: bool, now_s: float) -> None:
         """The dead-man enable; pressing it also clears a latched STOP."""
         with self._lock:
@@ -143,6 +155,7 @@ class CommandGate:
             self._enabled = bool(enabled)
             if enabled:
                 self._stopped = False
+                self._notice = ""
             else:
                 self._rates = OrbitRates()
 
@@ -158,9 +171,15 @@ class CommandGate:
             self._enabled = False
             self._rates = OrbitRates()
 
-    def connection_lost(self) -> None:
-        """The page closed or was hidden: drop the enable and zero the rates."""
+    def connection_lost(self, notice: str = "page lost") -> None:
+        """The page closed or was hidden: drop the enable and zero the rates.
+
+        Args:
+            notice: What happened (shown on the page until the next enable).
+        """
         with self._lock:
+            if self._enabled:
+                self._notice = notice
             self._enabled = False
             self._rates = OrbitRates()
 
@@ -196,7 +215,13 @@ class CommandGate:
                     )
                 )
             return GateDecision(
-                self._command, not reason, reason, self._clamped, self._refused, age
+                self._command,
+                not reason,
+                reason,
+                self._clamped,
+                self._refused,
+                age,
+                self._notice,
             )
 
     @property

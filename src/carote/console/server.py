@@ -2,7 +2,8 @@
 
 Threads: the control loop (:meth:`ConsoleLoop.run`, 100 Hz), the camera's pump (the camera
 renders in a child process, :class:`~carote.console.camera_process.CameraProcess`), the page
-refresh (about 20 Hz) and viser's own server thread. The main thread only waits for Ctrl-C or SIGTERM
+refresh (about 20 Hz), the input bridge (:class:`~carote.console.input_bridge.InputBridge`)
+and viser's own server thread. The main thread only waits for Ctrl-C or SIGTERM
 (:class:`carote.experiments.interrupts.StopRequest`), then stops the loop (the robot is held),
 closes a recording and stops the server.
 """
@@ -26,9 +27,12 @@ __all__ = ["ConsoleSession", "serve_console"]
 #: Refresh period of the page [s].
 PAGE_PERIOD_S = 0.05
 
+#: Control periods the loop's meter keeps (the status line's p99 is over the last minute).
+METER_WINDOW = 6000
+
 
 class ConsoleSession:
-    """A running console: server, loop, camera and page (start with :meth:`start`).
+    """A running console: server, loop, camera, input bridge and page (start with :meth:`start`).
 
     Attributes:
         url: The page's address.
@@ -42,47 +46,110 @@ class ConsoleSession:
         record_dir: str | Path | None = None,
         camera: bool = True,
     ) -> None:
-        """Start the viser server and build the loop and the page.
+        """Start the viser server and the input bridge, and build the loop and the page.
 
         Args:
             scenario: The scene and its first command.
             host: Address to bind (127.0.0.1: this machine only).
-            port: TCP port (0: any free one).
+            port: TCP port (0: any free one); the input bridge takes another free one.
             record_dir: Folder under which the record toggle writes recordings (``None``: the
                 toggle is disabled).
             camera: Stream the eye-in-hand camera.
         """
         import viser
 
-        self.loop = ConsoleLoop(scenario)
-        self.loop.warm_up()
-        self.camera = CameraProcess(self.loop, on_frame=self.loop.record_frame) if camera else None
+        from carote.console.input_bridge import InputBridge
+        from carote.experiments.orbit_scenarios import SCENARIOS
+
+        self._with_camera = camera
+        self._switch_lock = threading.Lock()
+        self.loop = self._new_loop(scenario)
+        self.camera = self._new_camera()
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.url = f"http://{host}:{self.server.get_port()}"
+        self.bridge = InputBridge(lambda: self.loop.gate, lambda: self.loop.clock(), host)
         folder = None if record_dir is None else Path(record_dir)
-        self.page = ConsolePage(self.server, self.loop, self.camera, folder)
+        names = tuple(SCENARIOS)
+        if scenario.name not in names:
+            names = (scenario.name, *names)
+        self._scenarios = {scenario.name: scenario}
+        self.page = ConsolePage(
+            self.server,
+            self.loop,
+            self.camera,
+            folder,
+            bridge=self.bridge,
+            scenarios=names,
+            on_scenario=self.switch_scenario,
+        )
+        self.bridge.on_release = self.page.released
         self._stop = threading.Event()
-        self._threads = [
-            threading.Thread(target=self.loop.run, args=(self._stop,), name="carote-loop"),
-            threading.Thread(target=self._refresh, name="carote-page"),
-        ]
+        self._loop_thread = self._new_loop_thread()
+        self._page_thread = threading.Thread(target=self._refresh, name="carote-page")
+
+    @staticmethod
+    def _new_loop(scenario: Scenario) -> ConsoleLoop:
+        loop = ConsoleLoop(scenario, meter_window=METER_WINDOW)
+        loop.warm_up()
+        return loop
+
+    def _new_camera(self) -> CameraProcess | None:
+        if not self._with_camera:
+            return None
+        return CameraProcess(self.loop, on_frame=self.loop.record_frame)
+
+    def _new_loop_thread(self) -> threading.Thread:
+        self._loop_stop = threading.Event()
+        return threading.Thread(
+            target=self.loop.run, args=(self._loop_stop,), name="carote-loop", daemon=True
+        )
 
     def _refresh(self) -> None:
         while not self._stop.wait(PAGE_PERIOD_S):
-            self.page.refresh()
+            with self._switch_lock:
+                self.page.refresh()
 
     def start(self) -> None:
         """Start the loop, the camera and the page refresh."""
         if self.camera is not None:
             self.camera.start()
-        for thread in self._threads:
-            thread.start()
+        self._loop_thread.start()
+        self._page_thread.start()
+
+    def switch_scenario(self, name: str) -> None:
+        """Load the scenario ``name`` (stopped, at its start): a new plant, camera and scene.
+
+        A recording under way ends (it belongs to the old scene).
+
+        Args:
+            name: A built-in scenario, or the one the console was started with.
+        """
+        from carote.experiments.orbit import builtin_scenario
+
+        scenario = self._scenarios.get(name) or builtin_scenario(name)
+        with self._switch_lock:
+            self.loop.gate.press_stop()
+            self._loop_stop.set()
+            self._loop_thread.join(timeout=5.0)
+            if self.camera is not None:
+                self.camera.stop()
+            recorder = self.loop.set_recorder(None)
+            if recorder is not None:
+                recorder.close()
+            self.loop = self._new_loop(scenario)
+            self.camera = self._new_camera()
+            self.page.attach(self.loop, self.camera)
+            if self.camera is not None:
+                self.camera.start()
+            self._loop_thread = self._new_loop_thread()
+            self._loop_thread.start()
 
     def close(self) -> None:
-        """Hold the robot, stop every thread, close a recording and stop the server."""
+        """Hold the robot, stop every thread, close a recording and stop the servers."""
         self.loop.gate.press_stop()
         self._stop.set()
-        for thread in self._threads:
+        self._loop_stop.set()
+        for thread in (self._loop_thread, self._page_thread):
             if thread.is_alive():
                 thread.join(timeout=5.0)
         if self.camera is not None:
@@ -90,6 +157,7 @@ class ConsoleSession:
         recorder = self.loop.set_recorder(None)
         if recorder is not None:
             recorder.close()
+        self.bridge.close()
         self.server.stop()
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,16 +37,17 @@ class PeriodStats:
 class PeriodMeter:
     """Collects the time between consecutive starts of a loop's iterations (thread-safe)."""
 
-    def __init__(self, nominal_s: float) -> None:
+    def __init__(self, nominal_s: float, window: int | None = None) -> None:
         """No period yet.
 
         Args:
             nominal_s: The period the loop aims at [s].
+            window: Periods kept, the latest (``None``: every one).
         """
         self.nominal_s = nominal_s
         self._lock = threading.Lock()
         self._last: float | None = None
-        self._periods: list[float] = []
+        self._periods: deque[float] = deque(maxlen=window)
 
     def tick(self, now_s: float) -> None:
         """An iteration started at ``now_s`` [s]."""
