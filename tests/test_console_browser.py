@@ -89,13 +89,40 @@ def session() -> Iterator[Any]:
     console.close()
 
 
-def _open(browser: Any, session: Any) -> Any:
+def _open(browser: Any, session: Any, init_script: str = "") -> Any:
     session.loop.reset()
+    opened = session.bridge.opened
     page = browser.new_page(viewport={"width": 1280, "height": 800})
+    if init_script:
+        page.add_init_script(init_script)
     page.goto(session.url, timeout=30_000)
     page.wait_for_selector("canvas", timeout=30_000)
     page.wait_for_selector("text=STOP", timeout=30_000)
+    # The page's input script (keys, gamepad, heartbeat) links to the bridge.
+    assert _wait_for(lambda: session.bridge.opened > opened, 20.0), "no input link"
     return page
+
+
+def _command(session: Any) -> Any:
+    return session.loop.gate.decide(session.loop.clock(), 0.0).command
+
+
+#: A synthetic gamepad (standard mapping): left stick pushed right, LB (the dead-man) held.
+FAKE_GAMEPAD = """
+(() => {
+  const buttons = Array.from({length: 17}, (_, k) => ({pressed: k === 4, value: k === 4 ? 1 : 0}));
+  const pad = {id: "carote synthetic gamepad", index: 0, connected: true, mapping: "standard",
+               axes: [0.8, 0.0, 0.0, 0.0], buttons: buttons, timestamp: 0};
+  Object.defineProperty(Navigator.prototype, "getGamepads", {value: () => [pad, null]});
+})();
+"""
+
+#: Lets a test hide the page: ``window.__caroteHidden = true`` and a ``visibilitychange``.
+HIDEABLE = """
+Object.defineProperty(Document.prototype, "visibilityState", {
+  get() { return window.__caroteHidden ? "hidden" : "visible"; },
+});
+"""
 
 
 def _enable(page: Any, session: Any) -> None:
@@ -149,6 +176,53 @@ def test_keyboard_slider_moves_the_end_effector_and_stop_zeroes(browser: Any, se
     page.get_by_role("button", name="STOP").click(force=True, timeout=10_000)
     assert _wait_for(lambda: session.loop.snapshot.decision.reason == "STOP", 2.0)
     assert not session.loop.snapshot.u.any()
+    page.close()
+
+
+def test_a_held_key_changes_the_command_at_a_rate_and_release_stops(
+    browser: Any, session: Any
+) -> None:
+    page = _open(browser, session)
+    _enable(page, session)
+    before = _command(session).longitude_deg
+    page.keyboard.down("KeyD")
+    try:
+        assert _wait_for(lambda: session.loop.gate.rates.longitude_deg_s > 0.0, 5.0)
+        assert _wait_for(lambda: (_command(session).longitude_deg - before) % 360.0 > 1.0, 5.0)
+    finally:
+        page.keyboard.up("KeyD")
+    assert _wait_for(lambda: session.loop.gate.rates.is_zero(), 5.0)
+    held = _command(session)
+    time.sleep(0.3)
+    assert _command(session) == held  # released: the command stays
+    page.close()
+
+
+def test_a_synthetic_gamepad_drives_the_longitude_rate(browser: Any, session: Any) -> None:
+    page = _open(browser, session, FAKE_GAMEPAD)
+    _enable(page, session)
+    assert _wait_for(lambda: session.loop.gate.rates.longitude_deg_s > 0.0, 5.0)
+    latest = session.bridge.latest
+    assert latest is not None
+    assert latest.axes[0] == pytest.approx(0.8)
+    settings = session.bridge.settings
+    d = settings.dead_zone
+    expected = (0.8 - d) / (1 - d) * settings.longitude_deg_s
+    assert session.loop.gate.rates.longitude_deg_s == pytest.approx(expected)
+    page.get_by_role("button", name="STOP").click(force=True, timeout=10_000)
+    assert _wait_for(lambda: session.loop.snapshot.decision.reason == "STOP", 2.0)
+    page.close()
+
+
+def test_hiding_the_page_stops_the_robot(browser: Any, session: Any) -> None:
+    page = _open(browser, session, HIDEABLE)
+    _enable(page, session)
+    page.evaluate(
+        "window.__caroteHidden = true; document.dispatchEvent(new Event('visibilitychange'))"
+    )
+    assert _wait_for(lambda: session.loop.snapshot.decision.notice == "page hidden", 2.0)
+    assert not session.loop.snapshot.decision.moving
+    assert _wait_for(lambda: not session.page.enable.value, 2.0)  # unticked on the page
     page.close()
 
 

@@ -45,6 +45,7 @@ class InputBridge:
         on_release: Called when the bridge dropped the enable (settable after construction).
         latest: The newest valid message (``None`` before the first).
         messages: Valid messages received.
+        opened: Connections opened so far.
     """
 
     def __init__(
@@ -74,6 +75,7 @@ class InputBridge:
         self.messages = 0
         self._lock = threading.Lock()
         self._connections = 0
+        self.opened = 0
         self._server = serve(self._serve, host, 0, max_size=MAX_MESSAGE_BYTES)
         self.port = int(self._server.socket.getsockname()[1])
         self._thread = threading.Thread(
@@ -95,6 +97,7 @@ class InputBridge:
     def _serve(self, connection: Any) -> None:
         with self._lock:
             self._connections += 1
+            self.opened += 1
         from websockets.exceptions import ConnectionClosedError
 
         try:

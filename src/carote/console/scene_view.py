@@ -126,6 +126,14 @@ class SceneView:
         self._ee_site = model.site("ee").id
         scene.add_grid("/ground", width=6.0, height=6.0, cell_size=0.5)
         snapshot = loop.snapshot
+        # A new page looks at the robot and the target from behind and above the base.
+        self._data.qpos[:] = snapshot.qpos
+        mujoco.mj_kinematics(model, self._data)
+        base = np.array(self._data.body("base_link").xpos[:2])
+        target = np.asarray(snapshot.target)
+        middle = np.array([*(0.5 * (base + target[:2])), 0.3])
+        server.initial_camera.look_at = tuple(middle)
+        server.initial_camera.position = tuple(middle + np.array([-1.0, -1.6, 1.1]))
         scene.add_icosphere("/target", radius=0.03, color=(230, 60, 40), position=snapshot.target)
         self.sphere = scene.add_icosphere(
             "/orbit_sphere",
