@@ -627,7 +627,9 @@ def _control_loop(
 ) -> tuple[_Log, _Counts, float]:
     """Close the loop for the scenario's duration, or until ``stop`` is requested.
 
-    A ``recorder`` (:class:`carote.recording.RosbagRecorder`) is given every step's state.
+    A ``recorder`` (:class:`carote.recording.RosbagRecorder`) is given every step's state and,
+    when the run renders the eye-in-hand camera (``[localization] source = "camera"``), every
+    frame it rendered (``/camera/image/compressed``, ``/camera/camera_info``).
 
     Returns:
         The log, the counts and the wall-clock time of the loop [s].
@@ -653,6 +655,8 @@ def _control_loop(
         state = plant.state()
         if rig.camera is not None:  # the robot reports the target its camera localized
             state = rig.camera.localize(k, state)
+            if recorder is not None and k % rig.camera.steps_per_frame == 0:
+                recorder.write_image(t, rig.camera.last_image, rig.camera.K)
         command = scripted_command(scenario, t)
         if rig.shaper is not None:
             command = rig.shaper.step(command, control_dt)

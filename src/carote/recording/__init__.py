@@ -9,6 +9,7 @@ from carote.recording.errors import RecordingError
 from carote.recording.messages import CAROTE_MSGS, carote_typestore
 from carote.recording.reader import Recording, read_recording
 from carote.recording.rosbag import TOPICS, RosbagRecorder, read_topic_counts
+from carote.recording.rosbag1_export import export_rosbag1
 from carote.recording.sample import CameraFrame, StepSample
 
 __all__ = [
@@ -20,6 +21,7 @@ __all__ = [
     "RosbagRecorder",
     "StepSample",
     "carote_typestore",
+    "export_rosbag1",
     "read_recording",
     "read_topic_counts",
 ]

@@ -39,6 +39,7 @@ from types import TracebackType
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 from rosbags.rosbag2 import Reader, Writer, WriterError
 from rosbags.rosbag2.enums import StoragePlugin
 from scipy.spatial.transform import Rotation
@@ -297,11 +298,53 @@ class RosbagRecorder:
             target_lost=bool(d.target_lost),
         )
 
+    def write_image(
+        self,
+        time_s: float,
+        rgb: npt.NDArray[np.uint8],
+        camera_matrix: FloatArray,
+        quality: int = 80,
+    ) -> None:
+        r"""Encode an RGB image as JPEG and write it with its intrinsics (:meth:`write_frame`).
+
+        The vertical field of view comes from the pinhole matrix ``K``:
+        :math:`\mathrm{fovy} = 2 \arctan\left(\frac{h / 2}{f_y}\right)`.
+
+        Args:
+            time_s: Simulated time the image shows [s].
+            rgb: The image ``(height, width, 3)``.
+            camera_matrix: Its pinhole matrix ``K`` ``(3, 3)`` [px].
+            quality: JPEG quality (0-100).
+
+        Raises:
+            RecordingError: The image cannot be encoded.
+        """
+        import cv2
+
+        height, width = int(rgb.shape[0]), int(rgb.shape[1])
+        ok, jpeg = cv2.imencode(
+            ".jpg",
+            np.ascontiguousarray(rgb[:, :, ::-1]),
+            [int(cv2.IMWRITE_JPEG_QUALITY), int(quality)],
+        )
+        if not ok:
+            raise RecordingError(
+                f"--record: the {width}x{height} camera image at {time_s} s "
+                "could not be encoded as JPEG"
+            )
+        fovy = math.degrees(2.0 * math.atan(0.5 * height / float(camera_matrix[1][1])))
+        from carote.recording.sample import CameraFrame
+
+        self.write_frame(CameraFrame(time_s, jpeg.tobytes(), width, height, fovy))
+
     def write_frame(self, frame: CameraFrame) -> None:
         r"""Write one camera image and its intrinsics (pinhole from the vertical field of view).
 
         .. math:: f_y = \frac{h / 2}{\tan(\mathrm{fovy} / 2)}, \quad f_x = f_y,
-                  \quad c = (w / 2, h / 2)
+                  \quad c = \left(\frac{w - 1}{2}, \frac{h - 1}{2}\right)
+
+        (pixel centres at integers, the convention of OpenCV and of ROS ``CameraInfo``; the
+        same matrix as :func:`carote.sim.camera_localization.camera_matrix`).
 
         Args:
             frame: The JPEG image and its size.
@@ -318,7 +361,7 @@ class RosbagRecorder:
             ),
         )
         f = 0.5 * frame.height / math.tan(math.radians(frame.fovy_deg) / 2.0)
-        cx, cy = 0.5 * frame.width, 0.5 * frame.height
+        cx, cy = 0.5 * (frame.width - 1), 0.5 * (frame.height - 1)
         roi = types["sensor_msgs/msg/RegionOfInterest"](
             x_offset=0, y_offset=0, height=0, width=0, do_rectify=False
         )
