@@ -116,7 +116,7 @@ def test_status_line_shows_unreachable_limit_clips_and_contact(loop: ConsoleLoop
 def test_scenario_switch_rebuilds_the_loop_stopped(tmp_path: Any) -> None:
     from carote.console.server import ConsoleSession
 
-    session = ConsoleSession(builtin_scenario("fig3.3"), port=0, camera=False)
+    session = ConsoleSession(builtin_scenario("fig3.3"), port=0, camera=False, realtime=False)
     session.start()
     try:
         assert session.page.scenario is not None

@@ -427,14 +427,15 @@ def _cmd_console(args: argparse.Namespace) -> int:
             raise CaroteError(f"--benchmark: seconds must be in (0, 3600], got {args.benchmark}")
         from carote.console import run_benchmark
 
-        print("\n".join(run_benchmark(scenario, args.benchmark).lines()))
+        result = run_benchmark(scenario, args.benchmark, realtime=not args.no_realtime)
+        print("\n".join(result.lines()))
         return 0
     _require_extra("viser", "console", "console")
     if not 0 <= args.port <= 65535:
         raise CaroteError(f"--port must be in [0, 65535], got {args.port}")
     from carote.console.server import serve_console
 
-    serve_console(scenario, args.host, args.port, args.record)
+    serve_console(scenario, args.host, args.port, args.record, realtime=not args.no_realtime)
     return 0
 
 
@@ -467,6 +468,11 @@ def _add_console_commands(sub: Any, scenarios: Any) -> None:
         metavar="SECONDS",
         help="run headless for SECONDS and print the control period p99, the longest "
         "period and the camera frames/s",
+    )
+    console.add_argument(
+        "--no-realtime",
+        action="store_true",
+        help="do not ask for SCHED_FIFO scheduling of the control thread",
     )
     console.set_defaults(func=_cmd_console)
     replay = sub.add_parser(

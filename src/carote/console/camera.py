@@ -102,6 +102,8 @@ class CameraStream:
                 mujoco.mj_kinematics(model, data)
                 mujoco.mj_camlight(model, data)
                 renderer.update_scene(data, camera="eye_in_hand")
+                flags = renderer.scene.flags  # no shadows: 8 instead of 75 ms a frame (OSMesa)
+                flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
                 rgb = renderer.render()
                 ok, jpeg = cv2.imencode(".jpg", np.ascontiguousarray(rgb[:, :, ::-1]), encode)
                 if ok:

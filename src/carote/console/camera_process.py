@@ -53,9 +53,12 @@ def render_worker(
     """
     import os
 
+    from carote.console.realtime import reset_scheduling
     from carote.sim.gl_platform import choose_gl_platform
 
-    # Rendering yields to the control loop: a lower priority, and one software-GL thread.
+    # Rendering yields to the control loop: a normal process (a child started by a real-time
+    # thread would inherit its policy), a lower priority, and one software-GL thread.
+    reset_scheduling()
     os.nice(5)
     os.environ.setdefault("LP_NUM_THREADS", "1")
     choose_gl_platform()
@@ -81,6 +84,8 @@ def render_worker(
             mujoco.mj_kinematics(model, data)
             mujoco.mj_camlight(model, data)
             renderer.update_scene(data, camera="eye_in_hand")
+            flags = renderer.scene.flags  # no shadows: 8 instead of 75 ms a frame (OSMesa)
+            flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
             rgb = renderer.render()
             ok, jpeg = cv2.imencode(".jpg", np.ascontiguousarray(rgb[:, :, ::-1]), encode)
             if ok:

@@ -70,6 +70,7 @@ class ConsoleLoop:
         control_dt: Control period [s].
         recorder: A :class:`carote.recording.RosbagRecorder`, or ``None``.
         meter: Periods measured by :meth:`run`.
+        scheduling: The scheduling :meth:`run` got (``"SCHED_FIFO 50"``, ``"normal ..."``).
         contact_status: The contact monitor's state for the status line, or ``None``.
     """
 
@@ -80,6 +81,7 @@ class ConsoleLoop:
         physics_dt: float = 0.002,
         clock: Callable[[], float] = time.perf_counter,
         meter_window: int | None = None,
+        realtime: bool = False,
     ) -> None:
         """Build the scene of ``scenario`` and start disabled at its first waypoint.
 
@@ -90,6 +92,8 @@ class ConsoleLoop:
             clock: Wall clock [s] (inputs and staleness are timed with it).
             meter_window: Periods the meter keeps (``None``: all; a long session keeps the
                 latest).
+            realtime: Ask for real-time scheduling of the thread that calls :meth:`run`
+                (:func:`carote.console.realtime.request_realtime`).
         """
         from carote.control.link_shapes import link_shapes
         from carote.experiments.orbit import experiment_params
@@ -121,6 +125,8 @@ class ConsoleLoop:
         #: calibrated detector, which this loop does not do yet.
         self.contact_status: Callable[[], str] | None = None
         self.meter = PeriodMeter(control_dt, window=meter_window)
+        self.realtime = realtime
+        self.scheduling = "not started"
         self._lock = threading.Lock()
         self._step = 0
         self._snapshot = self._take(self.plant.reset(self._initial_q()), None, None, False)
@@ -255,6 +261,9 @@ class ConsoleLoop:
             duration_s: Wall-clock time to run [s] (``None``: until ``stop``).
             sleep: How to wait [s] (tests pass a fake).
         """
+        from carote.console.realtime import request_realtime
+
+        self.scheduling = request_realtime() if self.realtime else "normal"
         dt = self.control_dt
         start = self.clock()
         k = 0

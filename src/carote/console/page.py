@@ -55,6 +55,11 @@ SCALES_PLOT = "SNS scale of each level"
 #: Levels of the SNS plot (by priority, highest first).
 SCALE_LEVELS = 4
 
+#: The 3D scene moves every this many refreshes (10 Hz). Measured here: at 20 Hz, viser's
+#: handling of the 30 pose updates held the interpreter lock long enough to make the control
+#: loop's longest period 17-26 ms; at 10 Hz it stayed under 12.5 ms.
+SCENE_EVERY = 2
+
 #: Samples kept in the plots (at the page's refresh rate).
 PLOT_WINDOW = 200
 
@@ -96,6 +101,8 @@ class ConsolePage:
         self._lock = threading.Lock()
         self._pushed: tuple[float, float, float] | None = None
         self._refreshes = 0
+        self._shown = -1  # the camera frame shown
+        self._period: Any = None  # the loop's period statistics, renewed once a second
         limits = loop.params.limits
         start = loop.gate.decide(loop.clock(), 0.0).command
         gui = server.gui
@@ -167,6 +174,7 @@ class ConsolePage:
         self.server.scene.reset()
         self.view = self._build_scene()
         self._pushed = None
+        self._shown = -1
 
     # ------------------------------------------------------------------------------ inputs
     def _connect_inputs(self) -> None:
@@ -281,9 +289,11 @@ class ConsolePage:
         self._refreshes += 1
         with self.server.atomic():
             self.status.content = self.status_line(snapshot, connected)
-            if self.image is not None and self.camera is not None:
-                rgb = self.camera.latest_rgb
+            camera = self.camera
+            if self.image is not None and camera is not None and camera.frames != self._shown:
+                rgb = camera.latest_rgb  # a new frame only: viser encodes each one it is given
                 if rgb is not None:
+                    self._shown = camera.frames
                     self.image.image = rgb
             if self._refreshes % 10 == 0 or len(self._history) < 3:  # plots at about 2 Hz
                 history = np.asarray(self._history, dtype=np.float64)
@@ -295,7 +305,8 @@ class ConsolePage:
                     *(history[:, first + k] for k in range(SCALE_LEVELS)),
                 )
             self._follow_command(snapshot)
-            self.view.update(snapshot)
+            if self._refreshes % SCENE_EVERY == 0:
+                self.view.update(snapshot)
 
     def contact_text(self) -> str:
         """The contact alarms: the loop's contact monitor, or what stands in for it."""
@@ -311,10 +322,12 @@ class ConsolePage:
 
     def status_line(self, snapshot: LoopSnapshot, connected: bool) -> str:
         """The status line (:func:`carote.console.status_line.status_line`)."""
+        if self._period is None or self._refreshes % 20 == 0:
+            self._period = self.loop.meter.stats()
         line = status_line(
             snapshot,
             StatusContext(
-                self.loop.meter.stats(),
+                self._period,
                 self.camera.error if self.camera is not None else "",
                 None if self.bridge is None else self.bridge.connections,
                 self.contact_text(),

@@ -10,6 +10,7 @@ closes a recording and stops the server.
 
 from __future__ import annotations
 
+import gc
 import threading
 from collections.abc import Callable
 from pathlib import Path
@@ -45,6 +46,7 @@ class ConsoleSession:
         port: int = 8080,
         record_dir: str | Path | None = None,
         camera: bool = True,
+        realtime: bool = True,
     ) -> None:
         """Start the viser server and the input bridge, and build the loop and the page.
 
@@ -55,6 +57,8 @@ class ConsoleSession:
             record_dir: Folder under which the record toggle writes recordings (``None``: the
                 toggle is disabled).
             camera: Stream the eye-in-hand camera.
+            realtime: Ask for real-time scheduling of the control thread
+                (:mod:`carote.console.realtime`; refused without the privilege).
         """
         import viser
 
@@ -62,6 +66,10 @@ class ConsoleSession:
         from carote.experiments.orbit_scenarios import SCENARIOS
 
         self._with_camera = camera
+        self._realtime = realtime
+        self._threads_before = {t.ident for t in threading.enumerate()}
+        #: Support threads given a low real-time priority (:mod:`carote.console.realtime`).
+        self.elevated = 0
         self._switch_lock = threading.Lock()
         self.loop = self._new_loop(scenario)
         self.camera = self._new_camera()
@@ -87,9 +95,8 @@ class ConsoleSession:
         self._loop_thread = self._new_loop_thread()
         self._page_thread = threading.Thread(target=self._refresh, name="carote-page")
 
-    @staticmethod
-    def _new_loop(scenario: Scenario) -> ConsoleLoop:
-        loop = ConsoleLoop(scenario, meter_window=METER_WINDOW)
+    def _new_loop(self, scenario: Scenario) -> ConsoleLoop:
+        loop = ConsoleLoop(scenario, meter_window=METER_WINDOW, realtime=self._realtime)
         loop.warm_up()
         return loop
 
@@ -110,11 +117,29 @@ class ConsoleSession:
                 self.page.refresh()
 
     def start(self) -> None:
-        """Start the loop, the camera and the page refresh."""
+        """Start the loop, the camera and the page refresh.
+
+        Everything built so far (models, compiled kernels, the server) is moved out of the
+        garbage collector's sight first (:func:`gc.freeze`): a full collection of it takes
+        about 0.1 s here, holding the interpreter lock, and the control thread would wait.
+        """
+        gc.collect()
+        gc.freeze()
         if self.camera is not None:
             self.camera.start()
         self._loop_thread.start()
         self._page_thread.start()
+        if self._realtime:
+            from carote.console.realtime import elevate_threads
+
+            ours = [
+                t.native_id
+                for t in threading.enumerate()
+                if t.ident not in self._threads_before
+                and t is not self._loop_thread
+                and t.native_id is not None
+            ]
+            self.elevated = elevate_threads(ours)
 
     def switch_scenario(self, name: str) -> None:
         """Load the scenario ``name`` (stopped, at its start): a new plant, camera and scene.
@@ -141,6 +166,8 @@ class ConsoleSession:
             self.page.attach(self.loop, self.camera)
             if self.camera is not None:
                 self.camera.start()
+            gc.collect()
+            gc.freeze()
             self._loop_thread = self._new_loop_thread()
             self._loop_thread.start()
 
@@ -167,6 +194,7 @@ def serve_console(
     port: int = 8080,
     record_dir: str | Path | None = None,
     announce: Callable[[str], None] = print,
+    realtime: bool = True,
 ) -> None:
     """Run a console session until Ctrl-C (SIGINT) or SIGTERM.
 
@@ -176,14 +204,17 @@ def serve_console(
         port: TCP port.
         record_dir: Folder of the record toggle's recordings.
         announce: Where the page's address is printed.
+        realtime: Ask for real-time scheduling of the control thread.
     """
     from carote.experiments.interrupts import StopRequest
 
-    session = ConsoleSession(scenario, host, port, record_dir)
+    session = ConsoleSession(scenario, host, port, record_dir, realtime=realtime)
     try:
         with StopRequest() as request:
             session.start()
             announce(f"carote console: open {session.url} (Ctrl-C stops)")
+            threading.Event().wait(0.2)  # the loop thread has asked for its scheduling
+            announce(f"control loop: 100 Hz, scheduling {session.loop.scheduling}")
             while not request.signal:
                 threading.Event().wait(0.1)
     finally:
