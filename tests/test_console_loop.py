@@ -150,3 +150,29 @@ def test_benchmark_prints_the_figures_and_refuses_a_bad_duration(
     assert "frames/s" in out
     assert main(["console", "--benchmark", "-1"]) == 2
     assert capsys.readouterr().err.startswith("carote: error: --benchmark")
+
+
+def test_realtime_scheduling_is_requested_and_reported() -> None:
+    import os
+
+    from carote.console.realtime import elevate_threads, request_realtime, reset_scheduling
+
+    got: list[str] = []
+    policies: list[int] = []
+
+    def worker() -> None:
+        got.append(request_realtime())
+        policies.append(os.sched_getscheduler(0))
+        reset_scheduling()
+        policies.append(os.sched_getscheduler(0))
+
+    thread = threading.Thread(target=worker)
+    thread.start()
+    thread.join()
+    (what,) = got
+    if what.startswith("SCHED_FIFO"):
+        assert policies == [os.SCHED_FIFO, os.SCHED_OTHER]
+    else:  # no privilege here: normal scheduling, and the console says why
+        assert what.startswith("normal (")
+        assert policies == [os.SCHED_OTHER, os.SCHED_OTHER]
+    assert elevate_threads([2**22 + 12345]) == 0  # no such thread: nothing elevated, no error

@@ -186,6 +186,7 @@ class ConsoleSession:
             recorder.close()
         self.bridge.close()
         self.server.stop()
+        gc.unfreeze()
 
 
 def serve_console(
