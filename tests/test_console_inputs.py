@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Iterator
 
 import pytest
 from hypothesis import given, settings
@@ -135,8 +136,11 @@ class Clock:
         return self.now
 
 
+Bridge = tuple[InputBridge, CommandGate, Clock, list[str]]
+
+
 @pytest.fixture
-def bridge() -> tuple[InputBridge, CommandGate, Clock, list[str]]:
+def bridge() -> Iterator[Bridge]:
     clock = Clock()
     gate = CommandGate(OrbitCommand(180.0, 0.0, 0.5), OrbitLimits(), 0.5, 0.0)
     released: list[str] = []
@@ -149,7 +153,7 @@ def _send(bridge: InputBridge, **fields: object) -> None:
     bridge.handle(json.dumps({"visible": True, **fields}))
 
 
-def test_held_key_changes_the_command_at_its_rate_and_release_stops(bridge: tuple) -> None:
+def test_held_key_changes_the_command_at_its_rate_and_release_stops(bridge: Bridge) -> None:
     server, gate, clock, _ = bridge
     gate.set_enabled(True, 0.0)
     _send(server, keys=["KeyD"])
@@ -165,7 +169,7 @@ def test_held_key_changes_the_command_at_its_rate_and_release_stops(bridge: tupl
     assert gate.decide(clock.now, DT).command == held  # no more change
 
 
-def test_hidden_page_drops_the_enable_and_is_no_heartbeat(bridge: tuple) -> None:
+def test_hidden_page_drops_the_enable_and_is_no_heartbeat(bridge: Bridge) -> None:
     server, gate, clock, released = bridge
     gate.set_enabled(True, 0.0)
     _send(server, keys=["KeyW"])
@@ -187,7 +191,7 @@ def test_hidden_page_drops_the_enable_and_is_no_heartbeat(bridge: tuple) -> None
     assert gate.decide(1.0, DT).reason == "not enabled"
 
 
-def test_escape_and_gamepad_b_press_stop(bridge: tuple) -> None:
+def test_escape_and_gamepad_b_press_stop(bridge: Bridge) -> None:
     server, gate, _, released = bridge
     gate.set_enabled(True, 0.0)
     _send(server, keys=["Escape"])
@@ -198,7 +202,7 @@ def test_escape_and_gamepad_b_press_stop(bridge: tuple) -> None:
     assert released == ["STOP", "STOP"]
 
 
-def test_malformed_message_zeroes_the_rates_and_is_shown(bridge: tuple) -> None:
+def test_malformed_message_zeroes_the_rates_and_is_shown(bridge: Bridge) -> None:
     server, gate, _, _ = bridge
     gate.set_enabled(True, 0.0)
     _send(server, keys=["KeyD"])
@@ -209,7 +213,7 @@ def test_malformed_message_zeroes_the_rates_and_is_shown(bridge: tuple) -> None:
     assert "visible" in gate.decide(0.0, DT).refused
 
 
-def test_over_a_websocket_and_closing_it_drops_the_enable(bridge: tuple) -> None:
+def test_over_a_websocket_and_closing_it_drops_the_enable(bridge: Bridge) -> None:
     from websockets.sync.client import connect
 
     server, gate, _, released = bridge

@@ -79,6 +79,7 @@ def test_every_rendered_frame_is_recorded_with_its_intrinsics(
         assert image.format == "jpeg"
         assert image.header.frame_id == "ee"
         pixels = cv2.imdecode(np.asarray(image.data, dtype=np.uint8), cv2.IMREAD_COLOR)
+        assert pixels is not None
         assert pixels.shape == (240, 320, 3)
         assert float(pixels.std()) > 5.0  # a rendered scene, not a blank image
     from carote.sim import build_youbot_scene
