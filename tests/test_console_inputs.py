@@ -238,3 +238,20 @@ def test_the_frame_carries_the_port_and_asks_for_the_gamepad() -> None:
     assert 'allow="gamepad"' in frame
     assert "45678" in frame
     assert "<script>" not in frame  # escaped inside srcdoc, run by the frame only
+
+
+def test_only_the_console_page_may_connect_from_a_browser() -> None:
+    from websockets.exceptions import InvalidStatus
+    from websockets.sync.client import connect
+
+    gate = CommandGate(OrbitCommand(180.0, 0.0, 0.5), OrbitLimits(), 0.5, 0.0)
+    server = InputBridge(lambda: gate, Clock(), page_port=8765)
+    try:
+        with pytest.raises(InvalidStatus):
+            connect(f"ws://127.0.0.1:{server.port}", origin="http://evil.example:9999")
+        assert server.opened == 0
+        with connect(f"ws://127.0.0.1:{server.port}", origin="http://127.0.0.1:8765"):
+            pass
+        assert server.opened == 1
+    finally:
+        server.close()

@@ -11,11 +11,17 @@ input script (:mod:`carote.console.input_script`), checks them
 - Escape or the gamepad's B button presses STOP;
 - a malformed message is refused (the rates go to zero, the page shows why);
 - when the last input connection closes, the enable drops.
+
+Only the console's own page may connect from a browser: a connection whose ``Origin`` is not
+the page's (``http://<any host>:<page port>``) is refused, so another web page open in the
+operator's browser cannot drive the robot. Connections without an ``Origin`` (programs, not
+browsers) are accepted, as viser accepts them.
 """
 
 from __future__ import annotations
 
 import json
+import re
 import threading
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
@@ -55,6 +61,7 @@ class InputBridge:
         host: str = "127.0.0.1",
         settings: RateSettings | None = None,
         on_release: Callable[[str], None] | None = None,
+        page_port: int | None = None,
     ) -> None:
         """Start listening (a thread serves the connections).
 
@@ -65,8 +72,11 @@ class InputBridge:
             settings: Full rates and dead zone.
             on_release: Called with ``"STOP"``, ``"page hidden"`` or ``"page lost"`` when the
                 bridge dropped the enable (the page unticks its checkbox).
+            page_port: Port of the console's page: browsers are accepted only from it
+                (``None``: from any origin).
         """
         from websockets.sync.server import serve
+        from websockets.typing import Origin
 
         self._gate, self._clock = gate, clock
         self.settings = settings or RateSettings()
@@ -76,7 +86,10 @@ class InputBridge:
         self._lock = threading.Lock()
         self._connections = 0
         self.opened = 0
-        self._server = serve(self._serve, host, 0, max_size=MAX_MESSAGE_BYTES)
+        origins: list[Origin | re.Pattern[str] | None] | None = None
+        if page_port is not None:
+            origins = [re.compile(rf"^https?://[^/]+:{int(page_port)}$"), None]
+        self._server = serve(self._serve, host, 0, origins=origins, max_size=MAX_MESSAGE_BYTES)
         self.port = int(self._server.socket.getsockname()[1])
         self._thread = threading.Thread(
             target=self._server.serve_forever, name="carote-input", daemon=True

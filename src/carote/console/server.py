@@ -75,7 +75,12 @@ class ConsoleSession:
         self.camera = self._new_camera()
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.url = f"http://{host}:{self.server.get_port()}"
-        self.bridge = InputBridge(lambda: self.loop.gate, lambda: self.loop.clock(), host)
+        self.bridge = InputBridge(
+            lambda: self.loop.gate,
+            lambda: self.loop.clock(),
+            host,
+            page_port=self.server.get_port(),
+        )
         folder = None if record_dir is None else Path(record_dir)
         names = tuple(SCENARIOS)
         if scenario.name not in names:
