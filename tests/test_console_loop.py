@@ -176,3 +176,26 @@ def test_realtime_scheduling_is_requested_and_reported() -> None:
         assert what.startswith("normal (")
         assert policies == [os.SCHED_OTHER, os.SCHED_OTHER]
     assert elevate_threads([2**22 + 12345]) == 0  # no such thread: nothing elevated, no error
+
+
+def test_a_late_loop_still_pauses_between_steps() -> None:
+    from carote.console.loop import MIN_SLEEP_S
+
+    clock = FakeClock()
+    loop = ConsoleLoop(builtin_scenario("fig3.3"), clock=clock)
+    original = loop.step
+    pauses: list[float] = []
+
+    def slow_step() -> object:  # 15 ms a step: always late
+        clock.now += 0.015
+        return original()
+
+    def sleep(seconds: float) -> None:
+        pauses.append(seconds)
+        clock.sleep(seconds)
+
+    loop.step = slow_step  # type: ignore[method-assign]
+    loop.run(threading.Event(), duration_s=0.3, sleep=sleep)
+    assert pauses
+    assert min(pauses) >= MIN_SLEEP_S
+    assert len(pauses) == loop.meter.stats().count + 1  # a pause after every step

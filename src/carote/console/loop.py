@@ -31,7 +31,10 @@ if TYPE_CHECKING:
     from carote.teleop import OrbitCommand, OrbitDiagnostics
     from carote.validation import FloatArray
 
-__all__ = ["ConsoleLoop", "LoopSnapshot"]
+__all__ = ["MIN_SLEEP_S", "ConsoleLoop", "LoopSnapshot"]
+
+#: Shortest pause between two steps [s], also when the loop is late.
+MIN_SLEEP_S = 0.0005
 
 
 @dataclass(frozen=True)
@@ -278,5 +281,9 @@ class ConsoleLoop:
             now = self.clock()
             if now < deadline:
                 sleep(deadline - now)
-            elif now - deadline > dt:  # more than a period behind: skip, do not catch up
-                k = int((now - start) / dt)
+            else:
+                if now - deadline > dt:  # more than a period behind: skip, do not catch up
+                    k = int((now - start) / dt)
+                # Never run back to back: a real-time thread that is behind would otherwise
+                # hold its core against every normal process.
+                sleep(MIN_SLEEP_S)
