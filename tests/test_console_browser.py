@@ -127,8 +127,8 @@ Object.defineProperty(Document.prototype, "visibilityState", {
 
 def _enable(page: Any, session: Any) -> None:
     label = page.locator("label", has_text="enable (dead-man)")
-    target = label.get_attribute("for", timeout=10_000)
-    page.locator(f"[id='{target}']").check(force=True, timeout=10_000)
+    target = label.get_attribute("for", timeout=30_000)
+    page.locator(f"[id='{target}']").check(force=True, timeout=30_000)
     assert _wait_for(lambda: session.loop.gate.decide(session.loop.clock(), 0.0).moving, 5.0)
 
 
@@ -236,3 +236,23 @@ def test_closing_the_page_stops_the_robot_within_the_timeout(browser: Any, sessi
     timeout = session.loop.gate.timeout_s
     assert _wait_for(lambda: not session.loop.snapshot.decision.moving, timeout + 1.0)
     assert not session.loop.snapshot.u.any()
+
+
+def test_the_scenario_selector_loads_another_scenario_stopped(browser: Any, session: Any) -> None:
+    page = _open(browser, session)
+    first = session.loop
+    try:
+        selector = page.locator("input[value='fig3.3']:not([type=hidden])")
+        option = page.get_by_role("option", name="fig3.5", exact=True)
+        selector.click(force=True, timeout=30_000)
+        if not _wait_for(option.is_visible, 5.0):  # a busy page may miss the click: the keys
+            selector.focus()
+            page.keyboard.press("ArrowDown")
+        option.click(force=True, timeout=30_000)
+        assert _wait_for(lambda: session.loop.scenario.name == "fig3.5", 60.0)
+        assert session.loop is not first
+        assert not session.loop.snapshot.decision.moving
+        assert not session.page.enable.value
+    finally:
+        page.close()
+        session.switch_scenario("fig3.3")  # the next tests expect the first scene

@@ -126,6 +126,7 @@ def test_scenario_switch_rebuilds_the_loop_stopped(tmp_path: Any) -> None:
         assert session.loop is not first
         assert session.loop.scenario.name == "fig3.5"
         assert session.page.loop is session.loop
+        assert session.page.scenario.value == "fig3.5"  # the selector follows a switch
         decision = session.loop.gate.decide(session.loop.clock(), 0.0)
         assert not decision.moving
         expected = builtin_scenario("fig3.5").waypoints[0][:3]

@@ -169,6 +169,9 @@ class ConsoleSession:
             self.loop = self._new_loop(scenario)
             self.camera = self._new_camera()
             self.page.attach(self.loop, self.camera)
+            selector = self.page.scenario
+            if selector is not None and selector.value != scenario.name:
+                selector.value = scenario.name  # type: ignore[misc]  # the page follows
             if self.camera is not None:
                 self.camera.start()
             gc.collect()
