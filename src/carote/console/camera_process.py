@@ -52,6 +52,7 @@ def render_worker(
         quality: JPEG quality (0-100).
     """
     import os
+    import signal
 
     from carote.console.realtime import reset_scheduling
     from carote.sim.gl_platform import choose_gl_platform
@@ -60,6 +61,9 @@ def render_worker(
     # thread would inherit its policy), a lower priority, and one software-GL thread.
     reset_scheduling()
     os.nice(5)
+    # Ctrl-C reaches the whole process group: the parent stops this process itself (its stop
+    # event), so the child ignores SIGINT rather than dying with a traceback mid-frame.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.environ.setdefault("LP_NUM_THREADS", "1")
     choose_gl_platform()
     import cv2
