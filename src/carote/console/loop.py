@@ -31,7 +31,10 @@ if TYPE_CHECKING:
     from carote.teleop import OrbitCommand, OrbitDiagnostics
     from carote.validation import FloatArray
 
-__all__ = ["ConsoleLoop", "LoopSnapshot"]
+__all__ = ["MIN_SLEEP_S", "ConsoleLoop", "LoopSnapshot"]
+
+#: Shortest pause between two steps [s], also when the loop is late.
+MIN_SLEEP_S = 0.0005
 
 
 @dataclass(frozen=True)
@@ -70,6 +73,8 @@ class ConsoleLoop:
         control_dt: Control period [s].
         recorder: A :class:`carote.recording.RosbagRecorder`, or ``None``.
         meter: Periods measured by :meth:`run`.
+        scheduling: The scheduling :meth:`run` got (``"SCHED_FIFO 50"``, ``"normal ..."``).
+        contact_status: The contact monitor's state for the status line, or ``None``.
     """
 
     def __init__(
@@ -78,6 +83,8 @@ class ConsoleLoop:
         control_dt: float = 0.01,
         physics_dt: float = 0.002,
         clock: Callable[[], float] = time.perf_counter,
+        meter_window: int | None = None,
+        realtime: bool = False,
     ) -> None:
         """Build the scene of ``scenario`` and start disabled at its first waypoint.
 
@@ -86,6 +93,10 @@ class ConsoleLoop:
             control_dt: Control period [s].
             physics_dt: Physics time step [s].
             clock: Wall clock [s] (inputs and staleness are timed with it).
+            meter_window: Periods the meter keeps (``None``: all; a long session keeps the
+                latest).
+            realtime: Ask for real-time scheduling of the thread that calls :meth:`run`
+                (:func:`carote.console.realtime.request_realtime`).
         """
         from carote.control.link_shapes import link_shapes
         from carote.experiments.orbit import experiment_params
@@ -112,7 +123,13 @@ class ConsoleLoop:
             OrbitCommand(*first[:3]), self.params.limits, self.params.command_timeout_s, clock()
         )
         self.recorder: Any = None
-        self.meter = PeriodMeter(control_dt)
+        #: The contact monitor's state for the status line (``None``: no monitor runs). A hook:
+        #: the contact-aware monitor (:mod:`carote.aware`) runs at the physics rate with a
+        #: calibrated detector, which this loop does not do yet.
+        self.contact_status: Callable[[], str] | None = None
+        self.meter = PeriodMeter(control_dt, window=meter_window)
+        self.realtime = realtime
+        self.scheduling = "not started"
         self._lock = threading.Lock()
         self._step = 0
         self._snapshot = self._take(self.plant.reset(self._initial_q()), None, None, False)
@@ -247,6 +264,9 @@ class ConsoleLoop:
             duration_s: Wall-clock time to run [s] (``None``: until ``stop``).
             sleep: How to wait [s] (tests pass a fake).
         """
+        from carote.console.realtime import request_realtime
+
+        self.scheduling = request_realtime() if self.realtime else "normal"
         dt = self.control_dt
         start = self.clock()
         k = 0
@@ -261,5 +281,9 @@ class ConsoleLoop:
             now = self.clock()
             if now < deadline:
                 sleep(deadline - now)
-            elif now - deadline > dt:  # more than a period behind: skip, do not catch up
-                k = int((now - start) / dt)
+            else:
+                if now - deadline > dt:  # more than a period behind: skip, do not catch up
+                    k = int((now - start) / dt)
+                # Never run back to back: a real-time thread that is behind would otherwise
+                # hold its core against every normal process.
+                sleep(MIN_SLEEP_S)
