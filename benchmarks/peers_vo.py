@@ -2,8 +2,10 @@
 
 Four rows: general and planar scenes with 0 % and 20 % outliers (100 points, 1 px Gaussian noise,
 f = 800, 640 x 480), 200 scenes per row by default (seeds 1000 onwards, the same scenes for every
-method). Every robust method runs at each inlier threshold of ``THRESHOLDS_PX`` and is reported at
-its best threshold per row (lowest median rotation error) and at the common threshold
+method; ``--first-seed`` moves them, e.g. to tune on other scenes). Every robust method runs at each
+inlier threshold of ``THRESHOLDS_PX`` and is reported at its best threshold per row (lowest median
+rotation error; an exact tie, which a method whose result does not depend on the threshold
+produces, goes to the threshold with the lower median time) and at the common threshold
 ``COMMON_PX``:
 
 - CAROTE: :func:`carote.vision.robust_pair.estimate_pair` (OpenCV five-point hypotheses, MSAC
@@ -22,7 +24,9 @@ The three-view row: rotation error against ground truth of the pair-wise (uncons
 hard-constrained triplet refinement, on synthetic chessboard triplets and on the real chessboard
 images of ``tests/fixtures/opencv_chessboard`` (truth: OpenCV's calibration extrinsics).
 
-Usage: ``python benchmarks/peers_vo.py [--scenes N] [--json FILE]``.
+The load average of the machine at the start and the end is printed and stored with the results.
+
+Usage: ``python benchmarks/peers_vo.py [--scenes N] [--first-seed S] [--json FILE]``.
 """
 
 from __future__ import annotations
@@ -178,7 +182,9 @@ def _summary(values: list[Sample], threshold: float) -> dict[str, float]:
     }
 
 
-def pairwise(scenes: int) -> dict[str, dict[str, dict[str, dict[str, float]]]]:
+def pairwise(
+    scenes: int, first_seed: int = 1000
+) -> dict[str, dict[str, dict[str, dict[str, float]]]]:
     """``rows[row][method]["best" | "common" | "<thr> px"]`` summaries (see module docstring)."""
     rows: dict[str, dict[str, dict[str, dict[str, float]]]] = {}
     cases = [(planar, outliers) for planar in (False, True) for outliers in (0.0, 0.2)]
@@ -186,12 +192,12 @@ def pairwise(scenes: int) -> dict[str, dict[str, dict[str, dict[str, float]]]]:
         label = f"{'planar' if planar else 'general'}, {int(outliers * 100)}% outliers"
         collected: dict[tuple[str, float], list[Sample]] = {}
         for seed in track(range(scenes), description=label, transient=True):
-            for key, sample in _scene(planar, outliers, 1000 + seed).items():
+            for key, sample in _scene(planar, outliers, first_seed + seed).items():
                 collected.setdefault(key, []).append(sample)
         row: dict[str, dict[str, dict[str, float]]] = {}
         for name in METHODS:
             per = {thr: _summary(collected[name, thr], thr) for thr in THRESHOLDS_PX}
-            best = min(per.values(), key=lambda s: s["rotation_deg_median"])
+            best = min(per.values(), key=lambda s: (s["rotation_deg_median"], s["time_ms_median"]))
             row[name] = {"best": best, "common": per[COMMON_PX]}
             row[name].update({f"{thr} px": s for thr, s in per.items()})
         rows[label] = row
@@ -288,11 +294,14 @@ def _write_atomically(path: Path, text: str) -> None:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=200)
+    parser.add_argument("--first-seed", type=int, default=1000)
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
-    rows = pairwise(args.scenes)
+    load_start = os.getloadavg()
+    rows = pairwise(args.scenes, args.first_seed)
     table = Table(
-        title=f"Relative pose, {args.scenes} scenes per row (100 points, 1 px, f = 800); "
+        title=f"Relative pose, {args.scenes} scenes per row from seed {args.first_seed} "
+        "(100 points, 1 px, f = 800); "
         f"best = lowest median rotation error over thresholds {THRESHOLDS_PX} px"
     )
     for column in ("scene", "method", "thr. [px]", "rot. [deg]", "trans. [deg]", "mAA(10)", "ms"):
@@ -315,10 +324,17 @@ def main() -> int:
     console.print(table)
     triplet = three_view()
     console.print("Three views, rotation error vs ground truth [deg]:", triplet)
+    load = {"start": list(load_start), "end": list(os.getloadavg())}
+    console.print("Load average (1, 5, 15 min) at start and end:", load)
     if args.json:
-        _write_atomically(
-            args.json, json.dumps({"pairwise": rows, "three_view": triplet}, indent=2)
-        )
+        payload = {
+            "scenes": args.scenes,
+            "first_seed": args.first_seed,
+            "load_average": load,
+            "pairwise": rows,
+            "three_view": triplet,
+        }
+        _write_atomically(args.json, json.dumps(payload, indent=2))
     return 0
 
 

@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 from carote.errors import ConfigurationError, DegenerateGeometryError
 from carote.vision import rotation_error_deg, translation_error_deg
 from carote.vision.essential import project_to_essential, retract
-from carote.vision.pair import _sampson_derivatives, sampson_distances
-from carote.vision.robust_pair import estimate_pair, msac_score
+from carote.vision.pair import _sampson_derivatives, refine_sampson, sampson_distances
+from carote.vision.robust_pair import estimate_pair, msac_score, noise_scale
 from carote.vision.synthetic import random_scene, relative_pose
 
 pytest.importorskip("cv2")
@@ -113,6 +113,36 @@ def test_msac_score_is_the_truncated_quadratic(distances: list[float], tau: floa
     assert score <= len(d) * tau * tau + 1e-18
     assert score == pytest.approx(float(np.sum(np.where(d < tau, d * d, tau * tau))))
     assert msac_score(0.5 * d, tau) <= score  # closer points never score worse
+
+
+@pytest.mark.parametrize("cut", [1.0, 2.0, 4.0])
+def test_the_noise_scale_does_not_depend_on_the_threshold(cut: float) -> None:
+    """Half-normal distances (sigma = 1 px) plus 20 % far outliers: sigma within 5 % at any cut."""
+    rng = np.random.default_rng(0)
+    distances = np.concatenate([np.abs(rng.normal(0.0, PIXEL, 400)), rng.uniform(0.02, 0.3, 100)])
+    sigma = noise_scale(distances, cut * PIXEL)
+    assert sigma is not None
+    assert sigma == pytest.approx(PIXEL, rel=0.05)
+    assert noise_scale(distances[:5], 1.0) is None  # too few distances
+
+
+def test_clean_data_keep_every_correspondence_in_the_final_least_squares() -> None:
+    """Without outliers the result is the least-squares Sampson fit of all the points."""
+    scene = random_scene(100, 1.0, 0.0, False, seed=3004)  # trimming at 3 sigma would differ
+    x_i, x_j = scene.matches(0, 1)
+    result = estimate_pair(x_i, x_j, threshold=2 * PIXEL)
+    a, b = _homogeneous(x_i), _homogeneous(x_j)
+    optimum, _, _ = refine_sampson(result.factors, a, b, None, 1e-16, 100)
+    assert abs(float(np.sum(optimum.E * result.E))) == pytest.approx(2.0, abs=1e-9)
+
+
+def test_the_pose_hardly_depends_on_the_sampling_threshold() -> None:
+    """The later stages run at the data's own noise level, not at the threshold given."""
+    x_i, x_j = random_scene(100, 1.0, 0.2, False, seed=3002).matches(0, 1)
+    poses = [estimate_pair(x_i, x_j, threshold=k * PIXEL) for k in (2.0, 3.0, 4.0)]
+    for pose in poses[1:]:
+        assert rotation_error_deg(pose.R, poses[0].R) < 0.05
+        assert translation_error_deg(pose.t, poses[0].t) < 0.2
 
 
 def test_bad_input() -> None:

@@ -11,14 +11,22 @@ a set of correspondences free of gross outliers. :func:`estimate_pair` provides 
    threshold; the best few are refined by Levenberg-Marquardt on the Sampson residuals in the
    chart of eq. 5.11 (retraction eq. 5.15), alternating with inlier re-selection (``d_k < tau``)
    until the inlier set stops changing; the refined hypothesis of lowest score wins.
-3. *Final refinement.* Least squares on the Sampson distances of the inliers of an adaptive
-   threshold ``3 sigma`` (``sigma`` from the median distance), re-selected each round.
-4. *Model selection (planar degeneracy).* A homography is sought among the essential matrix's
+3. *The data's own scale.* The noise level ``sigma`` of the winner's distances is estimated
+   (:func:`noise_scale`, a truncated MAD that does not depend on ``tau``), and step 2 is repeated
+   at ``LO_SIGMAS * sigma`` from the winner and the hypotheses that score better there. The
+   result then hardly depends on the threshold given: ``tau`` only has to admit the inliers.
+   A sampling threshold of several ``sigma`` otherwise lets the local optimization settle on a
+   model that fits a few outliers close to their epipolar lines.
+4. *Final refinement.* Least squares on the Sampson distances of the inliers of ``3 sigma``,
+   ``sigma`` re-estimated and the inliers re-selected each round; when no distance lies beyond
+   :data:`CLEAN_DATA_SIGMAS` ``sigma`` the data look outlier-free and every correspondence is
+   kept (plain least squares, the maximum-likelihood estimate for Gaussian noise).
+5. *Model selection (planar degeneracy).* A homography is sought among the essential matrix's
    inliers. When fewer than :data:`PARALLAX_SUPPORT` of them lie off it (little plane-and-parallax
    support), the scene is planar: an essential matrix then has spare freedom that fits outliers
    and ignores the planarity, so the pose comes from the homography's decomposition instead, the
    twin with the most points in front (then the lower MSAC score) being kept.
-5. The pose ``(R, t)`` is chosen by chirality on the final inliers.
+6. The pose ``(R, t)`` is chosen by chirality on the final inliers.
 """
 
 from __future__ import annotations
@@ -41,7 +49,7 @@ from carote.vision.essential import (
 )
 from carote.vision.pair import choose_pose, refine_sampson, sampson_distances
 
-__all__ = ["RobustPairResult", "estimate_pair", "msac_score"]
+__all__ = ["RobustPairResult", "estimate_pair", "msac_score", "noise_scale"]
 
 Model = Literal["essential", "homography"]
 
@@ -52,9 +60,15 @@ HOMOGRAPHY_THRESHOLD_RATIO = 1.25
 #: lie off the homography (the plane-and-parallax support).
 PARALLAX_SUPPORT = 0.25
 #: Cap on the four-point samples of the homography search (see :func:`_homography`).
-HOMOGRAPHY_ITERATIONS = 100
+HOMOGRAPHY_ITERATIONS = 30
 #: Rounds of inlier re-selection and least squares in the final refinement.
 FINAL_ROUNDS = 3
+#: Repeats of the truncated MAD in :func:`noise_scale`.
+SCALE_ROUNDS = 3
+#: Threshold of the second local optimization, in units of the estimated noise ``sigma``.
+LO_SIGMAS = 2.0
+#: The final refinement keeps every correspondence when none lies this many ``sigma`` out.
+CLEAN_DATA_SIGMAS = 5.0
 #: Independently seeded USAC runs whose essential matrices are the hypotheses: one run stops at
 #: the first model that meets the confidence, which may be a wrong local optimum.
 SAMPLER_RUNS = 4
@@ -75,7 +89,9 @@ class RobustPairResult:
         model: Which hypothesis family the winner came from (``"essential"`` or ``"homography"``).
         start: The winning hypothesis after local optimization, before the final refinement (for
             the homography model, the chosen decomposition itself).
-        score: MSAC score of the winner before the final refinement [normalized units squared].
+        score: MSAC score of the winner before the final refinement, at the threshold of the
+            last local optimization (``LO_SIGMAS sigma``, or ``tau`` when no scale could be
+            estimated) [normalized units squared].
         hypotheses: Number of hypotheses scored.
         threshold: The inlier threshold ``tau`` [normalized image units].
     """
@@ -148,8 +164,8 @@ def _homography(
 
     The points given are the essential matrix's inliers, and a plane only matters when it holds
     most of them (:data:`PARALLAX_SUPPORT`), so a short search suffices: with three quarters of
-    the points on the plane, 100 four-point samples miss it with probability ``(1 - 0.75^4)^100``
-    (about 1e-20).
+    the points on the plane, 30 four-point samples miss it with probability ``(1 - 0.75^4)^30``
+    (about 1e-5).
     """
     import cv2
 
@@ -234,26 +250,65 @@ def _local_optimization(
     return factors
 
 
-def _final_refinement(
-    factors: EssentialFactors, x_i: FloatArray, x_j: FloatArray, threshold: float
-) -> EssentialFactors:
-    """Least squares on the inliers of an adaptive threshold ``3 sigma``, re-selected each round.
+def noise_scale(distances: FloatArray, threshold: float) -> float | None:
+    """Robust noise level ``sigma`` of the inliers' Sampson distances [normalized units].
 
-    ``sigma = 1.4826 median(d_k)`` over the correspondences within ``tau`` (the MAD of the
-    Sampson distances about zero) estimates the noise, so that the final inlier set does not
-    depend on the sampling threshold.
+    Starts from ``1.4826 median(d_k)`` over the distances within ``tau`` (the MAD about zero) and
+    repeats it over those within ``3 sigma``: a sampling threshold of one or two ``sigma`` cuts the
+    distances' half-normal distribution short and biases the first value low; the repeats remove
+    that bias and the dependence on ``tau``. ``None`` when fewer than 6 distances are in range.
+    """
+    within = distances[distances < threshold]
+    if within.size < 6:
+        return None
+    sigma = 1.4826 * float(np.median(within))
+    for _ in range(SCALE_ROUNDS):
+        within = distances[distances < 3.0 * sigma]
+        if within.size < 6:
+            break
+        sigma = 1.4826 * float(np.median(within))
+    return sigma if sigma > 0.0 else None
+
+
+def _final_refinement(
+    factors: EssentialFactors, x_i: FloatArray, x_j: FloatArray, sigma: float
+) -> EssentialFactors:
+    """Least squares on the inliers of ``3 sigma``; ``sigma`` and the inliers renewed each round.
+
+    When no distance exceeds :data:`CLEAN_DATA_SIGMAS` ``sigma`` the data look free of outliers
+    (for 100 Gaussian distances the chance of one beyond 5 sigma is about 6e-5) and every
+    correspondence is kept: trimming the tail of clean data only discards information, plain
+    least squares being the maximum-likelihood estimate there.
     """
     for _ in range(FINAL_ROUNDS):
         distances = sampson_distances(factors, x_i, x_j)
-        within = distances < threshold
-        if within.sum() < 6:
+        updated = noise_scale(distances, 3.0 * sigma)
+        if updated is None:
             break
-        sigma = 1.4826 * float(np.median(distances[within]))
-        inliers = distances < 3.0 * sigma
+        sigma = updated
+        if float(distances.max()) < CLEAN_DATA_SIGMAS * sigma:
+            inliers = np.ones(distances.shape[0], dtype=bool)
+        else:
+            inliers = distances < 3.0 * sigma
         if inliers.sum() < 6:
             break
         factors, _, _ = refine_sampson(factors, x_i[inliers], x_j[inliers], None, 1e-12, 10)
     return factors
+
+
+def _best_locally_optimized(
+    hypotheses: list[EssentialFactors], x_i: FloatArray, x_j: FloatArray, tau: float, keep: int
+) -> tuple[float, EssentialFactors]:
+    """The ``keep`` best-scored hypotheses optimized locally at ``tau``; lowest MSAC score wins."""
+    ranked = sorted(hypotheses, key=lambda h: msac_score(sampson_distances(h, x_i, x_j), tau))
+    best: tuple[float, EssentialFactors] | None = None
+    for start in ranked[:keep]:
+        refined = _local_optimization(start, x_i, x_j, tau, rounds=4, iterations=10)
+        score = msac_score(sampson_distances(refined, x_i, x_j), tau)
+        if best is None or score < best[0]:
+            best = (score, refined)
+    assert best is not None
+    return best
 
 
 def estimate_pair(
@@ -270,7 +325,9 @@ def estimate_pair(
         x_i: Matched normalized points ``(N, 2)`` (or homogeneous ``(N, 3)``) of view ``i``.
         x_j: The same points in view ``j``; ``x_i^T E x_j = 0``.
         threshold: Inlier threshold ``tau`` on the Sampson distance [normalized image units]
-            (2.5e-3 is 2 px at f = 800).
+            (2.5e-3 is 2 px at f = 800) of the samplers, the first local optimization, the
+            reported inliers and the model selection; the later stages use the noise level
+            estimated from the data.
         confidence: Success probability asked of the samplers, in ``(0, 1)``.
         seed: Seed of the samplers (run ``k`` of :data:`SAMPLER_RUNS` uses ``seed * runs + k``).
         keep: How many of the best-scored hypotheses are locally optimized.
@@ -287,17 +344,18 @@ def estimate_pair(
     hypotheses = _essential_hypotheses(a, b, tau, prob, int(seed), SAMPLER_RUNS)
     if not hypotheses:
         raise DegenerateGeometryError("no essential matrix explains the correspondences x_i, x_j")
-    scored = sorted(hypotheses, key=lambda h: msac_score(sampson_distances(h, a, b), tau))[:count]
-    best: tuple[float, EssentialFactors] | None = None
-    for start in scored:
-        refined = _local_optimization(start, a, b, tau, rounds=4, iterations=10)
-        score = msac_score(sampson_distances(refined, a, b), tau)
-        if best is None or score < best[0]:
-            best = (score, refined)
-    assert best is not None
-    score, factors = best
+    score, factors = _best_locally_optimized(hypotheses, a, b, tau, count)
+    # Second stage at the data's own scale: the sampling threshold only has to be large enough.
+    sigma = noise_scale(sampson_distances(factors, a, b), tau)
+    if sigma is not None:
+        tau_data = LO_SIGMAS * sigma
+        # Only hypotheses that already score better there than the first winner can beat it.
+        first = msac_score(sampson_distances(factors, a, b), tau_data)
+        rivals = [h for h in hypotheses if msac_score(sampson_distances(h, a, b), tau_data) < first]
+        score, factors = _best_locally_optimized([factors, *rivals], a, b, tau_data, count)
     start = factors
-    factors = _final_refinement(factors, a, b, tau)
+    if sigma is not None:
+        factors = _final_refinement(factors, a, b, sigma)
     distances = sampson_distances(factors, a, b)
     inliers = distances < tau
     model: Model = "essential"
