@@ -171,9 +171,17 @@ class EgoMotionTracker:
                 (2, 3): estimate_pair(x2, x3),
                 (3, 1): estimate_pair(x3, x1),
             }
+            # Tracks that are inliers of all three pairs; a planar pair's pose may be the
+            # homography's twin, and then the triplet's own start picks the twins whose
+            # rotations close the loop.
+            inliers = starts[(1, 2)].inliers & starts[(2, 3)].inliers & starts[(3, 1)].inliers
+            if inliers.sum() < MIN_TRACKS:
+                return None, int(inliers.sum())
+            x1, x2, x3 = x1[inliers], x2[inliers], x3[inliers]
+            planar = any(r.model == "homography" for r in starts.values())
             result = refine_triplet(
                 {(1, 2): (x1, x2), (2, 3): (x2, x3), (3, 1): (x3, x1)},
-                {p: essential_from_pose(r.R, r.t) for p, r in starts.items()},
+                None if planar else {p: essential_from_pose(r.R, r.t) for p, r in starts.items()},
                 mode="hard",
             )
         except CaroteError:

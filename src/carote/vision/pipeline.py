@@ -20,10 +20,10 @@ from carote.errors import ConfigurationError, DegenerateGeometryError
 from carote.validation import FloatArray
 from carote.vision.camera import CameraModel, ImageError, load_camera
 from carote.vision.chessboard import check_unambiguous_pattern, detect_chessboard
+from carote.vision.essential import essential_from_pose
 from carote.vision.images import load_image, match_features
-from carote.vision.initialization import five_point
 from carote.vision.metrics import PAIRS
-from carote.vision.pair import sampson_distances
+from carote.vision.robust_pair import estimate_pair
 from carote.vision.triplet import TripletResult, refine_triplet
 
 __all__ = [
@@ -126,13 +126,14 @@ def _refine(
     views: Sequence[_View], camera: CameraModel, features: str | None, mode: str
 ) -> TripletReport:
     matches: dict[tuple[int, int], tuple[FloatArray, FloatArray]]
+    starts: dict[tuple[int, int], FloatArray] | None = None
     if features is None:
         corners = [v.corners for v in views]
         matches = {(i, j): (corners[i - 1], corners[j - 1]) for i, j in PAIRS}  # type: ignore[misc]
     else:
-        matches = _feature_matches(views, camera, features)
+        matches, starts = _feature_matches(views, camera, features)
     try:
-        result = refine_triplet(matches, mode=mode)  # type: ignore[arg-type]
+        result = refine_triplet(matches, starts, mode=mode)  # type: ignore[arg-type]
     except DegenerateGeometryError as exc:
         names = " / ".join(repr(v.name) for v in views)
         raise DegenerateGeometryError(f"images {names}: {exc}") from exc
@@ -142,25 +143,37 @@ def _refine(
 
 def _feature_matches(
     views: Sequence[_View], camera: CameraModel, detector: str
-) -> dict[tuple[int, int], tuple[FloatArray, FloatArray]]:
+) -> tuple[
+    dict[tuple[int, int], tuple[FloatArray, FloatArray]], dict[tuple[int, int], FloatArray] | None
+]:
+    """Inlier matches of each pair and the starts of the refinement, from :func:`estimate_pair`.
+
+    The robust estimator (hypotheses, local optimization, planar model selection) rejects the
+    outlier matches at :data:`INLIER_THRESHOLD` and its poses start the refinement. When a pair
+    looks planar (the homography model won), two views cannot tell the true pose from its twin:
+    no starts are returned then, and :func:`refine_triplet` picks among the twins of every pair
+    the combination whose rotations close the loop.
+    """
     matches = {}
+    starts = {}
+    planar = False
     for i, j in PAIRS:
         pair = f"images {views[i - 1].name!r} and {views[j - 1].name!r}"
         try:
             a, b = match_features(views[i - 1].image, views[j - 1].image, detector)
+            x_i, x_j = camera.normalize(a), camera.normalize(b)
+            robust = estimate_pair(x_i, x_j, threshold=INLIER_THRESHOLD)
         except DegenerateGeometryError as exc:
             raise DegenerateGeometryError(f"{pair}: {exc}") from exc
-        x_i, x_j = camera.normalize(a), camera.normalize(b)
-        homogeneous_i = np.hstack([x_i, np.ones((x_i.shape[0], 1))])
-        homogeneous_j = np.hstack([x_j, np.ones((x_j.shape[0], 1))])
-        robust = five_point(homogeneous_i, homogeneous_j, robust=True)
-        keep = sampson_distances(robust, homogeneous_i, homogeneous_j) < INLIER_THRESHOLD
+        keep = robust.inliers
         if keep.sum() < 8:
             raise DegenerateGeometryError(
                 f"{pair}: only {int(keep.sum())} inlier matches (at least 8 needed)"
             )
         matches[(i, j)] = (x_i[keep], x_j[keep])
-    return matches
+        starts[(i, j)] = essential_from_pose(robust.R, robust.t)
+        planar = planar or robust.model == "homography"
+    return matches, None if planar else starts
 
 
 def _board(pattern: tuple[int, int] | None, features: str | None) -> tuple[int, int] | None:
