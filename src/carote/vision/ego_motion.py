@@ -28,6 +28,9 @@ __all__ = ["EgoMotionStep", "EgoMotionTracker", "relative_pose"]
 MAX_ROUND_TRIP_PX = 1.0
 #: Fewest tracked features for a pose.
 MIN_TRACKS = 12
+#: Inlier threshold of the pair estimator [px] (converted with the focal length): tracks whose
+#: round trip may be off by :data:`MAX_ROUND_TRIP_PX` are no more accurate than that.
+INLIER_THRESHOLD_PX = 1.0
 
 
 def relative_pose(
@@ -82,6 +85,8 @@ class EgoMotionTracker:
         """
         self.K = check.matrix("K", K, 3, 3)
         self._K_inv = np.linalg.inv(self.K)
+        #: :data:`INLIER_THRESHOLD_PX` in normalized image units.
+        self.threshold = INLIER_THRESHOLD_PX * 2.0 / (abs(self.K[0, 0]) + abs(self.K[1, 1]))
         self.max_features = int(check.scalar("max_features", max_features, minimum=8))
         self._gray: npt.NDArray[np.uint8] | None = None
         #: Pixels of the features of the frame before last, tracked into the last frame.
@@ -138,7 +143,9 @@ class EgoMotionTracker:
         model = ""
         if len(a) >= MIN_TRACKS:
             try:
-                result = estimate_pair(self._normalized(a), self._normalized(b), seed=seed)
+                result = estimate_pair(
+                    self._normalized(a), self._normalized(b), self.threshold, seed=seed
+                )
                 pair, model = (result.R, result.t), result.model
             except DegenerateGeometryError:
                 pair = None
@@ -167,9 +174,9 @@ class EgoMotionTracker:
             return None, len(x1)
         try:
             starts = {
-                (1, 2): estimate_pair(x1, x2),
-                (2, 3): estimate_pair(x2, x3),
-                (3, 1): estimate_pair(x3, x1),
+                (1, 2): estimate_pair(x1, x2, self.threshold),
+                (2, 3): estimate_pair(x2, x3, self.threshold),
+                (3, 1): estimate_pair(x3, x1, self.threshold),
             }
             # Tracks that are inliers of all three pairs; a planar pair's pose may be the
             # homography's twin, and then the triplet's own start picks the twins whose
