@@ -153,3 +153,28 @@ def test_bad_input() -> None:
         estimate_pair(x_i, x_j, confidence=1.0)
     with pytest.raises(DegenerateGeometryError, match="at least 8"):
         estimate_pair(x_i[:7], x_j[:7])
+
+
+@pytest.mark.parametrize("planar", [False, True])
+def test_the_image_pipeline_rejects_outlier_matches_with_the_robust_estimator(
+    monkeypatch: pytest.MonkeyPatch, planar: bool
+) -> None:
+    """Feature matches go through estimate_pair: outliers dropped; planar pairs give no starts."""
+    from carote.vision import pipeline
+    from carote.vision.camera import CameraModel
+
+    scenes = iter(random_scene(100, 1.0, 0.2, planar, seed=seed) for seed in (2100, 2101, 2102))
+    truths: list[np.ndarray] = []
+
+    def matches(first: object, second: object, detector: str) -> tuple[np.ndarray, np.ndarray]:
+        scene = next(scenes)
+        truths.append(_true_inliers(2100 + len(truths), 0.2, planar))
+        return scene.views[0].pixels, scene.views[1].pixels
+
+    monkeypatch.setattr(pipeline, "match_features", matches)
+    camera = CameraModel(random_scene(8, 0.0, 0.0, False, seed=0).camera.K, np.zeros(5))
+    views = [pipeline._View(f"view{k}", None, None) for k in range(3)]
+    kept, starts = pipeline._feature_matches(views, camera, "orb")
+    assert (starts is None) == planar
+    for p, truth in zip(kept, truths, strict=True):
+        assert truth.sum() - 15 <= kept[p][0].shape[0] <= truth.sum() + 3  # about the true inliers
