@@ -240,6 +240,8 @@ def test_ego_motion_of_sideways_steps_is_close_to_the_truth(converged: dict[str,
     assert check["pairs_without_pose"] == 0
     assert check["true_rotation_median_deg"] == pytest.approx(1.0, abs=1e-6)
     assert check["pair_rotation_error_median_deg"] < 2.0
+    # Better than taking the camera for still (whose error would be the true rotation).
+    assert check["pair_rotation_error_median_deg"] < check["true_rotation_median_deg"]
     assert check["pair_translation_error_median_deg"] < 20.0
     assert check["triplet_pairs"] == 2  # the third frame closes one triplet: its two pairs
     assert check["triplet_hard_rotation_error_median_deg"] < 2.0

@@ -178,3 +178,22 @@ def test_the_image_pipeline_rejects_outlier_matches_with_the_robust_estimator(
     assert (starts is None) == planar
     for p, truth in zip(kept, truths, strict=True):
         assert truth.sum() - 15 <= kept[p][0].shape[0] <= truth.sum() + 3  # about the true inliers
+
+
+def test_the_plane_normal_picks_the_true_homography_twin() -> None:
+    """Of the two poses a plane's homography leaves, the normal of the plane keeps the true one."""
+    from carote.vision.ego_motion import _twin_facing
+
+    errors = []
+    for seed in range(2200, 2206):
+        scene = random_scene(60, 0.3, 0.0, True, seed=seed)
+        x_i, x_j = scene.matches(0, 1)
+        R_true, t_true = relative_pose(scene.views[0], scene.views[1])
+        in_j = (scene.points - scene.views[1].C) @ scene.views[1].R  # points in view j's frame
+        centred = in_j - in_j.mean(axis=0)
+        normal = np.linalg.svd(centred)[2][-1]
+        chosen = _twin_facing(x_i, x_j, -normal, 2 * PIXEL)  # either sign
+        assert chosen is not None
+        errors.append(rotation_error_deg(chosen[0], R_true))
+        assert translation_error_deg(chosen[1], t_true) < 5.0
+    assert max(errors) < 1.0  # the other twin is 7-9 deg off on these scenes

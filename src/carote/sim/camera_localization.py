@@ -256,7 +256,8 @@ class CameraLocalizer:
         detected = time.perf_counter()
         self.last_image = image
         if self.ego_motion is not None:
-            self.ego_motion.add(image, self.true_world_T_camera())
+            normal = None if observation.tag_in_camera is None else observation.tag_in_camera[:3, 2]
+            self.ego_motion.add(image, self.true_world_T_camera(), normal)
         self.frames.append(
             CameraFrame(
                 state.time,

@@ -38,15 +38,26 @@ class EgoMotionCheck:
         self.frames_without_pose = 0
         self._last_pairs: list[tuple[FloatArray, FloatArray] | None] = []
 
-    def add(self, image: npt.NDArray[np.uint8], world_T_camera: FloatArray) -> None:
-        """Add an RGB frame and the simulator's camera pose at it ``(4, 4)`` [m]."""
+    def add(
+        self,
+        image: npt.NDArray[np.uint8],
+        world_T_camera: FloatArray,
+        plane_normal: FloatArray | None = None,
+    ) -> None:
+        """Add an RGB frame and the simulator's camera pose at it ``(4, 4)`` [m].
+
+        ``plane_normal``: the tag's normal in this frame's camera coordinates when it was
+        detected (it picks between the homography's twins, :meth:`EgoMotionTracker.step`).
+        """
         import cv2
 
         from carote.vision.ego_motion import relative_pose
         from carote.vision.metrics import rotation_error_deg, translation_error_deg
 
         self._poses.append(world_T_camera)
-        step = self.tracker.step(cv2.cvtColor(image, cv2.COLOR_RGB2GRAY), len(self._poses))
+        step = self.tracker.step(
+            cv2.cvtColor(image, cv2.COLOR_RGB2GRAY), len(self._poses), plane_normal
+        )
         if step is None:
             return
         R_true, t_true = relative_pose(self._poses[-2], self._poses[-1])

@@ -73,6 +73,42 @@ class EgoMotionStep:
     model: str
 
 
+def _twin_facing(
+    x_i: FloatArray, x_j: FloatArray, normal: FloatArray, threshold: float
+) -> tuple[FloatArray, FloatArray] | None:
+    """The decomposition of the homography ``x_i ~ H x_j`` whose plane normal is closest to ``normal``.
+
+    ``H = R + t n^T / d`` with ``n`` in view ``j``'s frame (OpenCV's ``decomposeHomographyMat``);
+    of the four decompositions the two with the points in front of view ``j`` are the twins, and
+    the one whose ``n`` makes the smaller angle with ``normal`` (either sign) is returned as
+    ``(R, t / |t|)``; ``None`` when no homography or no decomposition is found.
+    """
+    import cv2
+
+    from carote.vision.robust_pair import _homography
+
+    if len(x_i) < 8:
+        return None
+    a = np.column_stack([x_i, np.ones(len(x_i))])
+    b = np.column_stack([x_j, np.ones(len(x_j))])
+    H = _homography(a, b, threshold, 0.9999)
+    if H is None:
+        return None
+    count, rotations, translations, normals = cv2.decomposeHomographyMat(H, np.eye(3))
+    unit = normal / max(float(np.linalg.norm(normal)), 1e-300)
+    best: tuple[float, FloatArray, FloatArray] | None = None
+    for k in range(count):
+        n = np.asarray(normals[k], dtype=np.float64).ravel()
+        t = np.asarray(translations[k], dtype=np.float64).ravel()
+        norm = float(np.linalg.norm(t))
+        if norm < 1e-12 or np.mean(b @ n > 0.0) < 0.5:
+            continue
+        alignment = abs(float(n @ unit)) / max(float(np.linalg.norm(n)), 1e-300)
+        if best is None or alignment > best[0]:
+            best = (alignment, np.asarray(rotations[k], dtype=np.float64), t / norm)
+    return None if best is None else (best[1], best[2])
+
+
 class EgoMotionTracker:
     """Tracks features through frames and estimates the camera's motion between them."""
 
@@ -116,12 +152,18 @@ class EgoMotionTracker:
         kept = (ok.reshape(-1) == 1) & (ok_back.reshape(-1) == 1) & (trip < MAX_ROUND_TRIP_PX)
         return np.asarray(forward.reshape(-1, 2), dtype=np.float64), kept
 
-    def step(self, gray: npt.ArrayLike, seed: int = 0) -> EgoMotionStep | None:
+    def step(
+        self, gray: npt.ArrayLike, seed: int = 0, plane_normal: npt.ArrayLike | None = None
+    ) -> EgoMotionStep | None:
         """Add a grey frame; the motion from the previous one (``None`` for the first frame).
 
         Args:
             gray: Grey image ``(H, W)``, uint8.
             seed: Seed of the pair estimator's samplers.
+            plane_normal: Normal of the scene's dominant plane in this frame's camera
+                coordinates ``(3,)`` when known (e.g. a fiducial's pose), either sign. Two views
+                of a plane leave two poses (the homography's twins); when the pair looks planar
+                the twin whose plane is closest to this normal is kept.
         """
         import cv2
 
@@ -147,6 +189,14 @@ class EgoMotionTracker:
                     self._normalized(a), self._normalized(b), self.threshold, seed=seed
                 )
                 pair, model = (result.R, result.t), result.model
+                if plane_normal is not None and model == "homography":
+                    facing = _twin_facing(
+                        self._normalized(a[result.inliers]),
+                        self._normalized(b[result.inliers]),
+                        check.vector("plane_normal", plane_normal, 3),
+                        self.threshold,
+                    )
+                    pair = pair if facing is None else facing
             except DegenerateGeometryError:
                 pair = None
         triplet, triplet_tracks = self._triplet(previous, image, pair)
