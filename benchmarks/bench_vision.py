@@ -1,4 +1,8 @@
-"""Chapter 5: one Gauss-Newton iteration, a full pair-wise refinement, a hard-constrained triplet."""
+"""Chapter 5: a Gauss-Newton iteration, pair refinements, the robust pair estimator, triplets.
+
+The robust pair estimator runs beside PoseLib on the same scene (100 points, 20 % outliers, 1 px
+noise, f = 800, both at 3 px); ``benchmarks/peers_vo.py`` compares their accuracy.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +10,7 @@ import numpy as np
 
 from carote.vision import PAIRS, data_matrix, refine_pair, refine_triplet, retract
 from carote.vision.pair import _derivatives, _solve_spd
+from carote.vision.robust_pair import estimate_pair
 from carote.vision.synthetic import chessboard_sequence, random_scene
 from harness import Case
 
@@ -23,6 +28,21 @@ def gauss_newton_iteration() -> object:
     step = _solve_spd(normal, -gradient)
     assert step is not None
     return retract(factors, step)
+
+
+outlier_scene = random_scene(n_points=100, pixel_noise=1.0, outlier_fraction=0.2, seed=3)
+outlier_i, outlier_j = outlier_scene.matches(0, 1)
+CAMERA = {"model": "PINHOLE", "width": 640, "height": 480, "params": [800.0, 800.0, 320.0, 240.0]}
+pixels_i, pixels_j = outlier_i * 800.0 + [320.0, 240.0], outlier_j * 800.0 + [320.0, 240.0]
+
+
+def poselib_pair() -> object:
+    """PoseLib's LO-RANSAC and refinement at 3 px (x2 = view i, x1 = view j)."""
+    import poselib
+
+    return poselib.estimate_relative_pose(
+        pixels_j, pixels_i, CAMERA, CAMERA, {"max_epipolar_error": 3.0}, {}
+    )
 
 
 views = chessboard_sequence(pixel_noise=0.5, seed=1)
@@ -44,4 +64,10 @@ CASES = [
         target_us=5000.0,
     ),
     Case("vision: hard triplet incl. initialization", lambda: refine_triplet(matches, mode="hard")),
+    Case("vision: PoseLib estimate_relative_pose, 20 % outliers, 3 px", poselib_pair),
+    Case(
+        "vision: estimate_pair, 20 % outliers, 3 px",
+        lambda: estimate_pair(outlier_i, outlier_j, threshold=3.0 / 800.0),
+        peer="vision: PoseLib estimate_relative_pose, 20 % outliers, 3 px",
+    ),
 ]
