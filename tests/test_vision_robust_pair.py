@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 from carote.errors import ConfigurationError, DegenerateGeometryError
 from carote.vision import rotation_error_deg, translation_error_deg
 from carote.vision.essential import project_to_essential, retract
-from carote.vision.pair import _sampson_derivatives, sampson_distances
-from carote.vision.robust_pair import estimate_pair, msac_score
+from carote.vision.pair import _sampson_derivatives, refine_sampson, sampson_distances
+from carote.vision.robust_pair import estimate_pair, msac_score, noise_scale
 from carote.vision.synthetic import random_scene, relative_pose
 
 pytest.importorskip("cv2")
@@ -115,6 +115,36 @@ def test_msac_score_is_the_truncated_quadratic(distances: list[float], tau: floa
     assert msac_score(0.5 * d, tau) <= score  # closer points never score worse
 
 
+@pytest.mark.parametrize("cut", [1.0, 2.0, 4.0])
+def test_the_noise_scale_does_not_depend_on_the_threshold(cut: float) -> None:
+    """Half-normal distances (sigma = 1 px) plus 20 % far outliers: sigma within 5 % at any cut."""
+    rng = np.random.default_rng(0)
+    distances = np.concatenate([np.abs(rng.normal(0.0, PIXEL, 400)), rng.uniform(0.02, 0.3, 100)])
+    sigma = noise_scale(distances, cut * PIXEL)
+    assert sigma is not None
+    assert sigma == pytest.approx(PIXEL, rel=0.05)
+    assert noise_scale(distances[:5], 1.0) is None  # too few distances
+
+
+def test_clean_data_keep_every_correspondence_in_the_final_least_squares() -> None:
+    """Without outliers the result is the least-squares Sampson fit of all the points."""
+    scene = random_scene(100, 1.0, 0.0, False, seed=3004)  # trimming at 3 sigma would differ
+    x_i, x_j = scene.matches(0, 1)
+    result = estimate_pair(x_i, x_j, threshold=2 * PIXEL)
+    a, b = _homogeneous(x_i), _homogeneous(x_j)
+    optimum, _, _ = refine_sampson(result.factors, a, b, None, 1e-16, 100)
+    assert abs(float(np.sum(optimum.E * result.E))) == pytest.approx(2.0, abs=1e-9)
+
+
+def test_the_pose_hardly_depends_on_the_sampling_threshold() -> None:
+    """The later stages run at the data's own noise level, not at the threshold given."""
+    x_i, x_j = random_scene(100, 1.0, 0.2, False, seed=3002).matches(0, 1)
+    poses = [estimate_pair(x_i, x_j, threshold=k * PIXEL) for k in (2.0, 3.0, 4.0)]
+    for pose in poses[1:]:
+        assert rotation_error_deg(pose.R, poses[0].R) < 0.05
+        assert translation_error_deg(pose.t, poses[0].t) < 0.2
+
+
 def test_bad_input() -> None:
     x_i, x_j = random_scene(30, 1.0, 0.0, False, seed=1).matches(0, 1)
     with pytest.raises(ConfigurationError, match="threshold"):
@@ -123,3 +153,47 @@ def test_bad_input() -> None:
         estimate_pair(x_i, x_j, confidence=1.0)
     with pytest.raises(DegenerateGeometryError, match="at least 8"):
         estimate_pair(x_i[:7], x_j[:7])
+
+
+@pytest.mark.parametrize("planar", [False, True])
+def test_the_image_pipeline_rejects_outlier_matches_with_the_robust_estimator(
+    monkeypatch: pytest.MonkeyPatch, planar: bool
+) -> None:
+    """Feature matches go through estimate_pair: outliers dropped; planar pairs give no starts."""
+    from carote.vision import pipeline
+    from carote.vision.camera import CameraModel
+
+    scenes = iter(random_scene(100, 1.0, 0.2, planar, seed=seed) for seed in (2100, 2101, 2102))
+    truths: list[np.ndarray] = []
+
+    def matches(first: object, second: object, detector: str) -> tuple[np.ndarray, np.ndarray]:
+        scene = next(scenes)
+        truths.append(_true_inliers(2100 + len(truths), 0.2, planar))
+        return scene.views[0].pixels, scene.views[1].pixels
+
+    monkeypatch.setattr(pipeline, "match_features", matches)
+    camera = CameraModel(random_scene(8, 0.0, 0.0, False, seed=0).camera.K, np.zeros(5))
+    views = [pipeline._View(f"view{k}", None, None) for k in range(3)]
+    kept, starts = pipeline._feature_matches(views, camera, "orb")
+    assert (starts is None) == planar
+    for p, truth in zip(kept, truths, strict=True):
+        assert truth.sum() - 15 <= kept[p][0].shape[0] <= truth.sum() + 3  # about the true inliers
+
+
+def test_the_plane_normal_picks_the_true_homography_twin() -> None:
+    """Of the two poses a plane's homography leaves, the normal of the plane keeps the true one."""
+    from carote.vision.ego_motion import _twin_facing
+
+    errors = []
+    for seed in range(2200, 2206):
+        scene = random_scene(60, 0.3, 0.0, True, seed=seed)
+        x_i, x_j = scene.matches(0, 1)
+        R_true, t_true = relative_pose(scene.views[0], scene.views[1])
+        in_j = (scene.points - scene.views[1].C) @ scene.views[1].R  # points in view j's frame
+        centred = in_j - in_j.mean(axis=0)
+        normal = np.linalg.svd(centred)[2][-1]
+        chosen = _twin_facing(x_i, x_j, -normal, 2 * PIXEL)  # either sign
+        assert chosen is not None
+        errors.append(rotation_error_deg(chosen[0], R_true))
+        assert translation_error_deg(chosen[1], t_true) < 5.0
+    assert max(errors) < 1.0  # the other twin is 7-9 deg off on these scenes

@@ -28,6 +28,9 @@ __all__ = ["EgoMotionStep", "EgoMotionTracker", "relative_pose"]
 MAX_ROUND_TRIP_PX = 1.0
 #: Fewest tracked features for a pose.
 MIN_TRACKS = 12
+#: Inlier threshold of the pair estimator [px] (converted with the focal length): tracks whose
+#: round trip may be off by :data:`MAX_ROUND_TRIP_PX` are no more accurate than that.
+INLIER_THRESHOLD_PX = 1.0
 
 
 def relative_pose(
@@ -70,6 +73,42 @@ class EgoMotionStep:
     model: str
 
 
+def _twin_facing(
+    x_i: FloatArray, x_j: FloatArray, normal: FloatArray, threshold: float
+) -> tuple[FloatArray, FloatArray] | None:
+    """The decomposition of the homography ``x_i ~ H x_j`` whose plane normal is closest to ``normal``.
+
+    ``H = R + t n^T / d`` with ``n`` in view ``j``'s frame (OpenCV's ``decomposeHomographyMat``);
+    of the four decompositions the two with the points in front of view ``j`` are the twins, and
+    the one whose ``n`` makes the smaller angle with ``normal`` (either sign) is returned as
+    ``(R, t / |t|)``; ``None`` when no homography or no decomposition is found.
+    """
+    import cv2
+
+    from carote.vision.robust_pair import _homography
+
+    if len(x_i) < 8:
+        return None
+    a = np.column_stack([x_i, np.ones(len(x_i))])
+    b = np.column_stack([x_j, np.ones(len(x_j))])
+    H = _homography(a, b, threshold, 0.9999)
+    if H is None:
+        return None
+    count, rotations, translations, normals = cv2.decomposeHomographyMat(H, np.eye(3))
+    unit = normal / max(float(np.linalg.norm(normal)), 1e-300)
+    best: tuple[float, FloatArray, FloatArray] | None = None
+    for k in range(count):
+        n = np.asarray(normals[k], dtype=np.float64).ravel()
+        t = np.asarray(translations[k], dtype=np.float64).ravel()
+        norm = float(np.linalg.norm(t))
+        if norm < 1e-12 or np.mean(b @ n > 0.0) < 0.5:
+            continue
+        alignment = abs(float(n @ unit)) / max(float(np.linalg.norm(n)), 1e-300)
+        if best is None or alignment > best[0]:
+            best = (alignment, np.asarray(rotations[k], dtype=np.float64), t / norm)
+    return None if best is None else (best[1], best[2])
+
+
 class EgoMotionTracker:
     """Tracks features through frames and estimates the camera's motion between them."""
 
@@ -82,6 +121,8 @@ class EgoMotionTracker:
         """
         self.K = check.matrix("K", K, 3, 3)
         self._K_inv = np.linalg.inv(self.K)
+        #: :data:`INLIER_THRESHOLD_PX` in normalized image units.
+        self.threshold = INLIER_THRESHOLD_PX * 2.0 / (abs(self.K[0, 0]) + abs(self.K[1, 1]))
         self.max_features = int(check.scalar("max_features", max_features, minimum=8))
         self._gray: npt.NDArray[np.uint8] | None = None
         #: Pixels of the features of the frame before last, tracked into the last frame.
@@ -111,12 +152,18 @@ class EgoMotionTracker:
         kept = (ok.reshape(-1) == 1) & (ok_back.reshape(-1) == 1) & (trip < MAX_ROUND_TRIP_PX)
         return np.asarray(forward.reshape(-1, 2), dtype=np.float64), kept
 
-    def step(self, gray: npt.ArrayLike, seed: int = 0) -> EgoMotionStep | None:
+    def step(
+        self, gray: npt.ArrayLike, seed: int = 0, plane_normal: npt.ArrayLike | None = None
+    ) -> EgoMotionStep | None:
         """Add a grey frame; the motion from the previous one (``None`` for the first frame).
 
         Args:
             gray: Grey image ``(H, W)``, uint8.
             seed: Seed of the pair estimator's samplers.
+            plane_normal: Normal of the scene's dominant plane in this frame's camera
+                coordinates ``(3,)`` when known (e.g. a fiducial's pose), either sign. Two views
+                of a plane leave two poses (the homography's twins); when the pair looks planar
+                the twin whose plane is closest to this normal is kept.
         """
         import cv2
 
@@ -138,8 +185,18 @@ class EgoMotionTracker:
         model = ""
         if len(a) >= MIN_TRACKS:
             try:
-                result = estimate_pair(self._normalized(a), self._normalized(b), seed=seed)
+                result = estimate_pair(
+                    self._normalized(a), self._normalized(b), self.threshold, seed=seed
+                )
                 pair, model = (result.R, result.t), result.model
+                if plane_normal is not None and model == "homography":
+                    facing = _twin_facing(
+                        self._normalized(a[result.inliers]),
+                        self._normalized(b[result.inliers]),
+                        check.vector("plane_normal", plane_normal, 3),
+                        self.threshold,
+                    )
+                    pair = pair if facing is None else facing
             except DegenerateGeometryError:
                 pair = None
         triplet, triplet_tracks = self._triplet(previous, image, pair)
@@ -167,13 +224,21 @@ class EgoMotionTracker:
             return None, len(x1)
         try:
             starts = {
-                (1, 2): estimate_pair(x1, x2),
-                (2, 3): estimate_pair(x2, x3),
-                (3, 1): estimate_pair(x3, x1),
+                (1, 2): estimate_pair(x1, x2, self.threshold),
+                (2, 3): estimate_pair(x2, x3, self.threshold),
+                (3, 1): estimate_pair(x3, x1, self.threshold),
             }
+            # Tracks that are inliers of all three pairs; a planar pair's pose may be the
+            # homography's twin, and then the triplet's own start picks the twins whose
+            # rotations close the loop.
+            inliers = starts[(1, 2)].inliers & starts[(2, 3)].inliers & starts[(3, 1)].inliers
+            if inliers.sum() < MIN_TRACKS:
+                return None, int(inliers.sum())
+            x1, x2, x3 = x1[inliers], x2[inliers], x3[inliers]
+            planar = any(r.model == "homography" for r in starts.values())
             result = refine_triplet(
                 {(1, 2): (x1, x2), (2, 3): (x2, x3), (3, 1): (x3, x1)},
-                {p: essential_from_pose(r.R, r.t) for p, r in starts.items()},
+                None if planar else {p: essential_from_pose(r.R, r.t) for p, r in starts.items()},
                 mode="hard",
             )
         except CaroteError:
