@@ -61,6 +61,9 @@ def pillar_runs() -> dict[str, RunLog]:
     scenario = load_scenario(PILLAR, "pillar")
     runs = {mode: simulate(scenario, mode, _detector()) for mode in ("unaware", "aware")}
     runs["bar"] = simulate(load_scenario(BAR, "bar"), "aware", _detector())
+    runs["bar_no_clearance"] = simulate(
+        load_scenario(BAR, "bar"), "aware", _detector(), ContactAwareParams(clearance_gain=0.0)
+    )
     return runs
 
 
@@ -142,13 +145,19 @@ def test_the_recovered_run_stays_within_a_millimetre_of_the_mapped_obstacle(
     assert _recovering_clearance(pillar_runs["bar"]) > -1e-3
 
 
-@pytest.mark.xfail(
-    strict=True, reason="issue 15 asks clearance > 0; measured -0.09 mm (discrete damper)"
-)
 def test_the_recovered_run_keeps_clear_of_the_mapped_obstacle(
     pillar_runs: dict[str, RunLog],
 ) -> None:
+    """Clearance from the controller's (larger than true) link shapes, over the recovery.
+
+    The clearance potentials in the self-motion are what keep it positive: without them
+    (``clearance_gain = 0``, the collision level alone) the discrete velocity damper lets the
+    upper arm overshoot into the mapped sphere by about half a millimetre.
+    """
     assert _recovering_clearance(pillar_runs["bar"]) > 0.0
+    assert _recovering_clearance(pillar_runs["bar_no_clearance"]) < _recovering_clearance(
+        pillar_runs["bar"]
+    )
 
 
 def test_with_the_observer_disabled_the_run_equals_todays_controller(

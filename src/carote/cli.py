@@ -10,6 +10,7 @@ Commands:
     carote experiment orbit --scenario S     a chapter-3 scenario in MuJoCo
     carote experiment observer --scenario S  contact detection by the momentum observer
     carote report orbit --out D              HTML page of the orbit scenarios
+    carote report carote --out D             HTML page: unaware / aware / oracle side by side
     carote demo                              the cyclic 3D task (fig. 3.9a), report in ./out/
     carote identify --method M --out D       dynamic identification of the youBot arm (2.2.3)
     carote console [--scenario S]            browser operator console (viser), live orbit mode
@@ -281,6 +282,13 @@ def _cmd_report_orbit(args: argparse.Namespace) -> int:
     from carote.experiments.report_orbit import render_orbit_report
 
     print(render_orbit_report(args.out))
+    return 0
+
+
+def _cmd_report_carote(args: argparse.Namespace) -> int:
+    from carote.experiments.report_carote import render_carote_report
+
+    print(render_carote_report(args.out))
     return 0
 
 
@@ -592,6 +600,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     report_orbit.add_argument("--out", required=True, help="folder holding the orbit_* results")
     report_orbit.set_defaults(func=_cmd_report_orbit)
+    report_carote = reports.add_parser(
+        "carote", help="issue 15: the contact-aware loop's unaware, aware and oracle runs"
+    )
+    report_carote.add_argument("--out", required=True, help="folder holding the carote_* results")
+    report_carote.set_defaults(func=_cmd_report_carote)
 
     _add_console_commands(sub, SCENARIOS)
     demo = sub.add_parser(

@@ -89,17 +89,27 @@ class ContactMap:
             )
 
     def move_back(
-        self, entry: MappedObstacle, distance_m: float, force_world_n: FloatArray
-    ) -> None:
-        """Move ``entry`` by ``distance_m`` [m] against ``force_world_n`` (away from the robot)."""
-        norm = float(np.linalg.norm(force_world_n))
+        self, entry: MappedObstacle, distance_m: float, direction: FloatArray
+    ) -> MappedObstacle:
+        """Move ``entry`` by ``distance_m`` [m] against ``direction`` (away from the robot).
+
+        Args:
+            entry: A sphere of the map.
+            distance_m: How far [m].
+            direction: The robot's side of the sphere, e.g. the estimated force on the robot or
+                the separating normal from the sphere to a link (normalized here).
+
+        Returns:
+            The moved sphere (``entry`` itself if it is not in the map or ``direction`` is 0).
+        """
+        norm = float(np.linalg.norm(direction))
         index = next((i for i, e in enumerate(self.entries) if e is entry), None)
         if norm < 1e-9 or index is None:
-            return
-        center = entry.center_m - distance_m * force_world_n / norm
-        self.entries[index] = MappedObstacle(
-            center, entry.radius_m, entry.link, entry.first_s, entry.last_s
-        )
+            return entry
+        center = entry.center_m - distance_m * direction / norm
+        moved = MappedObstacle(center, entry.radius_m, entry.link, entry.first_s, entry.last_s)
+        self.entries[index] = moved
+        return moved
 
     def forget(self, time_s: float) -> None:
         """Drop the spheres not confirmed within ``remember_s`` of ``time_s`` [s]."""

@@ -9,10 +9,15 @@ Around an unchanged :class:`carote.teleop.OrbitController`, each control period:
    (merged with a nearby one, forgotten ``remember_s`` after its last confirmation);
 3. **recover**: the mapped spheres join the scene's known obstacles in the controller's obstacle
    set, where the collision level (eq. 3.5) holds them at the top of the stack while the orbit
-   task goes on below it, with no operator input;
-4. **reflex**: for ``reflex_s`` after an episode's first detection the command is corrected
-   (:func:`~carote.aware.reflex.reflex_command`) so that the contact point no longer moves into
-   the obstacle and backs off along the estimated force;
+   task goes on below it, with no operator input; and while any is mapped the self-motion cost
+   changes from the manipulability alone to the linear combination of the manipulability and
+   the clearance potentials of eq. 2.69 (``clearance_gain``,
+   :class:`carote.teleop.self_motion.ClearanceMotion`), as chapter 1 describes CAROTE's
+   control block;
+4. **reflex**: for ``reflex_s`` after an episode's first detection (and, up to
+   ``reflex_while_detected_s``, for as long as the detector keeps firing) the command is
+   corrected (:func:`~carote.aware.reflex.reflex_command`) so that the contact point no longer
+   moves into   the obstacle and backs off along the estimated force;
 5. **tell**: the :class:`~carote.aware.contact_event.ReactionState` of the period.
 
 The detection of the period just simulated acts at the next command: the reaction takes one
@@ -22,7 +27,7 @@ control period after the physics step that crossed the threshold.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -39,7 +44,11 @@ if TYPE_CHECKING:
     from carote.teleop import ControlOutput, OrbitCommand, OrbitController
     from carote.validation import FloatArray
 
-__all__ = ["AwareOutput", "ContactAwareController"]
+__all__ = ["MOVE_BACK_ITERATIONS", "AwareOutput", "ContactAwareController"]
+
+#: Steps of moving a new mapped sphere out of the controller's link shapes (a step can leave it
+#: touching another shape).
+MOVE_BACK_ITERATIONS = 4
 
 
 @dataclass(frozen=True)
@@ -77,6 +86,8 @@ class ContactAwareController:
         self.monitor = monitor
         self.params = params or ContactAwareParams()
         self.map = ContactMap(self.params)
+        #: The controller's parameters without a contact (the pure-manipulability self-motion).
+        self.free_params = controller.params
         self.event: ContactEvent | None = None
         self._last_contact_s = -np.inf
         self._episode = False
@@ -105,21 +116,28 @@ class ContactAwareController:
             self._pending = event
             self.event = event
             self._reflex_since_s = event.time_s
+        elif not self._episode and self.params.reflex_on_every_episode:
+            self.event = event  # a new push within the refractory time: back off again
+            self._reflex_since_s = event.time_s
         elif self._pending is not None:  # the residual has grown: isolate and locate again
             self._pending = event
             self.event = event
+        elif self.params.reflex_while_detected_s > 0.0:
+            self.event = event  # a contact that goes on: the reflex follows its latest estimate
         self._episode = True
         self._last_contact_s = event.time_s
         self.map.refresh(event.time_s)
         return residuals, True
 
     def _map_pending(self, q: FloatArray) -> None:
-        """Insert the pending contact, moved back along its force until the links clear it.
+        """Insert the pending contact, moved out of the controller's link shapes.
 
         The contact point lies on the link's true surface; the controller's link shapes are
-        larger, so a sphere whose surface passes through the point would start inside them.
-        It is moved against the force until the controller's clearance from it is
-        ``params.initial_clearance_m``.
+        larger, so a sphere whose surface passes through the point starts inside them. With
+        ``initial_clearance_m`` finite, the sphere is moved away from the nearest link shape
+        along the separating normal (not along the estimated force, whose direction is only
+        approximate) until the controller's clearance from it is that much, in at most
+        :data:`MOVE_BACK_ITERATIONS` steps; ``-inf`` leaves it through the contact point.
         """
         from carote.control import clearances
 
@@ -131,13 +149,38 @@ class ContactAwareController:
         self._pending = None
         entry = self.map.insert(event)
         links = self.controller.links
-        if not links:
+        if not links or not np.isfinite(self.params.initial_clearance_m):
             return
-        obstacle = entry.obstacle(0)
-        closest = min(c.distance for c in clearances(self.controller.robot, q, links, [obstacle]))
-        shift = self.params.initial_clearance_m - closest
-        if shift > 0.0:
-            self.map.move_back(entry, shift, event.force_world_n)
+        for _ in range(MOVE_BACK_ITERATIONS):
+            pairs = clearances(self.controller.robot, q, links, [entry.obstacle(0)])
+            nearest = min(pairs, key=lambda c: c.distance)
+            shift = self.params.initial_clearance_m - nearest.distance
+            if shift <= 1e-4:
+                return
+            entry = self.map.move_back(entry, shift, nearest.normal)
+
+    def _cautious(self, u: FloatArray) -> FloatArray:
+        """``u`` scaled uniformly so no command exceeds ``caution_speed_scale`` of its limit."""
+        scale = self.params.caution_speed_scale
+        if scale >= 1.0:
+            return u
+        ratio = float(np.max(np.abs(u) / self.controller.robot.velocity_limit))
+        if ratio <= scale:
+            return u
+        slowed: FloatArray = u * (scale / ratio)
+        return slowed
+
+    def switch_self_motion(self, contact: bool) -> None:
+        """Self-motion: manipulability alone, or with the clearance potentials once mapped."""
+        gain = self.params.clearance_gain if contact else self.free_params.clearance_gain
+        influence = (
+            self.params.clearance_influence_m if contact else self.free_params.clearance_influence_m
+        )
+        current = self.controller.params
+        if current.clearance_gain != gain or current.clearance_influence_m != influence:
+            self.controller.params = replace(
+                current, clearance_gain=gain, clearance_influence_m=influence
+            )
 
     def step(
         self,
@@ -167,12 +210,17 @@ class ContactAwareController:
             self._map_pending(q)
             self.map.forget(time_s)
         mapped: list[Obstacle] = self.map.obstacles() if enabled else []
+        if enabled:
+            self.switch_self_motion(bool(mapped))
         control = self.controller.step(q, command, target, dt, obstacles=[*obstacles, *mapped])
         u = control.u
+        if enabled and mapped and time_s - self._last_contact_s <= self.params.caution_s:
+            u = self._cautious(u)
         removed = 0.0
         event = self.event
         since = time_s - self._reflex_since_s
-        reflex = enabled and event is not None and since <= self.params.reflex_s
+        held = in_contact and since <= self.params.reflex_while_detected_s
+        reflex = enabled and event is not None and (since <= self.params.reflex_s or held)
         if reflex and event is not None:
             robot = self.controller.robot
             from carote.kinematics import frame_pose

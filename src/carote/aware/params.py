@@ -29,12 +29,31 @@ class ContactAwareParams:
         merge_distance_m: A new contact closer than this [m] to a mapped sphere's centre
             refreshes that sphere instead of adding one.
         max_mapped: At most this many mapped obstacles; the oldest is forgotten first.
-        initial_clearance_m: A mapped sphere is moved back along the force until the
-            controller's link shapes (larger than the true links) clear it by this much [m].
+        initial_clearance_m: A mapped sphere is moved away from the controller's link shapes
+            (larger than the true links) along the separating normal until they clear it by
+            this much [m]; ``-inf``: it stays with its surface through the contact point.
         map_delay_s: The contact is isolated and mapped from the detection this long [s] after
             the first one of an episode (the residual rises with time constant ``1/K``).
         refractory_s: A detection within this time [s] of the previous one maps nothing new
             (the reflex's own decelerations disturb the residual).
+        clearance_gain: Gain ``k`` [m^4/s] of the clearance potentials (eq. 2.69) that join the
+            manipulability in the self-motion once a contact is mapped
+            (:class:`carote.teleop.self_motion.ClearanceMotion`,
+            ``OrbitParams.clearance_gain``); the
+            manipulability's weight stays ``OrbitParams.manipulability_gain``. 0: the
+            self-motion stays pure manipulability and only the collision level avoids.
+        clearance_influence_m: Their influence distance ``d0`` [m].
+        caution_speed_scale: While an obstacle is mapped and within ``caution_s`` of the last
+            detection, the command is scaled down uniformly (its direction kept: every level
+            and the self-motion keep their proportions) so that no command exceeds this
+            fraction of its velocity limit: a robot that has just met an obstacle it did not
+            know moves on slowly, so that a further unseen one is met at a lower speed. 1: off.
+        caution_s: How long after the last detection the caution lasts [s].
+        reflex_while_detected_s: The reflex goes on past ``reflex_s`` for as long as the
+            detector keeps firing, up to this long after the episode's first detection [s],
+            following the latest estimate of the force; 0: it lasts ``reflex_s``.
+        reflex_on_every_episode: A detection episode within ``refractory_s`` of the previous
+            one restarts the reflex from its own estimate (it still maps nothing new).
         enabled: ``False``: no observer, no reaction: the orbit controller exactly as it is.
     """
 
@@ -48,6 +67,12 @@ class ContactAwareParams:
     initial_clearance_m: float = 0.003
     refractory_s: float = 0.3
     map_delay_s: float = 0.02
+    clearance_gain: float = 1e-5
+    clearance_influence_m: float = 0.08
+    caution_speed_scale: float = 1.0
+    caution_s: float = 2.0
+    reflex_while_detected_s: float = 0.0
+    reflex_on_every_episode: bool = False
     enabled: bool = True
 
     def __post_init__(self) -> None:
@@ -62,6 +87,8 @@ class ContactAwareParams:
             "mapped_radius_m": self.mapped_radius_m,
             "remember_s": self.remember_s,
             "merge_distance_m": self.merge_distance_m,
+            "clearance_influence_m": self.clearance_influence_m,
+            "caution_speed_scale": self.caution_speed_scale,
         }
         for name, value in positive.items():
             if not value > 0.0:
@@ -69,6 +96,15 @@ class ContactAwareParams:
         if not self.backoff_speed_m_s >= 0.0:
             raise ConfigurationError(
                 f"ContactAwareParams.backoff_speed_m_s must be >= 0, got {self.backoff_speed_m_s!r}"
+            )
+        if not self.clearance_gain >= 0.0:
+            raise ConfigurationError(
+                f"ContactAwareParams.clearance_gain must be >= 0, got {self.clearance_gain!r}"
+            )
+        if not self.caution_speed_scale <= 1.0 or not self.caution_s >= 0.0:
+            raise ConfigurationError(
+                "ContactAwareParams.caution_speed_scale must lie in (0, 1] and caution_s be "
+                f">= 0, got {self.caution_speed_scale!r} and {self.caution_s!r}"
             )
         if self.max_mapped < 1:
             raise ConfigurationError(

@@ -70,8 +70,7 @@ def _plot(logs: dict[str, RunLog], path: Path, name: str) -> None:
     figure, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
     for mode, log in logs.items():
         axes[0].plot(log.physics_t, log.force_n, label=mode, lw=0.8)
-        if mode == "aware":
-            axes[1].plot(log.physics_t, log.residual_nm, label=mode, lw=0.8)
+        axes[1].plot(log.physics_t, log.residual_nm, label=mode, lw=0.8)
         axes[2].plot(log.t, log.clearance_m, label=mode)
         axes[3].semilogy(log.t, np.maximum(log.tip_m, 1e-6), label=mode)
     axes[0].set_ylabel("contact force [N]")

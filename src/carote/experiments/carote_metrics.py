@@ -26,6 +26,9 @@ FINISHED_TIP_M = 0.01
 RESUMED_M = 5e-3
 #: A detection starting this long [s] after any true contact's end is a false reaction.
 FALSE_AFTER_S = 0.3
+#: The reaction's own latency [s]: detection (1 ms) plus the next command (one 10 ms period)
+#: plus the servo; ``peak_force_after_reaction_n`` leaves this much of each contact out.
+REACTION_LATENCY_S = 0.02
 
 
 def _episodes(flags: np.ndarray[Any, Any], gap: int) -> list[tuple[int, int]]:
@@ -61,7 +64,10 @@ def run_metrics(log: RunLog) -> dict[str, Any]:
         ``false_reactions``, ``resume_time_s`` (from the first contact to the orbit task back
         within 5 mm after the last one), ``rcm_error_rms_m``, ``tip_error_final_m``,
         ``finished``, ``min_clearance_unseen_m``, ``joint_limit_violations``,
-        ``velocity_limit_violations``, ``mapped``.
+        ``velocity_limit_violations`` (physics steps, on the plant's state), ``mapped``, and
+        ``peak_force_after_reaction_n``: the peak force over the contacts less their first
+        :data:`REACTION_LATENCY_S` (the impact that no reaction can reach; an addition to
+        ``peak_contact_force_n``, which stays the measure of the target).
     """
     t_phys = np.asarray(log.physics_t)
     force = np.asarray(log.force_n)
@@ -97,11 +103,14 @@ def run_metrics(log: RunLog) -> dict[str, Any]:
     reached = np.flatnonzero((rcm < RESUMED_M) & (tip < RESUMED_M))
     after = rcm[int(reached[0]) :] if reached.size else rcm[-1:]
     durations = [(b - a + 1) * dt for a, b in episodes]
+    latency = round(REACTION_LATENCY_S / dt)
+    later = [float(force[a + latency : b + 1].max()) for a, b in episodes if b >= a + latency]
     clearance = np.asarray(log.clearance_m)
     return {
         "mode": log.mode,
         "contacts": len(episodes),
         "peak_contact_force_n": float(force.max()) if force.size else 0.0,
+        "peak_force_after_reaction_n": max(later, default=0.0),
         "contact_impulse_ns": float(force[force > CONTACT_FLOOR_N].sum() * dt),
         "time_in_contact_s": float(sum(durations)),
         "time_in_contact_max_s": float(max(durations)) if durations else 0.0,
@@ -117,5 +126,7 @@ def run_metrics(log: RunLog) -> dict[str, Any]:
         ),
         "joint_limit_violations": log.joint_limit_violations,
         "velocity_limit_violations": log.velocity_limit_violations,
+        "max_position_excess_rad": log.max_position_excess_rad,
+        "max_velocity_excess_radps": log.max_velocity_excess_radps,
         "mapped": log.mapped,
     }

@@ -8,7 +8,9 @@ differ only in what the controller is given:
   (link shapes only when the scenario has known obstacles); it keeps pushing;
 - ``aware``: :class:`carote.aware.ContactAwareController` around the same controller, with the
   extended link shapes (:data:`AWARE_LINK_SHAPES`), the known obstacles, and what it maps;
-- ``oracle``: the same controller and shapes, given the unseen obstacles from the start.
+- ``oracle``: the same controller and shapes, given the unseen obstacles from the start, and
+  the self-motion of a controller that knows them (manipulability plus their clearance
+  potentials, the aware reaction's ``clearance_gain``).
 
 Every physics step the true contact on the arm (MuJoCo's contact forces,
 :class:`carote.sim.ExternalTorqueProbe`) is logged; so are the residual, the tip and RCM errors
@@ -18,7 +20,7 @@ the feedback is the plant's state.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -73,8 +75,11 @@ class RunLog:
         q: Configuration at the end of each control step.
         events: Detected contacts (time, joint, link, point, force).
         mapped: Mapped obstacles at the end (centre, radius, link).
-        joint_limit_violations: Control steps ending outside the joint limits.
-        velocity_limit_violations: Control steps whose measured joint rates exceed the limits.
+        joint_limit_violations: Physics steps with a joint outside its position limits (the
+            plant's state, :class:`carote.experiments.orbit_measures.LimitMonitor`).
+        velocity_limit_violations: Physics steps with a measured rate beyond its limit (same).
+        max_position_excess_rad: Largest position-limit excess [rad].
+        max_velocity_excess_radps: Largest velocity-limit excess [rad/s, m/s].
     """
 
     mode: str
@@ -95,6 +100,8 @@ class RunLog:
     mapped: list[dict[str, Any]] = field(default_factory=list)
     joint_limit_violations: int = 0
     velocity_limit_violations: int = 0
+    max_position_excess_rad: float = 0.0
+    max_velocity_excess_radps: float = 0.0
 
 
 _PHASES = {"free": 0, "reflex": 1, "recovering": 2}
@@ -120,6 +127,7 @@ def simulate(
     from carote.aware import ContactAwareController, ContactAwareParams, ContactMonitor
     from carote.control import clearances
     from carote.control.link_shapes import link_shapes
+    from carote.experiments.orbit_measures import LimitMonitor
     from carote.kinematics import frame_pose
     from carote.observers import ContactDetector, ContactThresholds, joint_child_links
     from carote.sim import ExternalTorqueProbe, YoubotPlant, build_youbot_scene
@@ -142,6 +150,7 @@ def simulate(
         robot.home() if scenario.initial_q is None else np.asarray(scenario.initial_q)
     )
     params = orbit_params_from_mapping(scenario.controller, experiment_params())
+    reaction = aware_params or ContactAwareParams()
     known = control_obstacles(scenario.obstacles)
     unseen = control_obstacles(scenario.unseen_obstacles)
     plain_links = link_shapes(LINK_SHAPES)
@@ -150,10 +159,16 @@ def simulate(
         controller = OrbitController(robot, params, links=plain_links if known else ())
         given = known
     else:
-        controller = OrbitController(robot, params, links=aware_links)
         given = known + unseen if mode == "oracle" else known
+        if mode == "oracle":  # it knows the obstacles: its self-motion has their clearance
+            params = replace(
+                params,
+                clearance_gain=reaction.clearance_gain,
+                clearance_influence_m=reaction.clearance_influence_m,
+            )
+        controller = OrbitController(robot, params, links=aware_links)
     monitor = None
-    if mode == "aware" or free_residuals is not None:
+    if detector is not None or free_residuals is not None:
         if detector is None:  # a calibration run: any thresholds, its residuals are what counts
             names = robot.arm_joint_names
             detector = ContactDetector(
@@ -162,11 +177,11 @@ def simulate(
             )
         monitor = ContactMonitor(robot, detector, PHYSICS_DT, model=None)
         monitor.reset(state.q, state.dq)
-    reaction = aware_params or ContactAwareParams()
     aware = ContactAwareController(
         controller, monitor if mode == "aware" else None, reaction if mode == "aware" else None
     )
     probe = ExternalTorqueProbe(plant)
+    limits = LimitMonitor(robot)
     bodies = joint_child_links(robot)
     log = RunLog(mode)
     target = np.asarray(scenario.target, dtype=np.float64)
@@ -221,11 +236,7 @@ def simulate(
                     "force_world_n": e.force_world_n.tolist(),
                 }
             )
-        log.joint_limit_violations += int(not robot.within_limits(state.q, tolerance=1e-2))
-        arm_rates = np.abs(state.dq[: robot.n_a])
-        log.velocity_limit_violations += int(
-            np.any(arm_rates > 1.05 * robot.velocity_limit[: robot.n_a] + 1e-6)
-        )
+        limits.check_period(trace)
         pose = frame_pose(robot, state.q, robot.ee_frame)
         offset = target - pose[:3, 3]
         z = pose[:3, 2]
@@ -247,6 +258,10 @@ def simulate(
         )
         log.phase.append(_PHASES[out.reaction.phase])
         log.q.append(state.q)
+    log.joint_limit_violations = limits.position_violation_steps
+    log.velocity_limit_violations = limits.velocity_violation_steps
+    log.max_position_excess_rad = limits.max_position_excess_rad
+    log.max_velocity_excess_radps = limits.max_velocity_excess_radps
     log.mapped = [
         {"center_m": m.center_m.tolist(), "radius_m": m.radius_m, "link": m.link}
         for m in aware.map.entries

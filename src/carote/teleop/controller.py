@@ -41,6 +41,7 @@ from carote.teleop.robot_checks import fit_to_robot
 from carote.teleop.sagittal_plane import sagittal_plane
 from carote.teleop.secondary_tasks import BaseAlignmentTask, CameraLevelTask
 from carote.teleop.self_motion import (
+    ClearanceMotion,
     JointLimitMotion,
     ManipulabilityMotion,
     SelfCollisionMotion,
@@ -111,6 +112,7 @@ class OrbitController:
         self._gradient_terms: tuple[SelfMotionTerm, ...] = (
             ManipulabilityMotion(params),
             JointLimitMotion(params),
+            ClearanceMotion(params, self.links),
         )
 
     def reset(self) -> None:

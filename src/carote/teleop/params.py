@@ -241,6 +241,33 @@ class OrbitParams:
         "``mu_max`` of that damping, reached at a singular value of zero.",
         bounds=NON_NEGATIVE,
     )
+    clearance_gain: float = param(
+        0.0,
+        Kind.NUMBER,
+        "Gain ``k`` of the clearance self-motion: the repulsive field of eq. 2.69 on every "
+        "link-obstacle distance below ``clearance_influence_m``, added to the manipulability "
+        "self-motion; 0 disables it.",
+        unit="m^4/s",
+        bounds=NON_NEGATIVE,
+        notes="With it the self-motion follows a linear combination of the manipulability and "
+        "the clearance potentials (chapter 1), weighted by ``manipulability_gain`` and this "
+        "gain. Off by default: the contact-aware controller (``carote.aware``) switches it on "
+        "once a contact is mapped. Needs link shapes (the collision task's).",
+    )
+    clearance_influence_m: float = param(
+        0.08,
+        Kind.NUMBER,
+        "Influence distance ``d0`` of the clearance self-motion.",
+        unit="m",
+        bounds=POSITIVE,
+    )
+    clearance_max_speed_fraction: float = param(
+        0.25,
+        Kind.NUMBER,
+        "The clearance self-motion is scaled down so that no command exceeds this fraction of "
+        "its velocity limit (a bounded field action).",
+        bounds=POSITIVE,
+    )
 
     def __post_init__(self) -> None:
         """Check every field against its declaration.

@@ -8,23 +8,28 @@ Each term is a velocity followed in the null space of every level:
   ``-sum ((q - q_mid) / (q_max - q_min))^2``;
 * :class:`SelfCollisionMotion`: the repulsive field of eq. 2.69 on the distance between the end
   effector and the shoulder, below a threshold (fig. 3.10);
+* :class:`ClearanceMotion`: the repulsive fields of eq. 2.69 on the link-obstacle distances, so
+  that the self-motion follows a linear combination of the manipulability and the clearance
+  potentials (CAROTE's control block after a contact, chapter 1);
 
 and the line parameter follows ``eta_rho (alpha_bar(rho) - alpha)`` (:func:`radius_motion`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
 
-from carote.control import repulsive_potential
+from carote.control import LinkShape, link_clearances, repulsive_potential, repulsive_push
 from carote.robots.mobile_manipulator import MobileManipulator
 from carote.teleop.levels import OrbitPeriod, SelfMotionTerm
 from carote.teleop.params import OrbitParams
 from carote.validation import FloatArray
 
 __all__ = [
+    "ClearanceMotion",
     "JointLimitMotion",
     "ManipulabilityMotion",
     "SelfCollisionMotion",
@@ -131,6 +136,63 @@ class SelfCollisionMotion(SelfMotionTerm):
         )
         motion: FloatArray = -field.gradient
         return SelfCollisionResult(motion, distance)
+
+
+class ClearanceMotion(SelfMotionTerm):
+    r"""``-sum_i grad U_r,i`` (eq. 2.69, ``r = 2``) over the link-obstacle pairs within ``d0``.
+
+    For a pair at distance ``d < d0`` with ``dd/du = n^T J_p`` (the witness point's Jacobian
+    along the separating normal, :func:`carote.control.link_clearances`), the field's action
+    over the commands is
+
+    .. math:: -\nabla_u U_r = \frac{k}{d^2} \Big(\frac{1}{d} - \frac{1}{d_0}\Big)
+              \frac{\partial d}{\partial u}
+
+    and the term sums it over the pairs, scaled down where needed so that no command exceeds
+    ``clearance_max_speed_fraction`` of its velocity limit (a bounded field action, as the
+    conic part of eq. 2.68 bounds the attractive field: a self-motion that saturated the
+    command box would leave the tasks no room, and the SNS would scale them down). Added to
+    :class:`ManipulabilityMotion`, the self-motion ascends ``eta_m w^2 - sum_i U_r,i``: the
+    thesis's linear combination of the manipulability and the clearance potentials, weighted
+    by ``manipulability_gain`` and ``clearance_gain``.
+    Unlike the collision level (eq. 3.5), which only bounds the rate of approach where the
+    solution would violate it, this term moves the arm away from the obstacles with the
+    freedom the tasks leave, before the bound is reached.
+
+    Args:
+        params: The controller parameters (``clearance_gain``, ``clearance_influence_m``).
+        links: Primitives on the robot (the collision task's); none disables the term.
+    """
+
+    def __init__(self, params: OrbitParams, links: Sequence[LinkShape]) -> None:
+        """Keep the gain, the influence distance and the link shapes."""
+        self.params = params
+        self.links = tuple(links)
+
+    def reference(self, period: OrbitPeriod) -> FloatArray | None:
+        """The repulsion ``(n_u,)``, or ``None`` when disabled or no pair is within ``d0``."""
+        gain = float(self.params.clearance_gain)
+        if gain <= 0.0 or not self.links or not period.obstacles:
+            return None
+        d0 = float(self.params.clearance_influence_m)
+        pairs = link_clearances(period.state, self.links, period.obstacles, d0)
+        motion: FloatArray | None = None
+        for pair in pairs:
+            if pair.distance >= d0:
+                continue
+            # Below a millimetre (or overlapping) the field is held at its 1 mm value.
+            push = repulsive_push(max(pair.distance, 1e-3), gain, d0)
+            term = push * pair.jacobian
+            motion = term if motion is None else motion + term
+        if motion is None:
+            return None
+        # Bounded field action (as eq. 2.68 bounds the attractive one): a self-motion that
+        # saturated the command box would leave the tasks no room and scale them down.
+        ratio = float(np.max(np.abs(motion) / period.state.robot.velocity_limit))
+        cap = float(self.params.clearance_max_speed_fraction)
+        if ratio > cap:
+            motion = motion * (cap / ratio)
+        return motion
 
 
 class SelfCollisionResult(NamedTuple):
