@@ -119,7 +119,9 @@ class ContactAwareController:
         elif not self._episode and self.params.reflex_on_every_episode:
             self.event = event  # a new push within the refractory time: back off again
             self._reflex_since_s = event.time_s
-        elif self._pending is not None:  # the residual has grown: isolate and locate again
+        elif self._pending is not None and self._as_distal(event, self._pending):
+            # The residual has grown: isolate and locate again. A more proximal isolation is
+            # kept out: the reflex's own decelerations load the proximal joints most.
             self._pending = event
             self.event = event
         elif self.params.reflex_while_detected_s > 0.0:
@@ -128,6 +130,13 @@ class ContactAwareController:
         self._last_contact_s = event.time_s
         self.map.refresh(event.time_s)
         return residuals, True
+
+    def _as_distal(self, event: ContactEvent, than: ContactEvent) -> bool:
+        """Whether ``event`` is isolated on a joint at least as distal as ``than``'s."""
+        names = self.controller.robot.arm_joint_names
+        if event.joint not in names or than.joint not in names:
+            return True
+        return names.index(event.joint) >= names.index(than.joint)
 
     def _map_pending(self, q: FloatArray) -> None:
         """Insert the pending contact, moved out of the controller's link shapes.

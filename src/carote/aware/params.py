@@ -69,10 +69,10 @@ class ContactAwareParams:
     map_delay_s: float = 0.02
     clearance_gain: float = 1e-5
     clearance_influence_m: float = 0.08
-    caution_speed_scale: float = 1.0
+    caution_speed_scale: float = 0.3
     caution_s: float = 2.0
     reflex_while_detected_s: float = 0.0
-    reflex_on_every_episode: bool = False
+    reflex_on_every_episode: bool = True
     enabled: bool = True
 
     def __post_init__(self) -> None:
