@@ -131,6 +131,17 @@ class ContactAwareController:
         self.map.refresh(event.time_s)
         return residuals, True
 
+    def _inflation_m(self, link: str) -> float:
+        """How much larger [m] the controller's shape of ``link`` is than the true link."""
+        from carote.aware.monitor import LINK_SURFACE_RADIUS_M
+
+        radii = [
+            float(getattr(shape.shape, "radius", LINK_SURFACE_RADIUS_M))
+            for shape in self.controller.links
+            if shape.frame == link
+        ]
+        return max(0.0, min(radii, default=LINK_SURFACE_RADIUS_M) - LINK_SURFACE_RADIUS_M)
+
     def _as_distal(self, event: ContactEvent, than: ContactEvent) -> bool:
         """Whether ``event`` is isolated on a joint at least as distal as ``than``'s."""
         names = self.controller.robot.arm_joint_names
@@ -164,6 +175,8 @@ class ContactAwareController:
             pairs = clearances(self.controller.robot, q, links, [entry.obstacle(0)])
             nearest = min(pairs, key=lambda c: c.distance)
             shift = self.params.initial_clearance_m - nearest.distance
+            if self.params.clear_true_links:  # the target is on the true link's surface
+                shift -= self._inflation_m(nearest.link)
             if shift <= 1e-4:
                 return
             entry = self.map.move_back(entry, shift, nearest.normal)

@@ -49,6 +49,10 @@ class ContactAwareParams:
             fraction of its velocity limit: a robot that has just met an obstacle it did not
             know moves on slowly, so that a further unseen one is met at a lower speed. 1: off.
         caution_s: How long after the last detection the caution lasts [s].
+        clear_true_links: ``initial_clearance_m`` is measured from the true links' surface
+            (:data:`carote.aware.LINK_SURFACE_RADIUS_M`) instead of the controller's larger
+            shapes: the sphere then stays where the contact was, and the controller's shapes
+            start inside it by their excess radius (the collision level pushes them out).
         reflex_while_detected_s: The reflex goes on past ``reflex_s`` for as long as the
             detector keeps firing, up to this long after the episode's first detection [s],
             following the latest estimate of the force; 0: it lasts ``reflex_s``.
@@ -72,6 +76,7 @@ class ContactAwareParams:
     caution_speed_scale: float = 0.3
     caution_s: float = 2.0
     reflex_while_detected_s: float = 0.0
+    clear_true_links: bool = False
     reflex_on_every_episode: bool = True
     enabled: bool = True
 
