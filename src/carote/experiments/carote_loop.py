@@ -128,11 +128,20 @@ def targets_met(results: list[dict[str, Any]]) -> dict[str, Any]:
         for r in results
     )
     rate = len(aware_done) / len(oracle_done) if oracle_done else None
+    # Beside the target, not instead of it: the peaks once the reaction can act (the impact's
+    # first physics steps, before any command changes, are the same in both runs).
+    later = [
+        r["runs"]["unaware"]["peak_force_after_reaction_n"]
+        / r["runs"]["aware"]["peak_force_after_reaction_n"]
+        for r in results
+        if r["runs"]["aware"].get("peak_force_after_reaction_n")
+    ]
     median_ratio = float(np.median(ratios)) if ratios else None
     return {
         "peak_force_ratio_median": median_ratio,
         "peak_force_ratio_min": float(min(ratios)) if ratios else None,
         "peak_force_ratio_met": bool(ratios) and min(ratios) >= 5.0,
+        "peak_force_after_reaction_ratio_median": float(np.median(later)) if later else None,
         "time_in_contact_max_s": float(max(contact_max)) if contact_max else 0.0,
         "time_in_contact_met": bool(contact_max) and max(contact_max) <= 0.1,
         "oracle_finished": len(oracle_done),

@@ -116,6 +116,12 @@ def _targets_table(met: dict[str, Any]) -> str:
         f"<td>{'met' if holds else '<b>missed</b>'}</td></tr>"
         for label, value, holds in rows
     )
+    if "peak_force_after_reaction_ratio_median" in met:
+        value = _format(met["peak_force_after_reaction_ratio_median"])
+        body += (
+            "<tr><td>peak force after each contact's first 20 ms, unaware / aware (median)</td>"
+            f"<td>{html.escape(value)}</td><td>not a target: beside the first row</td></tr>"
+        )
     return f"<table><tr><th>target</th><th>measured</th><th>verdict</th></tr>{body}</table>"
 
 
