@@ -70,8 +70,7 @@ def _plot(logs: dict[str, RunLog], path: Path, name: str) -> None:
     figure, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
     for mode, log in logs.items():
         axes[0].plot(log.physics_t, log.force_n, label=mode, lw=0.8)
-        if mode == "aware":
-            axes[1].plot(log.physics_t, log.residual_nm, label=mode, lw=0.8)
+        axes[1].plot(log.physics_t, log.residual_nm, label=mode, lw=0.8)
         axes[2].plot(log.t, log.clearance_m, label=mode)
         axes[3].semilogy(log.t, np.maximum(log.tip_m, 1e-6), label=mode)
     axes[0].set_ylabel("contact force [N]")
@@ -129,11 +128,20 @@ def targets_met(results: list[dict[str, Any]]) -> dict[str, Any]:
         for r in results
     )
     rate = len(aware_done) / len(oracle_done) if oracle_done else None
+    # Beside the target, not instead of it: the peaks once the reaction can act (the impact's
+    # first physics steps, before any command changes, are the same in both runs).
+    later = [
+        r["runs"]["unaware"]["peak_force_after_reaction_n"]
+        / r["runs"]["aware"]["peak_force_after_reaction_n"]
+        for r in results
+        if r["runs"]["aware"].get("peak_force_after_reaction_n")
+    ]
     median_ratio = float(np.median(ratios)) if ratios else None
     return {
         "peak_force_ratio_median": median_ratio,
         "peak_force_ratio_min": float(min(ratios)) if ratios else None,
         "peak_force_ratio_met": bool(ratios) and min(ratios) >= 5.0,
+        "peak_force_after_reaction_ratio_median": float(np.median(later)) if later else None,
         "time_in_contact_max_s": float(max(contact_max)) if contact_max else 0.0,
         "time_in_contact_met": bool(contact_max) and max(contact_max) <= 0.1,
         "oracle_finished": len(oracle_done),
