@@ -293,14 +293,20 @@ def test_noise_free_scenarios_meet_the_orbit_bounds(
         assert summary["min_clearance_m"] > 0.0
 
 
-@pytest.mark.xfail(
+#: The delay scenario: operator-side control over 100 ms each way, the arm bang-bang at its
+#: velocity limits; the guard's braking still lets ``arm_joint_2`` pass its upper limit.
+_DELAY_PASSES_A_LIMIT = pytest.mark.xfail(
     strict=True,
-    reason="issue 13: the plant's joint rates pass their limits (0.02-0.5 rad/s over; "
-    "arm_joint_4 reaches 1.88 rad/s at the start of fig3.4 when joints 2-4 step to full rate "
-    "and the diagonal servos' coupling carries it past its command; delay: 1.2 mrad past a "
-    "position limit). Needs a robot-side acceleration limit (carote.teleop.safety).",
+    reason="issue 13: in `delay` arm_joint_2 still passes its upper limit by 4.2 mrad (25 "
+    "steps) and arm_joint_4 its velocity limit by 5.3e-3 rad/s: motors 2 and 4 saturate while "
+    "joints 3-4 reverse at full rate and joint 2 brakes against gravity (carote.teleop.ServoGuard).",
 )
-@pytest.mark.parametrize("name", NOISE_FREE)
+
+
+@pytest.mark.parametrize(
+    "name",
+    [pytest.param(n, marks=_DELAY_PASSES_A_LIMIT) if n == "delay" else n for n in NOISE_FREE],
+)
 def test_noise_free_scenarios_never_pass_a_limit_on_the_plant(
     tmp_path_factory: pytest.TempPathFactory, name: str
 ) -> None:

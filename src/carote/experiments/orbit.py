@@ -317,9 +317,10 @@ def run_orbit(
         physics_dt: Physics time step of the MuJoCo plant [s].
         progress: Show a progress bar.
         frame_size: ``(width, height)`` of each image-strip snapshot [px].
-        robot_side_limits: Clip each received command at the plant's current configuration
-            (:func:`carote.teleop.limit_command`), as the robot's own joint-limit guard would, so
-            delayed commands cannot push a joint past its limit.
+        robot_side_limits: Pass each received command through the robot's own guard
+            (:class:`carote.teleop.ServoGuard`): clipped at the plant's current state and turned
+            into servo references that account for the servos' coupling and effort limits, so
+            neither delayed commands nor the servos carry a joint past a limit.
         params: Controller parameters that the scenario's ``[controller]`` table starts from
             (default: :func:`experiment_params`).
         record: A folder to create with a rosbag2 (MCAP) recording of every step
@@ -632,10 +633,18 @@ def _control_loop(
     Returns:
         The log, the counts and the wall-clock time of the loop [s].
     """
-    from carote.teleop import limit_command
+    from carote.teleop import ServoGuard
 
     plant, controller, params = rig.plant, rig.controller, rig.params
     robot = plant.robot
+    guard = ServoGuard(
+        robot,
+        control_dt,
+        plant.physics_dt,
+        plant.servo_bandwidth,
+        params.acceleration_limits,
+        effort_limits=plant.effort_limits,
+    )
     steps = round(scenario.duration_s / control_dt)
     log = _Log()
     counts = _Counts(LimitMonitor(robot))
@@ -709,15 +718,7 @@ def _control_loop(
             else latest[1]
         )
         if robot_side_limits:
-            u, clipped = limit_command(
-                robot,
-                state.q,
-                u,
-                control_dt,
-                state.dq,
-                plant.servo_bandwidth,
-                params.acceleration_limits,
-            )
+            u, clipped = guard.limit(state.q, state.dq, u)
             counts.robot_side_clips += int(clipped)
         state = plant.step(u)
         counts.limits.check_period(plant.last_period)

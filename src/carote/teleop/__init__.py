@@ -12,6 +12,7 @@ from carote.teleop.diagnostics import ControlOutput, OrbitDiagnostics
 from carote.teleop.params import OrbitParams
 from carote.teleop.params_file import load_orbit_params, orbit_params_from_mapping
 from carote.teleop.safety import limit_command
+from carote.teleop.servo_guard import ServoGuard
 from carote.teleop.tangent import OrbitTwist, integrate_orbit_velocity, project_twist_to_orbit
 
 __all__ = [
@@ -23,6 +24,7 @@ __all__ = [
     "OrbitLimits",
     "OrbitParams",
     "OrbitTwist",
+    "ServoGuard",
     "integrate_orbit_velocity",
     "limit_command",
     "load_orbit_params",

@@ -1,0 +1,252 @@
+r"""Robot-side guard that predicts its own servos: limits held by the plant, coupling included.
+
+:func:`carote.teleop.limit_command` sizes the box of one period as if every joint were a
+first-order lag of its own, ``ddq_i = omega (u_i - dq_i)``. The youBot's drives are velocity
+servos on a coupled arm. The drive law of :class:`carote.sim.YoubotPlant`,
+``tau = n(q, dq) + F_v r + F_s tanh(r / w) + omega B_ii (r - dq)``, updated at every physics step
+``h`` and integrated with the joint damping implicit, gives in the rigid-body dynamics
+``B(q) ddq + n + F_v dq + F_s sgn(dq) = tau`` (eq. 2.37), up to the Coulomb term's mismatch and
+while no motor saturates,
+
+.. math::
+   \dot q_{k+1} - r = D\,(\dot q_k - r), \qquad
+   D = I - h\,(B + h F_v)^{-1} K, \qquad K = \operatorname{diag}(\omega B_{ii} + F_{v,i}).
+
+The off-diagonal inertia makes ``D`` non-diagonal: when joints 2 and 3 accelerate, joint 4 is
+dragged past its own reference (0.3 rad/s past a 1.571 rad/s limit at the start of fig. 3.4), and
+a joint that brakes for its position limit is pushed on by the others.
+
+:class:`ServoGuard` therefore
+
+1. clips the command into the box of :func:`carote.teleop.command_box` at the decoupled lag's
+   rest configuration ``q + dq / omega``, with speeds ``(1 - velocity_margin) v`` and, given
+   the motors' effort limits ``E``, braking accelerations from the effort each motor has to
+   spare beyond holding its present rate: ``(E -+ (n + F_v dq)) / B_ii`` for a joint moving
+   up (down), :data:`BRAKING_SHARE` of it, capped at ``ddq_max``;
+2. gives the servos the reference that makes the *coupled* plant end the period where the
+   decoupled lag would, ``y = u + e^{-omega T} (dq_0 - u)`` for ``N`` physics steps per period:
+
+   .. math:: (I - D^N)\, r = y - D^N \dot q_0 ;
+
+3. where the predicted rates ``dq_k = r + D^k (dq_0 - r)`` (``k = 1..N``) would pass a velocity
+   limit, scales the period's change of velocity, ``y(s) = y_0 + s (y - y_0)`` from the present
+   rates ``y_0`` (clipped to the box's speeds), by the largest ``s in [0, 1]`` that keeps them
+   (affine in ``s``); the joints that brake for a position limit are served first.
+
+The reference is what the robot's drives receive (within the velocity limits); the box is what
+the controller's command is held to.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from carote import validation as check
+from carote.dynamics import mass_matrix, nonlinear_effects
+from carote.errors import ConfigurationError
+from carote.robots.mobile_manipulator import MobileManipulator
+from carote.teleop.command_box import command_box
+from carote.validation import FloatArray
+
+__all__ = ["ServoGuard"]
+
+#: Smallest braking acceleration the box assumes [rad/s^2], even for a motor near saturation.
+_MIN_BRAKING = 0.5
+#: Share of the motor's spare effort that the box counts on for braking; the rest is left to the
+#: coupling of the joints that keep moving.
+BRAKING_SHARE = 0.8
+
+
+class ServoGuard:
+    """The robot-side guard, with its servos' coupled response predicted from the robot model.
+
+    Args:
+        robot: The robot (its rigid-body model gives ``B(q)`` and ``n(q, dq)``, its friction
+            ``F_v``).
+        control_dt: Control period ``T`` [s].
+        physics_dt: The servo's update step ``h`` [s]; it must divide ``T``.
+        servo_bandwidth_radps: Bandwidth ``omega`` of the joints' velocity servos [rad/s].
+        ddq_max: Arm joint accelerations ``(n_a,)`` [rad/s^2]: the box brakes at them and
+            the commands' change per period is limited to them; ``None``: neither.
+        velocity_margin: Fraction of each velocity limit kept free for what the model leaves
+            out (the Coulomb mismatch, the change of ``B(q)`` within a period).
+        effort_limits: Each coordinate's torque or force limit ``(n,)`` [N m, N]: the servos'
+            predicted efforts are then kept within them (a saturated servo can neither follow
+            its reference nor resist the coupling); ``None``: not checked.
+
+    Raises:
+        CaroteError: A non-positive period, step, bandwidth, acceleration or effort, a step that
+            does not divide the period, or a margin outside ``[0, 0.5)``.
+    """
+
+    def __init__(
+        self,
+        robot: MobileManipulator,
+        control_dt: float,
+        physics_dt: float,
+        servo_bandwidth_radps: float,
+        ddq_max: npt.ArrayLike | None = None,
+        velocity_margin: float = 0.01,
+        effort_limits: npt.ArrayLike | None = None,
+    ) -> None:
+        """Check the parameters and start from rest."""
+        self.robot = robot
+        self.control_dt = check.scalar("control_dt", control_dt, minimum=0.0, strict=True)
+        self.physics_dt = check.scalar("physics_dt", physics_dt, minimum=0.0, strict=True)
+        substeps = round(self.control_dt / self.physics_dt)
+        if substeps < 1 or abs(substeps * self.physics_dt - self.control_dt) > 1e-9:
+            raise ConfigurationError(
+                f"physics_dt ({physics_dt} s) must divide control_dt ({control_dt} s)"
+            )
+        self.substeps = substeps
+        self.bandwidth = check.scalar(
+            "servo_bandwidth_radps", servo_bandwidth_radps, minimum=0.0, strict=True
+        )
+        self.ddq_max = None
+        if ddq_max is not None:
+            self.ddq_max = check.vector("ddq_max", ddq_max, robot.n_a)
+            if np.any(self.ddq_max <= 0.0):
+                raise ConfigurationError("ddq_max must be positive for every arm joint")
+        margin = check.scalar("velocity_margin", velocity_margin, minimum=0.0)
+        if margin >= 0.5:
+            raise ConfigurationError(f"velocity_margin must lie in [0, 0.5), got {margin}")
+        self.velocity_margin = margin
+        self._limit = np.asarray(robot.velocity_limit, dtype=np.float64)
+        self._speed = self._limit * (1.0 - margin)
+        self._viscous = np.asarray(robot.joint_friction.viscous, dtype=np.float64)
+        self._effort: FloatArray | None = None
+        if effort_limits is not None:
+            effort = check.vector("effort_limits", effort_limits, robot.n)
+            if np.any(effort <= 0.0):
+                raise ConfigurationError("effort_limits must be positive for every coordinate")
+            # The Coulomb feed-forward's share is kept free: it is not affine in the reference.
+            self._effort = effort - np.asarray(robot.joint_friction.coulomb, dtype=np.float64)
+        self._lag = math.exp(-self.bandwidth * self.control_dt)
+        #: Smallest fraction ``s`` of the last period's change of velocity that was allowed.
+        self.last_fraction = 1.0
+
+    def limit(
+        self, q: npt.ArrayLike, dq: npt.ArrayLike, u: npt.ArrayLike
+    ) -> tuple[FloatArray, bool]:
+        """The servo reference to apply for the next period, and whether it differs from ``u``.
+
+        Args:
+            q: Measured configuration ``(n,)`` [rad, m].
+            dq: Measured coordinate rates ``(n,)`` [rad/s, m/s].
+            u: Received command ``(n_u,)``.
+
+        Returns:
+            ``(u_safe, clipped)``: the reference in command space (within the velocity limits).
+        """
+        robot = self.robot
+        q = robot.check_configuration(q)
+        rates = check.vector("dq", dq, robot.n)
+        received = robot.check_command(u)
+        rest = q.copy()
+        rest[: robot.n_a] += rates[: robot.n_a] / self.bandwidth  # the decoupled lag's rest
+        inertia = mass_matrix(robot, q)
+        bias = nonlinear_effects(robot, q, rates) if self._effort is not None else None
+        lower, upper = self._box(rest, inertia, rates, bias)
+        boxed = np.clip(received, np.maximum(lower, -self._speed), np.minimum(upper, self._speed))
+        mapping = robot.command_map(q)  # dq = G(q) u
+        target = mapping @ boxed
+        wanted = target + self._lag * (rates - target)  # the decoupled lag after one period
+        steps = self._steps(inertia)  # D^1 .. D^N
+        final = steps[-1]
+        identity = np.eye(robot.n)
+        # (I - D^N) r = y(s) - D^N dq0 with y(s) = y_0 + s (y - y_0), y_0 the present rates
+        # within the speed limits; the joints that brake for a position limit (their box
+        # tighter than the speed) come first.
+        inverse = np.asarray(np.linalg.pinv(mapping), dtype=np.float64)
+        present = mapping @ np.clip(inverse @ rates, -self._speed, self._speed)
+        solve = identity - final
+        reference = rates + np.linalg.solve(solve, present - rates)
+        change = wanted - present
+        braking = np.zeros(robot.n, dtype=bool)
+        braking[: robot.n_a] = (upper < self._speed)[: robot.n_a] | (lower > -self._speed)[
+            : robot.n_a
+        ]
+        fractions = []
+        for group in (braking, ~braking):
+            step = np.linalg.solve(solve, np.where(group, change, 0.0))
+            fraction = self._fraction(rates, reference, inverse, steps, step)
+            reference = reference + fraction * step
+            fractions.append(fraction)
+        safe = np.linalg.lstsq(mapping, reference, rcond=None)[0]
+        safe = np.clip(safe, -self._limit, self._limit)
+        self.last_fraction = min(fractions)
+        return safe, bool(np.any(boxed != received))
+
+    def _steps(self, inertia: FloatArray) -> FloatArray:
+        """``D^k`` for ``k = 1..N`` ``(N, n, n)`` for the inertia ``B(q)``."""
+        h = self.physics_dt
+        gain = self.bandwidth * np.diag(inertia) + self._viscous  # K
+        damped = inertia + h * np.diag(self._viscous)
+        one = np.eye(self.robot.n) - h * np.linalg.solve(damped, np.diag(gain))
+        powers = np.empty((self.substeps, *one.shape))
+        powers[0] = one
+        for k in range(1, self.substeps):
+            powers[k] = powers[k - 1] @ one
+        return powers
+
+    def _box(
+        self, rest: FloatArray, inertia: FloatArray, dq: FloatArray, bias: FloatArray | None
+    ) -> tuple[FloatArray, FloatArray]:
+        """The command box at the rest configuration, braking as hard as the motors can.
+
+        Without effort limits the box brakes at ``ddq_max``. With them, a joint moving up
+        brakes with the effort left below the one that holds its present rate,
+        ``(E + n + F_v dq) / B_ii``, and one moving down with ``(E - n - F_v dq) / B_ii``; half of
+        it is kept for the coupling, and ``ddq_max`` caps it.
+        """
+        robot, period = self.robot, self.control_dt
+        if bias is None or self.ddq_max is None or self._effort is None:
+            return command_box(robot, rest, period, self.ddq_max)
+        n_a = robot.n_a
+        hold = (bias + self._viscous * dq)[:n_a]
+        effort = self._effort[:n_a]
+        inertia_diagonal = np.diag(inertia)[:n_a]
+        ceiling = self.ddq_max
+        up = np.clip(BRAKING_SHARE * (effort + hold) / inertia_diagonal, _MIN_BRAKING, ceiling)
+        down = np.clip(BRAKING_SHARE * (effort - hold) / inertia_diagonal, _MIN_BRAKING, ceiling)
+        _, upper = command_box(robot, rest, period, up)
+        lower, _ = command_box(robot, rest, period, down)
+        return lower, upper
+
+    def _fraction(
+        self,
+        dq: FloatArray,
+        reference: FloatArray,
+        inverse: FloatArray,
+        steps: FloatArray,
+        step: FloatArray,
+    ) -> float:
+        """The largest ``s in [0, 1]`` for which ``reference + s step`` keeps the rates in limits.
+
+        The predicted rates ``dq_k = r + D^k (dq0 - r)`` (``k = 1..N``) are affine in ``s``.
+        """
+        if not np.any(step):
+            return 1.0
+        offset = reference - dq
+        rate_base = inverse @ (reference[None] - steps @ offset).T  # (n_u, N)
+        rate_step = inverse @ (step[None] - steps @ step).T
+        limit = self._limit[:, None]
+        return _largest_fraction(rate_base, rate_step, -limit, limit)
+
+
+def _largest_fraction(
+    value: FloatArray, slope: FloatArray, lower: FloatArray, upper: FloatArray
+) -> float:
+    """The largest ``s in [0, 1]`` with ``value + s slope`` within bounds, or no worse than at 0.
+
+    A bound that ``value`` already breaks is moved to ``value``: the step may not break it more.
+    """
+    upper = np.maximum(upper, value)
+    lower = np.minimum(lower, value)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        up = np.where(slope > 1e-12, (upper - value) / slope, np.inf)
+        down = np.where(slope < -1e-12, (lower - value) / slope, np.inf)
+    return float(np.clip(min(up.min(), down.min()), 0.0, 1.0))
