@@ -4,7 +4,9 @@ Rows over the columns ``(u, d alpha / dt)``: the end effector's position (3 rows
 point ``p + alpha L z`` on its sagittal (z) axis, which must coincide with the target (3 rows,
 eq. 3.2 through :func:`carote.kinematics.sagittal_rcm`). The desired rate is the feed-forward of
 the commanded motion plus a proportional term on each error (eq. 3.4), with the variable gain
-``K(e)`` of section 3.3 when ``gain_threshold_m > 0``.
+``K(e)`` of section 3.3 when ``gain_threshold_m > 0``; with ``convergence_law = "sliding-mode"``
+a term of constant magnitude along each error (smoothed inside a boundary layer) makes the
+error reach that layer in finite time.
 
 With ``split_task`` (section 3.2.4) the six rows are split into two levels solved one after the
 other: their components in the end effector's sagittal plane (the vertical plane through its z
@@ -117,9 +119,10 @@ class OrbitTask(ControlTask):
         offset = goal - p
         line_distance = norm3(offset - z * float(z @ offset))
         tip_distance = math.sqrt(tx * tx + ty * ty + tz * tz)
-        k_tip = self._gain(params.position_gain, tip_distance)
         ex, ey, ez = rcm_error
-        k_rcm = self._gain(params.rcm_gain, math.sqrt(ex * ex + ey * ey + ez * ez))
+        rcm_distance = math.sqrt(ex * ex + ey * ey + ez * ez)
+        k_tip = self._gain(params.position_gain, tip_distance)
+        k_rcm = self._gain(params.rcm_gain, rcm_distance)
         dx_orbit = np.array(  # eq. 3.4
             [
                 k_tip * tx + fx,
@@ -155,12 +158,20 @@ class OrbitTask(ControlTask):
         )
 
     def _gain(self, gain: float, error: float) -> float:
-        """The variable gain ``K(e)``: linear decay to ``gain_floor`` below the threshold."""
-        threshold = self.params.gain_threshold_m
-        if threshold <= 0.0 or error >= threshold:
-            return gain
-        floor = self.params.gain_floor
-        return gain * (floor + (1.0 - floor) * error / threshold)
+        """The gain on an error of norm ``error``: ``K(e)``, plus the sliding-mode term's share.
+
+        ``K(e)`` decays linearly to ``gain_floor`` below ``gain_threshold_m``. With the
+        sliding-mode law the term ``V sat(|e| / phi) e / |e|`` is added as the gain
+        ``V / max(|e|, phi)`` on ``e``.
+        """
+        params = self.params
+        threshold = params.gain_threshold_m
+        if threshold > 0.0 and error < threshold:
+            floor = params.gain_floor
+            gain = gain * (floor + (1.0 - floor) * error / threshold)
+        if params.convergence_law == "sliding-mode":
+            gain += params.sliding_speed_mps / max(error, params.boundary_layer_m)
+        return gain
 
     def _damping(self, J: FloatArray) -> float:
         """Adaptive DLS damping of one orbit level from its smallest singular value."""

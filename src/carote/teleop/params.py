@@ -69,6 +69,32 @@ class OrbitParams:
         "Fraction of the gain kept at zero error when ``gain_threshold_m > 0``.",
         bounds=Bounds(0.0, 1.0, low_inclusive=False),
     )
+    convergence_law: str = param(
+        "proportional",
+        Kind.STRING,
+        "How the tip and RCM errors are driven to zero: `proportional` (eq. 3.4, with ``K(e)`` "
+        "when ``gain_threshold_m > 0``) or `sliding-mode`, which adds a term of constant "
+        "magnitude ``sliding_speed_mps`` along each error, smoothed inside ``boundary_layer_m``.",
+        choices=("proportional", "sliding-mode"),
+        notes="Sliding mode: ``dx = K(e) e + V sat(|e| / phi) e / |e|``. Outside the boundary "
+        "layer the error shrinks by at least ``V`` per second, so it reaches the layer in finite "
+        "time; inside, the law is linear with gain ``K + V / phi`` and continuous, so it does "
+        "not chatter.",
+    )
+    sliding_speed_mps: float = param(
+        0.05,
+        Kind.NUMBER,
+        "``V``: the sliding-mode term's magnitude outside the boundary layer.",
+        unit="m/s",
+        bounds=POSITIVE,
+    )
+    boundary_layer_m: float = param(
+        0.01,
+        Kind.NUMBER,
+        "``phi``: error below which the sliding-mode term is linear (a saturated sign).",
+        unit="m",
+        bounds=POSITIVE,
+    )
     manipulability_gain: float = param(
         0.5, Kind.NUMBER, "``eta_m`` of the manipulability self-motion.", bounds=NON_NEGATIVE
     )
