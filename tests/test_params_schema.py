@@ -48,6 +48,9 @@ DEFAULTS_BEFORE: dict[str, Any] = {
     "rcm_gain": 8.0,
     "gain_threshold_m": 0.0,
     "gain_floor": 0.3,
+    "convergence_law": "proportional",  # issue 13's laws: the thesis's stays the default
+    "sliding_speed_mps": 0.05,
+    "boundary_layer_m": 0.01,
     "manipulability_gain": 0.5,
     "joint_limit_gain": 0.0,
     "radius_gain": 2.0,
