@@ -37,6 +37,7 @@ from carote.teleop.diagnostics import TARGET_LOST, ControlOutput, OrbitDiagnosti
 from carote.teleop.levels import OrbitPeriod, SelfMotionTerm
 from carote.teleop.orbit_task import OrbitTask
 from carote.teleop.params import OrbitParams
+from carote.teleop.reachability import ReachMonitor
 from carote.teleop.robot_checks import fit_to_robot
 from carote.teleop.sagittal_plane import sagittal_plane
 from carote.teleop.secondary_tasks import BaseAlignmentTask, CameraLevelTask
@@ -84,6 +85,7 @@ class OrbitController:
         self._buffer = KinematicBuffer(robot)
         self._previous_u = np.zeros(robot.n_u)
         self._command_names = robot.command_names
+        self._reach = ReachMonitor(robot, robot.command_names)
         self._configure(params or OrbitParams())
 
     @property
@@ -118,6 +120,7 @@ class OrbitController:
         self.alpha = None
         self._previous_u = np.zeros(self.robot.n_u)
         self._orbit.reset()
+        self._reach.reset()
 
     def step(
         self,
@@ -151,6 +154,8 @@ class OrbitController:
         age = check.scalar("command_age_s", command_age_s, minimum=0.0)
         command, clamped = command.validated(params.limits, params.clamp_commands)
         period = self._period(state, goal, command, dt, obstacles)
+        self._reach.watch(command)
+        self._orbit.hold_tip = self._reach.holding  # an unreachable command: settle, not chatter
         orbit = self._orbit.evaluate(period)
         collision = self._collision.evaluate(period)
         camera_level = self._camera_level.evaluate(period)
@@ -180,6 +185,14 @@ class OrbitController:
             )
         self._previous_u = u
         orbit_scales = [s for s, name in zip(scales, names, strict=True) if name[:5] == "orbit"]
+        damping = tuple(level.damping for level in orbit.levels)
+        reach = (
+            self._reach.state
+            if stopped
+            else self._reach.update(
+                dt, orbit.tip_error_m, state.q, clamped, names, saturated, damping, u
+            )
+        )
         diagnostics = OrbitDiagnostics(
             rcm_error_m=orbit.rcm_error_m,
             tip_error_m=orbit.tip_error_m,
@@ -194,10 +207,12 @@ class OrbitController:
             orbit_scale=min(orbit_scales) if orbit_scales else float("nan"),
             base_alignment_rad=alignment.error,
             self_distance_m=self_collision.distance_m,
-            damping=tuple(level.damping for level in orbit.levels),
+            damping=damping,
             level_error=camera_level.error,
             levels=names,
             sns_paths=paths,
+            unreachable=reach.unreachable,
+            unreachable_reason=reach.reason,
         )
         return ControlOutput(u, diagnostics)
 

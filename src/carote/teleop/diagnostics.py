@@ -38,6 +38,10 @@ class OrbitDiagnostics:
             when a collision row was active); empty on a stop.
         sns_paths: How SNS solved each of those levels (:class:`carote.redundancy.SNSPath`
             values: ``"compiled"``, ``"svd"``, ``"compiled-without-reference"``).
+        unreachable: Whether the commanded orbit point was found unreachable, so the tip is
+            held at the nearest point reached (:mod:`carote.teleop.reachability`).
+        unreachable_reason: Why: ``"reach"``, ``"obstacle"``, ``"joint-limit"`` or
+            ``"singularity"`` (``""`` while reachable), for a console to show.
     """
 
     rcm_error_m: float
@@ -58,6 +62,8 @@ class OrbitDiagnostics:
     level_error: float = float("nan")
     levels: tuple[str, ...] = ()
     sns_paths: tuple[str, ...] = ()
+    unreachable: bool = False
+    unreachable_reason: str = ""
 
 
 @dataclass(frozen=True)

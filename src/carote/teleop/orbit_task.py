@@ -63,6 +63,9 @@ class OrbitTask(ControlTask):
         self._moving = moving
         self._metric = metric
         self._previous_relative: tuple[float, float, float] | None = None
+        #: Hold the tip where it is (no feedback, no feed-forward on the position rows): set by
+        #: the controller while the command is unreachable.
+        self.hold_tip = False
 
     def reset(self) -> None:
         """Forget the previous orbit point (the feed-forward restarts from zero)."""
@@ -71,6 +74,7 @@ class OrbitTask(ControlTask):
     def inherit(self, other: OrbitTask) -> None:
         """Continue from ``other``'s memory (the previous orbit point) after new parameters."""
         self._previous_relative = other._previous_relative
+        self.hold_tip = other.hold_tip
 
     def levels(self, period: OrbitPeriod) -> tuple[TaskLevel, ...]:
         """The orbit levels of this period (see :meth:`evaluate`)."""
@@ -123,6 +127,8 @@ class OrbitTask(ControlTask):
         rcm_distance = math.sqrt(ex * ex + ey * ey + ez * ez)
         k_tip = self._gain(params.position_gain, tip_distance)
         k_rcm = self._gain(params.rcm_gain, rcm_distance)
+        if self.hold_tip:
+            k_tip = fx = fy = fz = 0.0
         dx_orbit = np.array(  # eq. 3.4
             [
                 k_tip * tx + fx,
