@@ -7,7 +7,7 @@ import numpy as np
 from carote.control import Box, Capsule, LinkShape, Obstacle, Sphere
 from carote.experiments.orbit import experiment_params
 from carote.robots import youbot
-from carote.teleop import OrbitCommand, OrbitController, OrbitParams
+from carote.teleop import OrbitCommand, OrbitController, OrbitParams, ServoGuard
 from harness import Case
 
 robot = youbot()
@@ -68,18 +68,48 @@ CASES.insert(
 )
 
 
+# The robot-side guard of every orbit run (issue 13): the servos' coupled response predicted
+# from the rigid-body model, at a state where joints 2-4 move and the command steps.
+guard = ServoGuard(
+    robot,
+    0.01,
+    0.002,
+    60.0,
+    (10.0,) * 5,
+    effort_limits=(9.5, 9.5, 6.0, 2.0, 1.0, 300.0, 300.0, 100.0),
+)
+guard_rates = np.array([0.1, -0.5, 0.4, 0.6, 0.0, 0.05, 0.0, 0.02])
+guard_command = np.array([0.0, -1.5, 1.2, 1.5, 0.0, 0.1, 0.0, 0.1])
+CASES.append(
+    Case(
+        "teleop: robot-side servo guard (ServoGuard.limit), one period",
+        lambda: guard.limit(q, guard_rates, guard_command),
+    )
+)
+
+
 def _simulate_cyclic(seconds: float = 3.0) -> float:
-    """The fig. 3.9a operator in MuJoCo, no rendering: controller + 5 physics steps per 10 ms."""
+    """The fig. 3.9a operator in MuJoCo, no rendering: controller, robot-side guard and 5
+    physics steps per 10 ms, as in ``carote experiment orbit``."""
     from carote.experiments.orbit import load_scenario, scripted_command
     from carote.sim import YoubotPlant, build_youbot_scene
 
     scenario = load_scenario("fig3.9a")
     plant = YoubotPlant(build_youbot_scene(target_position=scenario.target), control_dt=0.01)
     orbit = OrbitController(plant.robot, experiment_params())
+    servo = ServoGuard(
+        plant.robot,
+        0.01,
+        plant.physics_dt,
+        plant.servo_bandwidth,
+        (10.0,) * 5,
+        effort_limits=plant.effort_limits,
+    )
     for k in range(round(seconds / 0.01)):
         state = plant.state()
         command = scripted_command(scenario, k * 0.01)
-        plant.step(orbit.step(state.q, command, state.target, 0.01).u)
+        u = orbit.step(state.q, command, state.target, 0.01).u
+        plant.step(servo.limit(state.q, state.dq, u)[0])
     return seconds
 
 

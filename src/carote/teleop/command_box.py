@@ -18,7 +18,7 @@ from carote.robots.mobile_manipulator import MobileManipulator
 from carote.teleop.params import OrbitParams
 from carote.validation import FloatArray
 
-__all__ = ["CommandBox", "command_box"]
+__all__ = ["CommandBox", "RobotLimits", "command_box"]
 
 #: Speed [rad/s or m/s] assumed for arm joints without a velocity limit when sizing the box.
 _UNLIMITED_SPEED = 10.0
@@ -42,15 +42,19 @@ def command_box(
     positive and ``dq_current`` ``(n_a,)`` finite. The robot's arm speeds are positive by
     construction (an unlimited joint is sized at ``_UNLIMITED_SPEED``).
     """
-    return _RobotLimits(robot).box(q, dt, ddq_max, dq_current)
+    return RobotLimits(robot).box(q, dt, ddq_max, dq_current)
 
 
-class _RobotLimits:
-    """The parts of :func:`command_box` fixed by the robot, computed once."""
+class RobotLimits:
+    """The parts of :func:`command_box` fixed by the robot, computed once.
+
+    :meth:`box` is :func:`command_box` on checked inputs, for loops that call it every period.
+    """
 
     __slots__ = ("arm", "finite_speed", "q_max", "q_min", "speed")
 
     def __init__(self, robot: MobileManipulator) -> None:
+        """Keep the robot's arm position limits and speeds."""
         self.speed = np.asarray(robot.velocity_limit, dtype=np.float64)
         self.arm = slice(0, robot.n_a)
         self.q_min, self.q_max = robot.position_lower[self.arm], robot.position_upper[self.arm]
@@ -64,6 +68,7 @@ class _RobotLimits:
         ddq_max: FloatArray | None,
         dq_current: FloatArray | None,
     ) -> tuple[FloatArray, FloatArray]:
+        """The box of :func:`command_box` (same arguments, checked by the caller)."""
         upper = self.speed.copy()
         lower = -upper
         arm = self.arm
@@ -100,7 +105,7 @@ class CommandBox:
         self._acceleration = None if limits is None else np.asarray(limits, dtype=np.float64)
         #: The line parameter's rate bound [1/s]: 20 m/s of RCM motion along the axis.
         self.alpha_rate = 20.0 / params.axis_length_m
-        self._limits = _RobotLimits(robot)
+        self._limits = RobotLimits(robot)
         self._track_velocity = self._acceleration is not None and params.limit_velocity_change
 
     def bounds(

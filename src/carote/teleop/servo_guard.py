@@ -48,7 +48,7 @@ from carote import validation as check
 from carote.dynamics import mass_matrix, nonlinear_effects
 from carote.errors import ConfigurationError
 from carote.robots.mobile_manipulator import MobileManipulator
-from carote.teleop.command_box import command_box
+from carote.teleop.command_box import RobotLimits
 from carote.validation import FloatArray
 
 __all__ = ["ServoGuard"]
@@ -125,6 +125,8 @@ class ServoGuard:
             # The Coulomb feed-forward's share is kept free: it is not affine in the reference.
             self._effort = effort - np.asarray(robot.joint_friction.coulomb, dtype=np.float64)
         self._lag = math.exp(-self.bandwidth * self.control_dt)
+        self._identity = np.eye(robot.n)
+        self._limits = RobotLimits(robot)
         #: Smallest fraction ``s`` of the last period's change of velocity that was allowed.
         self.last_fraction = 1.0
 
@@ -156,14 +158,14 @@ class ServoGuard:
         wanted = target + self._lag * (rates - target)  # the decoupled lag after one period
         steps = self._steps(inertia)  # D^1 .. D^N
         final = steps[-1]
-        identity = np.eye(robot.n)
         # (I - D^N) r = y(s) - D^N dq0 with y(s) = y_0 + s (y - y_0), y_0 the present rates
         # within the speed limits; the joints that brake for a position limit (their box
         # tighter than the speed) come first.
-        inverse = np.asarray(np.linalg.pinv(mapping), dtype=np.float64)
+        square = mapping.shape[0] == mapping.shape[1]
+        inverse = np.asarray(np.linalg.inv(mapping) if square else np.linalg.pinv(mapping))  # G^+
         present = mapping @ np.clip(inverse @ rates, -self._speed, self._speed)
-        solve = identity - final
-        reference = rates + np.linalg.solve(solve, present - rates)
+        solve = np.linalg.inv(self._identity - final)  # (I - D^N)^-1
+        reference = rates + solve @ (present - rates)
         change = wanted - present
         braking = np.zeros(robot.n, dtype=bool)
         braking[: robot.n_a] = (upper < self._speed)[: robot.n_a] | (lower > -self._speed)[
@@ -171,11 +173,11 @@ class ServoGuard:
         ]
         fractions = []
         for group in (braking, ~braking):
-            step = np.linalg.solve(solve, np.where(group, change, 0.0))
+            step = solve @ np.where(group, change, 0.0)
             fraction = self._fraction(rates, reference, inverse, steps, step)
             reference = reference + fraction * step
             fractions.append(fraction)
-        safe = np.linalg.lstsq(mapping, reference, rcond=None)[0]
+        safe = inverse @ reference
         safe = np.clip(safe, -self._limit, self._limit)
         self.last_fraction = min(fractions)
         return safe, bool(np.any(boxed != received))
@@ -185,7 +187,7 @@ class ServoGuard:
         h = self.physics_dt
         gain = self.bandwidth * np.diag(inertia) + self._viscous  # K
         damped = inertia + h * np.diag(self._viscous)
-        one = np.eye(self.robot.n) - h * np.linalg.solve(damped, np.diag(gain))
+        one = self._identity - h * np.linalg.solve(damped, np.diag(gain))
         powers = np.empty((self.substeps, *one.shape))
         powers[0] = one
         for k in range(1, self.substeps):
@@ -204,7 +206,7 @@ class ServoGuard:
         """
         robot, period = self.robot, self.control_dt
         if bias is None or self.ddq_max is None or self._effort is None:
-            return command_box(robot, rest, period, self.ddq_max)
+            return self._limits.box(rest, period, self.ddq_max, None)
         n_a = robot.n_a
         hold = (bias + self._viscous * dq)[:n_a]
         effort = self._effort[:n_a]
@@ -212,8 +214,8 @@ class ServoGuard:
         ceiling = self.ddq_max
         up = np.clip(BRAKING_SHARE * (effort + hold) / inertia_diagonal, _MIN_BRAKING, ceiling)
         down = np.clip(BRAKING_SHARE * (effort - hold) / inertia_diagonal, _MIN_BRAKING, ceiling)
-        _, upper = command_box(robot, rest, period, up)
-        lower, _ = command_box(robot, rest, period, down)
+        _, upper = self._limits.box(rest, period, up, None)
+        lower, _ = self._limits.box(rest, period, down, None)
         return lower, upper
 
     def _fraction(
