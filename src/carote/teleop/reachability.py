@@ -17,8 +17,9 @@ tolerance is a stall too: the period-2 cycle is caught before it lasts. The cont
 again as soon as the command moves (by more than :data:`RELEASE_DEG` or
 :data:`RELEASE_M`). The reason is the first that applies of ``"reach"`` (the command was
 clamped into the orbit limits), ``"obstacle"`` (a collision row was active), ``"joint-limit"``
-(a saturated arm joint at its position limit), ``"singularity"`` (an orbit level was damped) and
-``"reach"`` otherwise.
+(a saturated arm joint at its position limit) and ``"singularity"`` (an orbit level was damped);
+a stall where none applies (a delayed loop ringing, say) is the loop's dynamics, not the
+workspace, and is not held.
 """
 
 from __future__ import annotations
@@ -169,8 +170,11 @@ class ReachMonitor:
         saturated: tuple[str, ...],
         damping: tuple[float, ...],
     ) -> ReachState:
+        reason = self._reason(q, clamped, levels, saturated, damping)
+        if not reason:  # a stall with no limit in sight is the loop's dynamics, not the workspace
+            return self.state
         self._held = self._command
-        self.state = ReachState(True, self._reason(q, clamped, levels, saturated, damping))
+        self.state = ReachState(True, reason)
         return self.state
 
     def _reason(
@@ -193,7 +197,7 @@ class ReachMonitor:
                 return "joint-limit"
         if any(d > 0.0 for d in damping):
             return "singularity"
-        return "reach"
+        return ""
 
 
 def _moved(before: OrbitCommand, after: OrbitCommand) -> bool:
