@@ -297,9 +297,10 @@ def test_noise_free_scenarios_meet_the_orbit_bounds(
 #: velocity limits; the guard's braking still lets ``arm_joint_2`` pass its upper limit.
 _DELAY_PASSES_A_LIMIT = pytest.mark.xfail(
     strict=True,
-    reason="issue 13: in `delay` arm_joint_2 still passes its upper limit by 4.2 mrad (25 "
-    "steps) and arm_joint_4 its velocity limit by 5.3e-3 rad/s: motors 2 and 4 saturate while "
-    "joints 3-4 reverse at full rate and joint 2 brakes against gravity (carote.teleop.ServoGuard).",
+    reason="issue 13: in `delay` arm_joint_2 still passes its upper limit by 4.2 mrad (42 "
+    "physics steps) and arm_joint_4 its velocity limit by 5.3e-3 rad/s (53): motors 2 and 4 "
+    "saturate while joints 3-4 reverse at full rate and joint 2 brakes against gravity, which "
+    "the guard's unsaturated servo model does not cover (carote.teleop.ServoGuard).",
 )
 
 
@@ -398,9 +399,9 @@ def test_combined_course_robot_side_control_recovers_what_the_delay_costs(
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 13: on the combined course, operator-side as shipped, RCM RMS is 69 mm (max "
-    "0.22 m) with joint-limit and velocity-limit violations on the plant and 17 % chatter; even "
-    "robot-side the pillar's damper band costs 11 mm RMS (54 mm max) on a clean link.",
+    reason="issue 13: on the combined course, operator-side as shipped, the run converges only "
+    "at 19.9 s (RCM RMS 1.3 mm from then on) with 41 joint-limit and 116 velocity-limit steps on "
+    "the plant (up to 1.19 rad/s over, in the collision-avoidance transients) and 22 % chatter.",
 )
 def test_combined_course_meets_the_issue_13_bar(tmp_path_factory: pytest.TempPathFactory) -> None:
     summary = _combined({}, tmp_path_factory)
