@@ -372,7 +372,10 @@ def _combined(network: dict[str, Any], tmp_path_factory: pytest.TempPathFactory)
     variant = replace(scenario, name=name, network={**scenario.network, **network})
     if name not in _RUNS:
         out = tmp_path_factory.mktemp(name)
-        _RUNS[name] = (run_orbit(variant, out, progress=False), np.zeros(0), np.zeros(0))
+        summary = run_orbit(variant, out, progress=False)
+        with np.load(out / f"orbit_{name}" / "timeseries.npz") as series:
+            summary["whole_run_rcm_rms_m"] = float(np.sqrt(np.mean(series["rcm"] ** 2)))
+        _RUNS[name] = (summary, np.zeros(0), np.zeros(0))
     return _RUNS[name][0]
 
 
@@ -381,7 +384,10 @@ def test_combined_course_robot_side_control_recovers_what_the_delay_costs(
 ) -> None:
     """Issue 13's combined course: with the controller at the operator the round trip costs the
     camera its target; the delay predictor recovers most of it and robot-side control (fresh
-    state, played-back references) all of it (its RCM RMS within 1.2x that of a clean link)."""
+    state, played-back references) all of it (its RCM RMS within 1.2x that of a clean link).
+
+    The predictor is judged on the RCM RMS over the whole run: operator-side, the run converges
+    late (19.9 s), so its RMS after convergence covers only the final hold."""
     operator = _combined({}, tmp_path_factory)
     predicted = _combined({"compensation": "predictor"}, tmp_path_factory)
     robot = _combined({"architecture": "robot-side"}, tmp_path_factory)
@@ -391,7 +397,7 @@ def test_combined_course_robot_side_control_recovers_what_the_delay_costs(
         progress=False,
     )
     assert all(s["converged"] for s in (operator, predicted, robot, clean))
-    assert predicted["rcm_error_rms_m"] < 0.5 * operator["rcm_error_rms_m"]
+    assert predicted["whole_run_rcm_rms_m"] < 0.5 * operator["whole_run_rcm_rms_m"]
     assert robot["rcm_error_rms_m"] < 1.2 * clean["rcm_error_rms_m"]
     assert robot["joint_limit_violations"] <= operator["joint_limit_violations"]
     assert robot["min_clearance_m"] > 0.0
