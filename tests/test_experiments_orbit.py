@@ -293,14 +293,21 @@ def test_noise_free_scenarios_meet_the_orbit_bounds(
         assert summary["min_clearance_m"] > 0.0
 
 
-@pytest.mark.xfail(
+#: The delay scenario: operator-side control over 100 ms each way, the arm bang-bang at its
+#: velocity limits; the guard's braking still lets ``arm_joint_2`` pass its upper limit.
+_DELAY_PASSES_A_LIMIT = pytest.mark.xfail(
     strict=True,
-    reason="issue 13: the plant's joint rates pass their limits (0.02-0.5 rad/s over; "
-    "arm_joint_4 reaches 1.88 rad/s at the start of fig3.4 when joints 2-4 step to full rate "
-    "and the diagonal servos' coupling carries it past its command; delay: 1.2 mrad past a "
-    "position limit). Needs a robot-side acceleration limit (carote.teleop.safety).",
+    reason="issue 13: in `delay` arm_joint_2 still passes its upper limit by 4.2 mrad (42 "
+    "physics steps) and arm_joint_4 its velocity limit by 5.3e-3 rad/s (53): motors 2 and 4 "
+    "saturate while joints 3-4 reverse at full rate and joint 2 brakes against gravity, which "
+    "the guard's unsaturated servo model does not cover (carote.teleop.ServoGuard).",
 )
-@pytest.mark.parametrize("name", NOISE_FREE)
+
+
+@pytest.mark.parametrize(
+    "name",
+    [pytest.param(n, marks=_DELAY_PASSES_A_LIMIT) if n == "delay" else n for n in NOISE_FREE],
+)
 def test_noise_free_scenarios_never_pass_a_limit_on_the_plant(
     tmp_path_factory: pytest.TempPathFactory, name: str
 ) -> None:
@@ -365,7 +372,10 @@ def _combined(network: dict[str, Any], tmp_path_factory: pytest.TempPathFactory)
     variant = replace(scenario, name=name, network={**scenario.network, **network})
     if name not in _RUNS:
         out = tmp_path_factory.mktemp(name)
-        _RUNS[name] = (run_orbit(variant, out, progress=False), np.zeros(0), np.zeros(0))
+        summary = run_orbit(variant, out, progress=False)
+        with np.load(out / f"orbit_{name}" / "timeseries.npz") as series:
+            summary["whole_run_rcm_rms_m"] = float(np.sqrt(np.mean(series["rcm"] ** 2)))
+        _RUNS[name] = (summary, np.zeros(0), np.zeros(0))
     return _RUNS[name][0]
 
 
@@ -374,7 +384,10 @@ def test_combined_course_robot_side_control_recovers_what_the_delay_costs(
 ) -> None:
     """Issue 13's combined course: with the controller at the operator the round trip costs the
     camera its target; the delay predictor recovers most of it and robot-side control (fresh
-    state, played-back references) all of it (its RCM RMS within 1.2x that of a clean link)."""
+    state, played-back references) all of it (its RCM RMS within 1.2x that of a clean link).
+
+    The predictor is judged on the RCM RMS over the whole run: operator-side, the run converges
+    late (19.9 s), so its RMS after convergence covers only the final hold."""
     operator = _combined({}, tmp_path_factory)
     predicted = _combined({"compensation": "predictor"}, tmp_path_factory)
     robot = _combined({"architecture": "robot-side"}, tmp_path_factory)
@@ -384,7 +397,7 @@ def test_combined_course_robot_side_control_recovers_what_the_delay_costs(
         progress=False,
     )
     assert all(s["converged"] for s in (operator, predicted, robot, clean))
-    assert predicted["rcm_error_rms_m"] < 0.5 * operator["rcm_error_rms_m"]
+    assert predicted["whole_run_rcm_rms_m"] < 0.5 * operator["whole_run_rcm_rms_m"]
     assert robot["rcm_error_rms_m"] < 1.2 * clean["rcm_error_rms_m"]
     assert robot["joint_limit_violations"] <= operator["joint_limit_violations"]
     assert robot["min_clearance_m"] > 0.0
@@ -392,9 +405,9 @@ def test_combined_course_robot_side_control_recovers_what_the_delay_costs(
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 13: on the combined course, operator-side as shipped, RCM RMS is 69 mm (max "
-    "0.22 m) with joint-limit and velocity-limit violations on the plant and 17 % chatter; even "
-    "robot-side the pillar's damper band costs 11 mm RMS (54 mm max) on a clean link.",
+    reason="issue 13: on the combined course, operator-side as shipped, the run converges only "
+    "at 19.9 s (RCM RMS 1.3 mm from then on) with 41 joint-limit and 116 velocity-limit steps on "
+    "the plant (up to 1.19 rad/s over, in the collision-avoidance transients) and 22 % chatter.",
 )
 def test_combined_course_meets_the_issue_13_bar(tmp_path_factory: pytest.TempPathFactory) -> None:
     summary = _combined({}, tmp_path_factory)
