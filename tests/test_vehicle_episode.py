@@ -14,7 +14,11 @@ from carote.errors import InputError
 from carote.terrain.course import parse_course
 from carote.vehicles import episode as episode_module
 from carote.vehicles.commands import VehicleCommand, track_speeds_from_twist
-from carote.vehicles.contact_truth import ContactDebouncer, flipper_contact_sample
+from carote.vehicles.contact_truth import (
+    ContactDebouncer,
+    debounce_labels,
+    flipper_contact_sample,
+)
 from carote.vehicles.episode import DEBOUNCE_S, run_episode
 from carote.vehicles.episode_file import load_episode, save_episode
 from carote.vehicles.mjcf import PHYSICS_DT_S
@@ -103,6 +107,19 @@ def test_the_debouncer_changes_only_after_the_hold_time(raw: list[list[bool]]) -
         np.testing.assert_array_equal(state[steady], sample[steady])
         np.testing.assert_array_equal(state[~steady], previous[~steady])
         previous = state
+
+
+@given(
+    st.lists(st.lists(st.booleans(), min_size=4, max_size=4), min_size=0, max_size=80),
+    st.integers(1, 12),
+)
+def test_the_whole_sequence_debouncer_equals_the_step_by_step_one(
+    raw: list[list[bool]], needed: int
+) -> None:
+    samples = np.asarray(raw, dtype=bool).reshape(-1, 4)
+    stepper = ContactDebouncer(hold_s=needed * 1e-3, dt_s=1e-3)
+    expected = np.array([stepper.update(sample) for sample in samples]).reshape(-1, 4)
+    np.testing.assert_array_equal(debounce_labels(samples, needed * 1e-3, 1e-3), expected)
 
 
 def test_the_residual_slot_feeds_an_observer_pinocchios_state_and_the_flipper_torques() -> None:

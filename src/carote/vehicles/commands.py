@@ -11,6 +11,7 @@ the top speed. Tracks slip sideways while turning, so the yaw rate reached is be
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -96,9 +97,17 @@ class FlipperRateLimiter:
 
     def update(self, targets_rad: npt.ArrayLike, dt_s: float) -> FloatArray:
         """Advance the references by one period ``dt_s`` [s] toward ``targets_rad`` [rad]."""
-        target = np.clip(check.vector("targets_rad", targets_rad, 4), self._low, self._high)
+        try:
+            target = np.array(targets_rad, dtype=np.float64)
+            lean = target.shape == (4,) and math.isfinite(target @ target)
+        except (TypeError, ValueError):
+            lean = False
+        if not lean:  # the full check raises, naming the argument and what is valid
+            target = check.vector("targets_rad", targets_rad, 4)
+        # np.minimum / np.maximum: np.clip costs several microseconds on four entries (every step)
+        target = np.minimum(np.maximum(target, self._low), self._high)
         largest = self._rate * dt_s
-        change = np.clip(target - self.reference_rad, -largest, largest)
+        change = np.minimum(np.maximum(target - self.reference_rad, -largest), largest)
         self.reference_rad = self.reference_rad + change
         self.rate_radps = change / dt_s
         return self.reference_rad

@@ -26,6 +26,7 @@ __all__ = [
     "NORMAL_FORCE_FLOOR_N",
     "ContactDebouncer",
     "FlipperContactSample",
+    "debounce_labels",
     "flipper_contact_sample",
 ]
 
@@ -81,31 +82,67 @@ def flipper_contact_sample(
     if count == 0:
         return FlipperContactSample(force_world, normal, np.zeros(4), touching, 0.0)
     contacts = data.contact
-    dist = np.asarray(contacts.dist[:count])
-    geom1 = np.asarray(contacts.geom1[:count])
-    owner1 = flipper_of_geom[geom1]
+    dist = contacts.dist[:count]
+    owner1 = flipper_of_geom[contacts.geom1[:count]]
     owner = np.maximum(owner1, flipper_of_geom[contacts.geom2[:count]])
-    frames = np.asarray(contacts.frame[:count]).reshape(count, 3, 3)
-    local = np.zeros(6)
-    for i in np.flatnonzero(owner >= 0):
-        mujoco.mj_contactForce(model, data, int(i), local)
-        flipper = int(owner[i])
-        # the force acts from geom1 on geom2; flip it when the rim is geom1
-        sign = -1.0 if owner1[i] >= 0 else 1.0
-        force_world[flipper] += sign * (frames[i].T @ local[:3])
-        normal[flipper] += local[0]
-        if dist[i] <= 0.0 and local[0] > floor_n:
-            touching[flipper] = True
+    mine = np.flatnonzero(owner >= 0)
+    if mine.size:
+        local = np.zeros((mine.size, 6))
+        for row, i in enumerate(mine.tolist()):
+            mujoco.mj_contactForce(model, data, i, local[row])
+        # the contact frame's rows are normal, tangent 1, tangent 2: world force = frame^T f;
+        # the force acts from geom1 on geom2, so flip it where the rim is geom1
+        sign = np.where(owner1[mine] >= 0, -1.0, 1.0)
+        frames = contacts.frame[mine].reshape(-1, 3, 3)
+        world = sign[:, None] * np.einsum("kij,ki->kj", frames, local[:, :3])
+        flippers = owner[mine]
+        np.add.at(force_world, flippers, world)
+        np.add.at(normal, flippers, local[:, 0])
+        touching[flippers[(dist[mine] <= 0.0) & (local[:, 0] > floor_n)]] = True
     deepest = min(0.0, float(dist.min()))
-    torque = np.zeros(model.nv)
-    rows = int(data.nefc)
-    kinds = np.asarray(data.efc_type[:rows])
-    # the contact row types (frictionless, pyramidal, elliptic) close MuJoCo's enumeration,
-    # after equality, friction-loss and limit rows
-    is_contact = kinds >= int(mujoco.mjtConstraint.mjCNSTR_CONTACT_FRICTIONLESS)
-    forces = np.where(is_contact, data.efc_force[:rows], 0.0)
-    mujoco.mj_mulJacTVec(model, data, torque, forces)
-    return FlipperContactSample(force_world, normal, torque[list(flipper_dofs)], touching, -deepest)
+    dofs = list(flipper_dofs)
+    # MuJoCo orders the constraint rows equality, friction loss, joint limits, then contacts, and
+    # qfrc_constraint = J^T f over all of them: without rows before the contacts it is the contact
+    # torque; otherwise zero those rows (a joint limit's reaction is not a terrain torque)
+    before_contacts = int(data.ne) + int(data.nf) + int(data.nl)
+    if before_contacts == 0:
+        torque = data.qfrc_constraint[dofs]
+    else:
+        forces = data.efc_force[: int(data.nefc)].copy()
+        forces[:before_contacts] = 0.0
+        full = np.zeros(model.nv)
+        mujoco.mj_mulJacTVec(model, data, full, forces)
+        torque = full[dofs]
+    return FlipperContactSample(force_world, normal, torque, touching, -deepest)
+
+
+def debounce_labels(raw: npt.ArrayLike, hold_s: float, dt_s: float) -> BoolArray:
+    """:class:`ContactDebouncer` applied to a whole label sequence at once (same output).
+
+    A label takes the raw value once that value has lasted ``m = ceil(hold / h)`` samples and
+    keeps it until another value has; the initial state is False.
+
+    Args:
+        raw: Raw labels, shape (n, k).
+        hold_s: Hold time [s].
+        dt_s: Sample time [s].
+
+    Returns:
+        The debounced labels, shape (n, k).
+    """
+    labels = np.asarray(raw, dtype=bool)
+    needed = max(1, int(np.ceil(hold_s / dt_s - 1e-9)))
+    n = labels.shape[0]
+    if n == 0:
+        return labels.copy()
+    index = np.arange(n)[:, None]
+    starts = np.ones(labels.shape, dtype=bool)
+    starts[1:] = labels[1:] != labels[:-1]
+    run_start = np.maximum.accumulate(np.where(starts, index, 0), axis=0)
+    held = index - run_start + 1 >= needed
+    last_held = np.maximum.accumulate(np.where(held, index, -1), axis=0)
+    taken = np.take_along_axis(labels, np.maximum(last_held, 0), axis=0)
+    return np.where(last_held >= 0, taken, False)
 
 
 class ContactDebouncer:

@@ -30,7 +30,7 @@ from carote.terrain.course import Course
 from carote.vehicles.body_tree import flipper_names
 from carote.vehicles.contact_truth import (
     NORMAL_FORCE_FLOOR_N,
-    ContactDebouncer,
+    debounce_labels,
     flipper_contact_sample,
 )
 from carote.vehicles.operator import DrivePlan, Operator
@@ -125,20 +125,39 @@ class EpisodeRecord:
         return int(self.time_s.size)
 
 
+#: Shapes of the per-sample columns after the sample axis (the debounced ``contact`` is derived).
+_COLUMN_SHAPES: dict[str, tuple[int, ...]] = {
+    "time_s": (),
+    "track_command_mps": (2,),
+    "track_speed_mps": (2,),
+    "flipper_reference_rad": (4,),
+    "flipper_angle_rad": (4,),
+    "flipper_rate_radps": (4,),
+    "flipper_torque_nm": (4,),
+    "base_position_m": (3,),
+    "base_quaternion_wxyz": (4,),
+    "base_linear_velocity_mps": (3,),
+    "base_angular_velocity_radps": (3,),
+    "contact_force_n": (4, 3),
+    "contact_normal_force_n": (4,),
+    "external_torque_nm": (4,),
+    "contact_raw": (4,),
+    "residual_nm": (4,),
+}
+
+
 def _tilt(quaternion: FloatArray) -> float:
-    x, y = quaternion[1], quaternion[2]
-    return math.acos(float(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0)))
+    x, y = float(quaternion[1]), float(quaternion[2])
+    return math.acos(min(max(1.0 - 2.0 * (x * x + y * y), -1.0), 1.0))
 
 
-def _yaw(quaternion: FloatArray) -> float:
-    w, x, y, z = quaternion
+def _yaw_of(w: float, x: float, y: float, z: float) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def _nose_up(quaternion: FloatArray) -> float:
+def _nose_up_of(w: float, x: float, y: float, z: float) -> float:
     """Pitch [rad], positive nose up: minus the rotation about the base's y axis (Z-Y-X angles)."""
-    w, x, y, z = quaternion
-    return -math.asin(float(np.clip(2.0 * (w * y - z * x), -1.0, 1.0)))
+    return -math.asin(min(max(2.0 * (w * y - z * x), -1.0), 1.0))
 
 
 def run_episode(
@@ -174,11 +193,26 @@ def run_episode(
     flipper_of_geom = np.full(model.ngeom, -1, dtype=np.intp)  # type: ignore[attr-defined]
     for index, geoms in enumerate(scene.flipper_geoms):
         flipper_of_geom[list(geoms)] = index
-    debouncer = ContactDebouncer(DEBOUNCE_S, dt)
-    columns: dict[str, list[npt.NDArray[np.generic]]] = {}
-
-    def put(name: str, value: npt.NDArray[np.generic]) -> None:
-        columns.setdefault(name, []).append(value)
+    # one preallocated buffer per column, filled row by row (no per-step lists or stacking)
+    buffers = {
+        name: np.zeros((n, *shape), dtype=np.bool_ if name == "contact_raw" else np.float64)
+        for name, shape in _COLUMN_SHAPES.items()
+    }
+    time_s, command_mps = buffers["time_s"], buffers["track_command_mps"]
+    speed_mps, reference_rad = buffers["track_speed_mps"], buffers["flipper_reference_rad"]
+    angle_rad, rate_radps = buffers["flipper_angle_rad"], buffers["flipper_rate_radps"]
+    torque_nm, position_m = buffers["flipper_torque_nm"], buffers["base_position_m"]
+    quaternion_wxyz = buffers["base_quaternion_wxyz"]
+    linear_mps = buffers["base_linear_velocity_mps"]
+    angular_radps = buffers["base_angular_velocity_radps"]
+    force_n, normal_n = buffers["contact_force_n"], buffers["contact_normal_force_n"]
+    external_nm, raw = buffers["external_torque_nm"], buffers["contact_raw"]
+    residual_nm = buffers["residual_nm"]
+    residual_nm[:] = np.nan
+    track_dof = np.asarray(scene.track_wheel_dof, dtype=np.intp)  # (2, wheels per track)
+    # measured belt speed: the mean track-wheel rate times the rim radius
+    wheel_scale = params.track_wheel_radius_m / track_dof.shape[1]
+    flipper_qpos, flipper_dof = list(scene.flipper_qpos), list(scene.flipper_dof)
 
     state = mujoco_to_pinocchio_state(data.qpos, data.qvel)  # Pinocchio's (q, v) now
     if residual is not None:
@@ -186,53 +220,55 @@ def run_episode(
     status, reason, deepest = "ok", "", 0.0
     # MuJoCo resets the state (silently, to the model's qpos0) when the accelerations blow up
     bad_acceleration = data.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
-    for _ in range(n):
-        qpos = data.qpos.copy()
-        quaternion = qpos[3:7]
-        v = state[1]
+    samples = 0
+    for k in range(n):
+        qpos = data.qpos
+        w, x, y, z = qpos[3:7].tolist()
+        position_m[k] = qpos[:3]
+        quaternion_wxyz[k] = qpos[3:7]
+        now = float(data.time)
         command = operator.command(
-            float(data.time), qpos[0], qpos[1], _yaw(quaternion), _nose_up(quaternion), dt
-        )
-        put("time_s", np.array(data.time))
-        put("track_command_mps", np.array([command.tracks.left_mps, command.tracks.right_mps]))
-        put("track_speed_mps", sim.track_speeds_mps())
-        put("flipper_angle_rad", sim.flipper_angles_rad())
-        put("flipper_rate_radps", sim.flipper_rates_radps())
-        put("base_position_m", qpos[:3])
-        put("base_quaternion_wxyz", quaternion.copy())
-        put("base_linear_velocity_mps", v[:3])
-        put("base_angular_velocity_radps", v[3:6])
+            now, position_m[k, 0], position_m[k, 1], _yaw_of(w, x, y, z), _nose_up_of(w, x, y, z),
+            dt,
+        )  # fmt: skip
+        tracks = command.tracks
+        time_s[k] = now
+        command_mps[k] = (tracks.left_mps, tracks.right_mps)
+        speed_mps[k] = wheel_scale * data.qvel[track_dof].sum(axis=1)
+        angle_rad[k] = qpos[flipper_qpos]
+        rate_radps[k] = data.qvel[flipper_dof]
+        v = state[1]
+        linear_mps[k] = v[:3]
+        angular_radps[k] = v[3:6]
         sim.step(command)
-        put("flipper_reference_rad", sim.limiter.reference_rad.copy())
-        put("flipper_torque_nm", sim.flipper_torque_nm.copy())
+        reference_rad[k] = sim.limiter.reference_rad
+        torque_nm[k] = sim.flipper_torque_nm
         truth = flipper_contact_sample(
             model, data, flipper_of_geom, scene.flipper_dof, force_floor_n
         )
         deepest = max(deepest, truth.deepest_m)
-        put("contact_force_n", truth.force_world_n)
-        put("contact_normal_force_n", truth.normal_force_n)
-        put("external_torque_nm", truth.external_torque_nm)
-        put("contact_raw", truth.touching)
-        put("contact", debouncer.update(truth.touching))
-        if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+        force_n[k] = truth.force_world_n
+        normal_n[k] = truth.normal_force_n
+        external_nm[k] = truth.external_torque_nm
+        raw[k] = truth.touching
+        samples = k + 1
+        qpos, qvel = data.qpos, data.qvel
+        if not (math.isfinite(qpos @ qpos) and math.isfinite(qvel @ qvel)):
             status, reason = "diverged", f"non-finite state after t = {data.time:.3f} s"
         elif bad_acceleration.number > 0:
             status, reason = (
                 "diverged",
                 f"unstable accelerations (reset by MuJoCo) at t = {data.time:.3f} s",
             )
-        elif _tilt(data.qpos[3:7]) > FLIP_TILT_RAD:
+        elif _tilt(qpos[3:7]) > FLIP_TILT_RAD:
             status, reason = "flipped", f"base tilted past 80 deg at t = {data.time:.3f} s"
-        if status == "ok":
-            state = mujoco_to_pinocchio_state(data.qpos, data.qvel)  # the next sample's too
-        if residual is not None and status == "ok":
-            r = residual.update(*state, sim.flipper_torque_nm)
-            put("residual_nm", np.asarray(r, dtype=np.float64))
-        else:
-            put("residual_nm", np.full(4, np.nan))
         if status != "ok":
             break
-    arrays = {name: np.asarray(values) for name, values in columns.items()}
+        state = mujoco_to_pinocchio_state(qpos, qvel)  # the next sample's too
+        if residual is not None:
+            residual_nm[k] = residual.update(*state, sim.flipper_torque_nm)
+    arrays = {name: buffer[:samples] for name, buffer in buffers.items()}
+    arrays["contact"] = debounce_labels(arrays["contact_raw"], DEBOUNCE_S, dt)
     return EpisodeRecord(
         **arrays,
         course=course.name,

@@ -47,4 +47,5 @@ class FlipperServo:
             reference_rate_radps - rate_radps
         )
         limit = p.flipper_effort_limit_nm
-        return FlipperServoOutput(np.clip(raw, -limit, limit), np.abs(raw) > limit)
+        # np.minimum / np.maximum rather than np.clip: the same values, a fraction of the cost
+        return FlipperServoOutput(np.minimum(np.maximum(raw, -limit), limit), np.abs(raw) > limit)

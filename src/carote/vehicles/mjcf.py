@@ -52,6 +52,12 @@ IMPRATIO = 10.0
 #: with pyramidal cones the rims creep on the stair nosings and the vehicle stalls on the shipped
 #: flight (1.84 m instead of past 2 m), at impratio 10 and at 50.
 FRICTION_CONE = "elliptic"
+#: Layout of the constraint Jacobian (MuJoCo ``jacobian``).
+JACOBIAN = "sparse"
+#: Relative tolerance of the constraint solver (MuJoCo ``tolerance``; default 1e-8).
+SOLVER_TOLERANCE = 1e-8
+#: Iterations of MuJoCo's no-slip post-solver (0: off).
+NOSLIP_ITERATIONS = 0
 
 
 def _f(values: tuple[float, ...] | list[float]) -> str:
@@ -141,8 +147,9 @@ def vehicle_mjcf(params: VehicleParameters = ABSOLEM, start_height_m: float = 0.
     lines = [
         '<mujoco model="absolem">',
         '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
-        f'  <option timestep="{PHYSICS_DT_S!r}" integrator="implicitfast" cone="{FRICTION_CONE}" '
-        f'impratio="{IMPRATIO!r}"/>',
+        f'  <option timestep="{PHYSICS_DT_S!r}" integrator="implicitfast" jacobian="{JACOBIAN}" '
+        f'cone="{FRICTION_CONE}" impratio="{IMPRATIO!r}" tolerance="{SOLVER_TOLERANCE!r}" '
+        f'noslip_iterations="{NOSLIP_ITERATIONS}"/>',
         f'  <default><geom solref="{CONTACT_TIMECONST_S!r} 1"/></default>',
         "  <worldbody>",
         *_body_xml(root, children, params, 2),

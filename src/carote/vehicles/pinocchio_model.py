@@ -17,6 +17,8 @@ generalized forces ``tau_pin = T^T tau_mj`` and, from ``M_mj (T dv + dT v) + c_m
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
@@ -114,13 +116,19 @@ def mujoco_to_pinocchio_state(
         ``q`` with the quaternion reordered to x y z w and normalized, and ``v`` with the base's
         linear velocity expressed in the base frame.
     """
-    qpos_arr = np.asarray(qpos, dtype=np.float64)
-    qvel_arr = check.vector("qvel", qvel, qpos_arr.size - 1)
-    quat = pin.Quaternion(qpos_arr[3], qpos_arr[4], qpos_arr[5], qpos_arr[6]).normalized()
-    q = qpos_arr.copy()
-    q[3:7] = quat.coeffs()  # x y z w
-    v = qvel_arr.copy()
-    v[:3] = quat.toRotationMatrix().T @ qvel_arr[:3]
+    q = np.array(qpos, dtype=np.float64)
+    v = np.array(qvel, dtype=np.float64)
+    if v.shape != (q.size - 1,) or not math.isfinite(v @ v):
+        v = check.vector("qvel", qvel, q.size - 1).copy()  # raises, naming the argument
+    # plain floats: this runs every physics step, where Pinocchio's quaternion costs microseconds
+    w, x, y, z = q[3:7].tolist()
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
+    q[3:7] = (x, y, z, w)
+    a, b, c = v[:3].tolist()  # world-frame velocity; R^T of the unit quaternion rotates it
+    v[0] = (1.0 - 2.0 * (y * y + z * z)) * a + 2.0 * (x * y + w * z) * b + 2.0 * (x * z - w * y) * c
+    v[1] = 2.0 * (x * y - w * z) * a + (1.0 - 2.0 * (x * x + z * z)) * b + 2.0 * (y * z + w * x) * c
+    v[2] = 2.0 * (x * z + w * y) * a + 2.0 * (y * z - w * x) * b + (1.0 - 2.0 * (x * x + y * y)) * c
     return q, v
 
 

@@ -170,6 +170,9 @@ class VehicleSimulation:
         self._flipper_dof = np.asarray(scene.flipper_dof, dtype=np.intp)
         self._flipper_act = np.asarray(scene.flipper_actuators, dtype=np.intp)
         self._track_dof = np.asarray(scene.track_wheel_dof, dtype=np.intp)  # (2, n)
+        self._is_left = self._side == 0
+        self._model = model
+        self._dt_s = float(model.opt.timestep)  # type: ignore[attr-defined]
 
     def lowest_rim_clearance_m(self) -> float:
         """Smallest height [m] of a rim's lowest point above the terrain below it (level rims).
@@ -206,16 +209,20 @@ class VehicleSimulation:
 
     def step(self, command: VehicleCommand) -> None:
         """Apply ``command`` for one physics step and advance the simulation."""
-        speeds = np.array([command.tracks.left_mps, command.tracks.right_mps])
-        self.data.ctrl[self._wheel_act] = speeds[self._side] / self._radius
-        reference = self.limiter.update(command.flipper_targets_rad, self.dt_s)
+        data = self.data
+        tracks = command.tracks
+        ctrl = data.ctrl
+        ctrl[self._wheel_act] = np.where(self._is_left, tracks.left_mps, tracks.right_mps) / (
+            self._radius
+        )
+        reference = self.limiter.update(command.flipper_targets_rad, self._dt_s)
         output = self.servo.torque(
             reference,
             self.limiter.rate_radps,
-            self.flipper_angles_rad(),
-            self.flipper_rates_radps(),
+            data.qpos[self._flipper_qpos],
+            data.qvel[self._flipper_dof],
         )
         self.flipper_torque_nm = output.torque_nm
         self.flipper_saturated = output.saturated
-        self.data.ctrl[self._flipper_act] = output.torque_nm
-        self._mujoco.mj_step(self.scene.model, self.data)
+        ctrl[self._flipper_act] = output.torque_nm
+        self._mujoco.mj_step(self._model, data)
