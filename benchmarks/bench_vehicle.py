@@ -1,70 +1,99 @@
 """Tracked vehicle: real-time factor of one dataset worker with the observer running (issue 11).
 
-Each case runs a whole recorded episode (scene compiled, operator, contact truth, flipper
-observer) of 1 s simulated at 1 kHz; the issue's target, >= 5x real time per worker, is a median
-of at most 200 ms per call. The peer cases show the cost of cylinder rims and of the observer.
-The note prints the real-time factors and the machine's load (these numbers depend on it).
+One case per shipped course: a whole recorded episode (scene compiled, operator, contact truth,
+flipper observer, every column recorded at 1 kHz) of :data:`SIMULATED_S` simulated, started
+:data:`LEAD_IN_M` before the end of the course's first segment, so that the episode meets the
+course's first obstacle (stairs, step, rubble) rather than only its flat start. The issue's
+target, >= 5x real time per worker, is a median of at most 200 us of wall time per 1 ms step,
+i.e. ``SIMULATED_S / 5`` per call. The peer case (rubble without the observer) shows the
+observer's share. Wall times depend on the machine's load: the note prints it, with the
+real-time factors of the last calls and the CPU time per step (which load inflates less).
 
-``python benchmarks/bench_vehicle.py`` also prints the real-time factor on every shipped course
-(10 s episodes).
+``python benchmarks/bench_vehicle.py`` prints the real-time factor of every shipped course over
+its whole default episode (seed 1), with the CPU time per step and the load.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import time
 
-from carote.terrain.course import load_course, shipped_course_names
-from carote.vehicles import ABSOLEM, flipper_observer, run_episode
+from carote.terrain.course import Course, load_course, shipped_course_names
+from carote.vehicles import flipper_observer, run_episode
 from harness import Case
 
-SIMULATED_S = 1.0
-RUBBLE = load_course("rubble")
-CYLINDERS = dataclasses.replace(ABSOLEM, rim_shape="cylinder")
-_last: dict[str, float] = {}
+SIMULATED_S = 3.0
+#: Distance [m] before the end of a course's first segment at which the benchmark episodes start.
+LEAD_IN_M = 0.4
+_last: dict[str, tuple[float, float]] = {}
 
 
-def _episode(name: str, observer: bool = True, params: object = ABSOLEM) -> None:
-    start = time.perf_counter()
-    run_episode(
-        RUBBLE,
-        seed=3,
+def _start_x_m(course: Course) -> float:
+    return max(0.0, course.segments[0].length_m - LEAD_IN_M) if len(course.segments) > 1 else 0.0
+
+
+def _episode(name: str, course: Course, observer: bool = True) -> None:
+    wall, cpu = time.perf_counter(), time.process_time()
+    record = run_episode(
+        course,
+        seed=1,
         duration_s=SIMULATED_S,
         residual=flipper_observer() if observer else None,
-        params=params,  # type: ignore[arg-type]
+        start_x_m=_start_x_m(course),
     )
-    _last[name] = SIMULATED_S / (time.perf_counter() - start)
-
-
-SPHERES = "vehicle: rubble episode 1 s, spheres, observer on"
-CYLINDER = "vehicle: rubble episode 1 s, cylinder rims, observer on"
-NO_OBSERVER = "vehicle: rubble episode 1 s, spheres, no observer"
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    _last[name] = (SIMULATED_S / wall, cpu / record.samples * 1e6)
 
 
 def _note() -> str:
     load = ", ".join(f"{value:.1f}" for value in os.getloadavg())
-    factors = ", ".join(f"{name.split(', ', 1)[1]}: {rt:.1f}x" for name, rt in _last.items())
-    cores = os.cpu_count()
-    return f"real-time factors of the last calls ({factors}); load average {load} on {cores} cores"
+    factors = ", ".join(
+        f"{name.split(': ', 1)[1].split(' ', 1)[0]} {rt:.1f}x ({cpu:.0f} us CPU/step)"
+        for name, (rt, cpu) in _last.items()
+    )
+    return f"real-time factors of the last calls: {factors}; load average {load} on {os.cpu_count()} cores"
 
 
-CASES = [
-    Case(SPHERES, lambda: _episode(SPHERES), target_us=SIMULATED_S / 5.0 * 1e6, note=_note),
-    Case(CYLINDER, lambda: _episode(CYLINDER, params=CYLINDERS), peer=SPHERES),
-    Case(NO_OBSERVER, lambda: _episode(NO_OBSERVER, observer=False), peer=SPHERES),
-]
+def _name(course_name: str, observer: bool = True) -> str:
+    return (
+        f"vehicle: {course_name} episode {SIMULATED_S:g} s, observer {'on' if observer else 'off'}"
+    )
+
+
+def _cases() -> list[Case]:
+    cases = []
+    names = shipped_course_names()
+    for index, course_name in enumerate(names):
+        course = load_course(course_name)
+        name = _name(course_name)
+        cases.append(
+            Case(
+                name,
+                lambda name=name, course=course: _episode(name, course),
+                target_us=SIMULATED_S / 5.0 * 1e6,
+                note=_note if index == len(names) - 1 else None,
+            )
+        )
+    rubble = load_course("rubble")
+    bare = _name("rubble", observer=False)
+    cases.append(Case(bare, lambda: _episode(bare, rubble, observer=False), peer=_name("rubble")))
+    return cases
+
+
+CASES = _cases()
 
 
 if __name__ == "__main__":
     print(f"load average {os.getloadavg()} on {os.cpu_count()} cores")
     for course_name in shipped_course_names():
         course = load_course(course_name)
-        begin = time.perf_counter()
-        record = run_episode(course, seed=1, duration_s=10.0, residual=flipper_observer())
-        wall = time.perf_counter() - begin
+        begin, cpu = time.perf_counter(), time.process_time()
+        record = run_episode(course, seed=1, residual=flipper_observer())
+        wall, cpu = time.perf_counter() - begin, time.process_time() - cpu
+        simulated = record.samples / 1000.0
         print(
-            f"{course_name:>8}: {record.samples / 1000.0 / wall:.2f}x real time "
-            f"({record.samples} samples in {wall:.2f} s, {record.status}, deepest penetration "
-            f"{record.deepest_penetration_m * 1e3:.1f} mm)"
+            f"{course_name:>8}: {simulated / wall:.2f}x real time, {wall / record.samples * 1e6:.0f} us "
+            f"wall and {cpu / record.samples * 1e6:.0f} us CPU per step ({record.samples} samples, "
+            f"{record.status}, deepest penetration {record.deepest_penetration_m * 1e3:.1f} mm), "
+            f"load {os.getloadavg()[0]:.1f}"
         )

@@ -154,15 +154,19 @@ def _rubble(
     return out
 
 
-def build_terrain_grid(course: Course, seed: int = 0, cell_m: float = 0.05) -> TerrainGrid:
+def build_terrain_grid(course: Course, seed: int = 0, cell_m: float = 0.1) -> TerrainGrid:
     """Sample ``course`` on a grid of ``cell_m`` spacing.
 
     Args:
         course: A validated course.
         seed: Seed of the random parts (rubble, roughness).
-        cell_m: Node spacing [m] (0.01-0.1 m). The default 5 cm keeps the heightfield coarse: a
-            rim touches a few prisms, so MuJoCo makes few contacts per rim (2 cm cells gave 108
-            contacts on flat ground and 1x real time, 5 cm cells 48 and about 5x).
+        cell_m: Node spacing [m] (0.01-0.1 m). The default 10 cm keeps the heightfield coarse:
+            MuJoCo tests a rim against every prism under its bounding box, so the collision
+            cost grows with the inverse square of the spacing (2 cm cells gave 108 contacts on
+            flat ground and 1x real time). From 5 to 10 cm the vehicle's collision time fell by
+            a third and a whole episode step by 10-25 % (first 5 s of each shipped course);
+            rubble blocks (0.1-0.3 m) keep at least one node each, risers stay vertical (boxes),
+            and the shipped courses are driven as at 5 cm (see ``carote.vehicles.mjcf``).
 
     Returns:
         The grid, with a riser box for each step and stair.

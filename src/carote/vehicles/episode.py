@@ -167,6 +167,7 @@ def run_episode(
     residual: ResidualSource | None = None,
     params: VehicleParameters = ABSOLEM,
     force_floor_n: float = NORMAL_FORCE_FLOOR_N,
+    start_x_m: float = 0.0,
 ) -> EpisodeRecord:
     """Drive ``course`` for ``duration_s`` (default: the course's) and record it.
 
@@ -177,6 +178,8 @@ def run_episode(
         residual: Optional residual generator (see the module docstring).
         params: The vehicle.
         force_floor_n: Normal-force floor [N] of the raw contact label.
+        start_x_m: Start position [m] of the base along the course (0: its start; the benchmark
+            starts ahead of a course's first obstacle).
 
     Returns:
         The record; an episode that diverges or flips over ends there, with ``status`` and
@@ -184,7 +187,7 @@ def run_episode(
     """
     import mujoco
 
-    scene = build_vehicle_scene(course, seed=seed, params=params)
+    scene = build_vehicle_scene(course, seed=seed, params=params, start_x_m=start_x_m)
     sim = VehicleSimulation(scene)
     model, data = scene.model, sim.data
     operator = Operator(scene.grid, seed, params)

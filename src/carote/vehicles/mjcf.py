@@ -29,10 +29,10 @@ __all__ = [
 
 #: Physics step [s]: 1 kHz, the recording rate of the episodes and the observer's sample time.
 #: Why this step: (1) at the top speed of 0.4 m/s a rim advances 0.4 mm per step, far below the
-#: smallest rim radius (29 mm) and the 5 cm heightfield cells, so no step can carry a rim through a
-#: face; the deepest penetration measured on the shipped courses is 0.9-2.1 mm with spherical rims
-#: (10 s episodes with the observer, seed 1: contact softness,
-#: not tunnelling) and the tests bound it by 1 cm on a 0.15 m step and a flight of stairs; (2) the
+#: smallest rim radius (29 mm) and the 10 cm heightfield cells, so no step can carry a rim through
+#: a face; the deepest penetration measured on the shipped courses is 1.0-5.8 mm with spherical
+#: rims (whole episodes, seeds 1 and 2: contact softness, not tunnelling) and the tests bound it
+#: by 1 cm on a 0.15 m step and a flight of stairs; (2) the
 #: wheel velocity servos are stiff (kv / I of about 10^4 1/s), which an explicit step would need
 #: below 0.2 ms to stay stable: MuJoCo's ``implicitfast`` integrator treats them implicitly, and its
 #: implicit term only touches the wheel rows, so the flipper rows of the momentum balance stay
@@ -44,19 +44,30 @@ TERRAIN_CONAFFINITY = 1
 #: Time constant [s] of the contacts (MuJoCo solref; default 0.02 s). Halving it took the deepest
 #: penetration on the shipped stairs from 9.9 to 0.9 mm; it stays above two physics steps.
 CONTACT_TIMECONST_S = 0.01
-#: Ratio of frictional to normal constraint impedance (MuJoCo ``impratio``, elliptic cones): firmer
-#: friction, less creep of the rims on stair nosings.
-IMPRATIO = 10.0
-#: Friction cone of the contacts (MuJoCo ``cone``). Elliptic, although its solver dominates a step
-#: (about 250 of 350 us on the rubble course under load, against 56 us with pyramidal cones):
-#: with pyramidal cones the rims creep on the stair nosings and the vehicle stalls on the shipped
-#: flight (1.84 m instead of past 2 m), at impratio 10 and at 50.
+#: Ratio of frictional to normal constraint impedance (MuJoCo ``impratio``, elliptic cones).
+#: MuJoCo's default, 1. At 10 (an earlier choice, "firmer friction") the Newton solver needed
+#: 5.7 iterations per step on the first 5 s of the flat course against 3.3 at 1 (3.8 against 2.0
+#: on rubble, 2.5 against 1.7 on stairs), about a fifth of a step's cost on flat ground, for the
+#: same drive: every behaviour test passes at 1 and the shipped courses end where they did at 10
+#: (seeds 1 and 2, 30 s: stairs at x = 6.39 and 6.46 m, step 3.52 and 3.68 m, mixed 5.1 and 4.3 m).
+IMPRATIO = 1.0
+#: Friction cone of the contacts (MuJoCo ``cone``). Elliptic: with pyramidal cones the rims creep
+#: on the stair nosings and the vehicle stalls on the flight of the stairs test (short of x = 2 m),
+#: at impratio 1, 10 and 50 and with 10 no-slip iterations. Pyramidal cones cost about a third
+#: less per step once the Jacobian is sparse (117 against 163 us of ``mj_step`` on flat ground,
+#: CPU time under a load of 9), a smaller gain than the sparse Jacobian's.
 FRICTION_CONE = "elliptic"
-#: Layout of the constraint Jacobian (MuJoCo ``jacobian``).
+#: Layout of the constraint Jacobian (MuJoCo ``jacobian``). Sparse, although MuJoCo's "auto" picks
+#: dense below 60 degrees of freedom: the vehicle's 42 are a shallow tree (32 wheels, each a leaf),
+#: so its Jacobian rows and the Newton solver's Hessian are mostly zeros. The trajectories are the
+#: same as with the dense layout (to the printed digits); ``mj_step`` on the first 2 s of the flat
+#: course took 170 instead of 532 us, on the stairs 132 instead of 204 us (CPU time, load 3.6).
 JACOBIAN = "sparse"
-#: Relative tolerance of the constraint solver (MuJoCo ``tolerance``; default 1e-8).
+#: Relative tolerance of the constraint solver (MuJoCo ``tolerance``; the default 1e-8). Looser
+#: tolerances saved no time: 1e-6 and 1e-4 cut the flat course's 5.7 iterations to 5.3 and 5.2
+#: only (Newton converges quadratically), and 1e-4 took more on the stairs.
 SOLVER_TOLERANCE = 1e-8
-#: Iterations of MuJoCo's no-slip post-solver (0: off).
+#: Iterations of MuJoCo's no-slip post-solver (0: off; it did not stop the pyramidal creep).
 NOSLIP_ITERATIONS = 0
 
 

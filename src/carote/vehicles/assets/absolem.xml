@@ -1,6 +1,6 @@
 <mujoco model="absolem">
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
-  <option timestep="0.001" integrator="implicitfast" cone="elliptic" impratio="10.0"/>
+  <option timestep="0.001" integrator="implicitfast" jacobian="sparse" cone="elliptic" impratio="1.0" tolerance="1e-08" noslip_iterations="0"/>
   <default><geom solref="0.01 1"/></default>
   <worldbody>
     <body name="chassis" pos="0.0 0.0 0.1">
