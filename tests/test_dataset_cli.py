@@ -34,10 +34,10 @@ CASES = [
              "--gain", "-5", "--out", "{tmp}/out"), "observer gain must be > 0"),
     BadInput("unknown-observer", ("contact", "dataset", "--course", "flat", "--episodes", "1",
              "--observer", "wobbly", "--out", "{tmp}/out"), "invalid choice: 'wobbly'"),
-    BadInput("missing-episode", ("contact", "show", "{tmp}/nope.npz", "--out", "{tmp}/out"),
+    BadInput("missing-episode", ("contact", "show", "{tmp}/nope.parquet", "--out", "{tmp}/out"),
              "not a readable episode file"),
-    BadInput("not-an-episode", ("contact", "show", "{tmp}/x.npz", "--out", "{tmp}/out"),
-             "not a readable episode file", files={"x.npz": "plain text"}),
+    BadInput("not-an-episode", ("contact", "show", "{tmp}/x.parquet", "--out", "{tmp}/out"),
+             "not a readable episode file", files={"x.parquet": "plain text"}),
     BadInput("no-subcommand", ("contact",), "the following arguments are required: COMMAND"),
 ]  # fmt: skip
 
@@ -62,7 +62,7 @@ def test_a_dataset_run_and_its_figures(tmp_path: Path, capsys: pytest.CaptureFix
     assert main(argv) == 0  # a second run finds the episode finished
     assert json.loads(capsys.readouterr().out)["skipped"] == 1
     try:
-        code = main(["contact", "show", str(out / "episode_00000.npz"), "--out",
+        code = main(["contact", "show", str(out / "episode_00000.parquet"), "--out",
                      str(tmp_path / "fig"), "--frames", "3"])  # fmt: skip
     except RenderingError:  # pragma: no cover - only where no OpenGL platform exists
         pytest.skip("no offscreen OpenGL here")

@@ -15,7 +15,7 @@ def _dataset(folder: Path, course: str, statuses: list[str]) -> None:
     folder.mkdir(parents=True)
     entries = []
     for index, status in enumerate(statuses):
-        name = f"episode_{index:05d}.npz" if status == "ok" else None
+        name = f"episode_{index:05d}.parquet" if status == "ok" else None
         if name:
             (folder / name).write_bytes(b"")
         entries.append({"index": index, "seed": 100 + index, "file": name, "status": status})
@@ -49,6 +49,6 @@ def test_missing_folder_empty_collection_and_missing_file_are_named(tmp_path: Pa
     with pytest.raises(DatasetError, match="neither a dataset folder"):
         dataset_episodes([tmp_path / "empty"])
     _dataset(tmp_path / "broken", "flat", ["ok"])
-    (tmp_path / "broken" / "episode_00000.npz").unlink()
-    with pytest.raises(DatasetError, match=r"episode_00000\.npz, which is missing"):
+    (tmp_path / "broken" / "episode_00000.parquet").unlink()
+    with pytest.raises(DatasetError, match=r"episode_00000\.parquet, which is missing"):
         dataset_episodes([tmp_path / "broken"])

@@ -156,7 +156,7 @@ def test_same_seed_same_episode_and_the_file_round_trips(record, tmp_path: Path)
     np.testing.assert_array_equal(again.external_torque_nm, record.external_torque_nm[:1000])
     other = run_episode(STEP, seed=6, duration_s=1.0)
     assert other.plan != again.plan
-    path = save_episode(tmp_path / "episode.npz", record)
+    path = save_episode(tmp_path / "episode.parquet", record)
     loaded = load_episode(path)
     for name in ("time_s", "contact", "contact_force_n", "residual_nm", "flipper_torque_nm"):
         np.testing.assert_array_equal(getattr(loaded, name), getattr(record, name))
@@ -166,12 +166,51 @@ def test_same_seed_same_episode_and_the_file_round_trips(record, tmp_path: Path)
         5,
         "ok",
     )
-    assert path.read_bytes() == save_episode(tmp_path / "again.npz", loaded).read_bytes()
+    assert path.read_bytes() == save_episode(tmp_path / "again.parquet", loaded).read_bytes()
     assert not list(tmp_path.glob(".*.tmp"))
 
 
+def test_the_file_is_plain_parquet_with_named_columns_and_format_1_still_reads(
+    record, tmp_path: Path
+) -> None:
+    import json
+
+    import pyarrow.parquet as pq
+
+    path = save_episode(tmp_path / "episode.parquet", record)
+    table = pq.read_table(path)
+    assert table.num_rows == record.samples
+    np.testing.assert_array_equal(
+        table.column("flipper_angle_rad.flipper_front_left").to_numpy(),
+        record.flipper_angle_rad[:, 0],
+    )
+    np.testing.assert_array_equal(
+        table.column("contact_force_n.flipper_rear_right.z").to_numpy(),
+        record.contact_force_n[:, 3, 2],
+    )
+    assert table.column("contact.flipper_front_right").type == "bool"
+    # a format-1 file (.npz, arrays under their field names, JSON metadata)
+    metadata = json.loads(table.schema.metadata[b"carote.episode"])
+    metadata["format_version"] = 1
+    arrays = {name: getattr(record, name) for name in ("time_s", "contact", "residual_nm")}
+    others = {
+        f: getattr(record, f)
+        for f in record.__dataclass_fields__
+        if isinstance(getattr(record, f), np.ndarray) and f not in arrays
+    }
+    old = tmp_path / "old.npz"
+    np.savez(old, metadata=np.array(json.dumps(metadata)), **arrays, **others)
+    loaded = load_episode(old)
+    np.testing.assert_array_equal(loaded.contact_force_n, record.contact_force_n)
+    assert loaded.plan == record.plan
+    broken = tmp_path / "broken.npz"
+    broken.write_bytes(b"PK\x03\x04 not a zip archive")
+    with pytest.raises(InputError, match="not a readable episode file"):
+        load_episode(broken)
+
+
 def test_a_bad_file_and_a_flipped_vehicle_are_reported(tmp_path: Path, monkeypatch) -> None:
-    bad = tmp_path / "bad.npz"
+    bad = tmp_path / "bad.parquet"
     bad.write_bytes(b"not an archive")
     with pytest.raises(InputError, match="not a readable episode file"):
         load_episode(bad)

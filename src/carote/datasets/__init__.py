@@ -1,7 +1,7 @@
 """Labelled residual datasets of the tracked vehicle, generated on Dask (thesis ch. 4, issue 11).
 
 :func:`generate_dataset` runs one episode per Dask task (a ``LocalCluster`` by default, or an
-existing scheduler), writes one ``.npz`` file per episode and a ``manifest.json`` atomically, and
+existing scheduler), writes one Parquet file per episode and a ``manifest.json`` atomically, and
 resumes an interrupted run. Dask is imported only when a dataset is generated (extra
 ``dataset``).
 """

@@ -82,7 +82,7 @@ def add_contact_commands(sub: Any) -> Any:
     dataset = commands.add_parser(
         "dataset",
         help="drive a course for N episodes on Dask and record residuals and contact labels",
-        description="One .npz file per episode and manifest.json under OUT; an interrupted run "
+        description="One Parquet file per episode and manifest.json under OUT; an interrupted run "
         "resumes where it stopped (same settings), and the same seed gives bit-identical files "
         "on any number of workers. Faulted episodes (diverged, flipped over) are listed in the "
         "manifest with their reason and get no file.",
@@ -117,7 +117,7 @@ def add_contact_commands(sub: Any) -> Any:
         help="plot an episode's residuals with contact shaded, and an image strip of the drive",
         description="Writes EPISODE_residuals.png and EPISODE_strip.png under OUT.",
     )
-    show.add_argument("episode", help="an episode .npz file of a dataset")
+    show.add_argument("episode", help="an episode file (.parquet) of a dataset")
     show.add_argument("--out", required=True, help="output folder")
     show.add_argument("--frames", type=int, default=6, help="images in the strip (default 6)")
     show.set_defaults(func=_cmd_show)

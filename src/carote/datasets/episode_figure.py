@@ -176,7 +176,7 @@ def show_episode(episode: str | Path, out: str | Path, frames: int = 6) -> list[
     """Write the residual figure and the image strip of the episode file ``episode`` into ``out``.
 
     Args:
-        episode: An episode ``.npz`` (of a dataset, or saved by ``save_episode``).
+        episode: An episode file (of a dataset, or saved by ``save_episode``).
         out: Output folder (created).
         frames: Images in the strip (1-20).
 

@@ -9,9 +9,9 @@ Layout::
     {"format_version": 1,
      "config": {"course": {...}, "seed": S, "duration_s": ..., "sampling_rate_hz": 1000.0,
                 "observer": {...}, "code": {"carote": ..., "mujoco": ..., "pinocchio": ...},
-                "file_format": "npz"},
+                "file_format": "parquet"},
      "episodes_requested": N,
-     "episodes": [{"index": 0, "seed": ..., "file": "episode_00000.npz" or null,
+     "episodes": [{"index": 0, "seed": ..., "file": "episode_00000.parquet" or null,
                    "status": "ok" | "diverged" | "flipped" | "error", "reason": "", ...}, ...],
      "counts": {"ok": ..., ...}, "complete": true}
 
@@ -30,7 +30,7 @@ import carote
 from carote.atomic_files import write_atomic
 from carote.errors import InputError
 from carote.terrain.course import Course, course_from_mapping, course_to_mapping
-from carote.vehicles.episode_file import EPISODE_FORMAT_VERSION
+from carote.vehicles.episode_file import EPISODE_FILE_SUFFIX, EPISODE_FORMAT_VERSION
 from carote.vehicles.mjcf import PHYSICS_DT_S
 
 __all__ = [
@@ -68,8 +68,9 @@ class DatasetConfig:
         duration_s: Simulated time per episode [s].
         sampling_rate_hz: Recording rate [Hz] (the physics rate).
         observer: The residual generator's settings.
-        code: Versions of the code that simulates (carote, mujoco, pinocchio, file format).
-        file_format: ``"npz"``.
+        code: Versions of the code that simulates and writes (carote, mujoco, pinocchio, pyarrow,
+            episode file format).
+        file_format: ``"parquet"`` (:mod:`carote.vehicles.episode_file`).
     """
 
     course: dict[str, Any]
@@ -78,7 +79,7 @@ class DatasetConfig:
     sampling_rate_hz: float
     observer: dict[str, Any]
     code: dict[str, str]
-    file_format: str = "npz"
+    file_format: str = "parquet"
 
     def as_json(self) -> dict[str, Any]:
         """Plain JSON data (tuples become lists, as a round trip through the file gives)."""
@@ -87,14 +88,20 @@ class DatasetConfig:
 
 
 def code_versions() -> dict[str, str]:
-    """Versions of what an episode file depends on, in this process (carote, MuJoCo, Pinocchio)."""
+    """Versions of what an episode file's bytes depend on, in this process.
+
+    Carote, MuJoCo and Pinocchio make the numbers; pyarrow writes them (its version is in the
+    Parquet footer).
+    """
     import mujoco
     import pinocchio
+    import pyarrow
 
     return {
         "carote": carote.__version__,
         "mujoco": str(mujoco.__version__),
         "pinocchio": str(pinocchio.__version__),
+        "pyarrow": str(pyarrow.__version__),
         "episode_format": str(EPISODE_FORMAT_VERSION),
     }
 
@@ -127,8 +134,8 @@ def course_of_manifest(manifest: dict[str, Any]) -> Course:
 
 
 def episode_file_name(index: int) -> str:
-    """``episode_00042.npz`` for index 42."""
-    return f"episode_{index:05d}.npz"
+    """``episode_00042.parquet`` for index 42."""
+    return f"episode_{index:05d}{EPISODE_FILE_SUFFIX}"
 
 
 def read_manifest(folder: Path) -> dict[str, Any] | None:

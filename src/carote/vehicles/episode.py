@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -197,7 +197,7 @@ def run_episode(
     for index, geoms in enumerate(scene.flipper_geoms):
         flipper_of_geom[list(geoms)] = index
     # one preallocated buffer per column, filled row by row (no per-step lists or stacking)
-    buffers = {
+    buffers: dict[str, npt.NDArray[Any]] = {
         name: np.zeros((n, *shape), dtype=np.bool_ if name == "contact_raw" else np.float64)
         for name, shape in _COLUMN_SHAPES.items()
     }
