@@ -2,6 +2,7 @@
 
 Commands:
     carote contact dataset --course C --episodes N --seed S --out D [--workers K] [--scheduler A]
+    carote contact dataset --preset default --out D [--workers K]    one folder per course
     carote contact show EPISODE --out D       residuals with contact shaded, and an image strip
 
 :func:`add_contact_commands` adds the group to the ``carote`` parser; heavy imports (Dask, MuJoCo,
@@ -18,26 +19,8 @@ from typing import Any
 __all__ = ["add_contact_commands"]
 
 
-def _cmd_dataset(args: argparse.Namespace) -> int:
-    from rich.console import Console
-
-    from carote.datasets.episode_task import ObserverSettings
-    from carote.datasets.generate import generate_dataset
-    from carote.terrain.course import load_course
-
-    course = load_course(args.course)
-    summary = generate_dataset(
-        course,
-        args.episodes,
-        args.seed,
-        args.out,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        duration_s=args.duration,
-        observer=ObserverSettings(args.gain, args.observer),
-        progress=not args.quiet,
-    )
-    result = {
+def _summary_json(summary: Any) -> dict[str, Any]:
+    return {
         "folder": str(summary.folder),
         "engine": summary.engine,
         "episodes": summary.requested,
@@ -48,16 +31,70 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
         "wall_s": round(summary.wall_s, 3),
         "real_time_factor": round(summary.real_time_factor, 3) if summary.ran else None,
     }
-    if args.json:
-        print(json.dumps(result, indent=2))
-    else:
-        counts = ", ".join(f"{n} {status}" for status, n in summary.counts.items())
-        Console().print(
-            f"{summary.folder}: {summary.requested} episodes ({counts}); ran {summary.ran}, "
-            f"skipped {summary.skipped} already finished, on {summary.engine}, "
-            f"{summary.wall_s:.1f} s wall"
+
+
+def _summary_line(summary: Any) -> str:
+    counts = ", ".join(f"{n} {status}" for status, n in summary.counts.items())
+    return (
+        f"{summary.folder}: {summary.requested} episodes ({counts}); ran {summary.ran}, "
+        f"skipped {summary.skipped} already finished, on {summary.engine}, "
+        f"{summary.wall_s:.1f} s wall"
+    )
+
+
+def _cmd_dataset(args: argparse.Namespace) -> int:
+    from rich.console import Console
+
+    from carote.datasets.episode_task import ObserverSettings
+    from carote.datasets.generate import generate_dataset
+    from carote.datasets.presets import dataset_preset, generate_collection
+    from carote.errors import ConfigurationError
+    from carote.terrain.course import load_course
+
+    observer = ObserverSettings(args.gain, args.observer)
+    if args.preset is not None:
+        given = [flag for flag, value in (("--course", args.course), ("--episodes",
+                 args.episodes), ("--duration", args.duration)) if value is not None]  # fmt: skip
+        if given:
+            raise ConfigurationError(
+                f"--preset sets the courses, episodes and durations; drop {', '.join(given)}"
+            )
+        summaries = generate_collection(
+            dataset_preset(args.preset),
+            args.out,
+            args.seed,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            observer=observer,
+            progress=not args.quiet,
         )
-    return 1 if summary.counts.get("error") else 0
+    else:
+        missing = [flag for flag, value in (("--course", args.course), ("--episodes",
+                   args.episodes)) if value is None]  # fmt: skip
+        if missing:
+            raise ConfigurationError(
+                f"give {' and '.join(missing)} (or --preset NAME for a collection of courses)"
+            )
+        summaries = [
+            generate_dataset(
+                load_course(args.course),
+                args.episodes,
+                args.seed,
+                args.out,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                duration_s=args.duration,
+                observer=observer,
+                progress=not args.quiet,
+            )
+        ]
+    if args.json:
+        documents = [_summary_json(summary) for summary in summaries]
+        print(json.dumps(documents if args.preset is not None else documents[0], indent=2))
+    else:
+        for summary in summaries:
+            Console().print(_summary_line(summary))
+    return 1 if any(summary.counts.get("error") for summary in summaries) else 0
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
@@ -82,13 +119,21 @@ def add_contact_commands(sub: Any) -> Any:
     dataset = commands.add_parser(
         "dataset",
         help="drive a course for N episodes on Dask and record residuals and contact labels",
-        description="One Parquet file per episode and manifest.json under OUT; an interrupted run "
+        description="Either --course C --episodes N, or --preset NAME (a collection: one "
+        "dataset folder per course under OUT, as the classifier reads them; see "
+        "docs/datasets.md). One Parquet file per episode and manifest.json under OUT; an interrupted run "
         "resumes where it stopped (same settings), and the same seed gives bit-identical files "
         "on any number of workers. Faulted episodes (diverged, flipped over) are listed in the "
         "manifest with their reason and get no file.",
     )
-    dataset.add_argument("--course", required=True, help="shipped course name or a course TOML")
-    dataset.add_argument("--episodes", required=True, type=int, help="number of episodes N")
+    dataset.add_argument("--course", help="shipped course name or a course TOML")
+    dataset.add_argument("--episodes", type=int, help="number of episodes N")
+    dataset.add_argument(
+        "--preset",
+        help="build a named collection instead of one course: OUT/<course>/ per course "
+        "(default: the classifier's training data, 8 whole-course episodes of each shipped "
+        "course; smoke: one 1 s episode each); replaces --course, --episodes and --duration",
+    )
     dataset.add_argument("--seed", type=int, default=0, help="dataset seed (default 0)")
     dataset.add_argument("--out", required=True, help="dataset folder")
     dataset.add_argument(

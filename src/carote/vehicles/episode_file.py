@@ -11,7 +11,7 @@ polars, DuckDB, Spark) opens the files; :func:`load_episode` rebuilds the record
 
 Why Parquet (the issue's preference) and these writer settings, measured on 30 s episodes (30 000
 samples, 62 columns): zstd compression gives files about a third the size of the uncompressed
-``.npz`` of format 1 (whose floats do not compress with zip's deflate at a useful speed), and the
+``.npz`` of format 1 would take (whose floats zip's deflate packs as well but seven times slower), and the
 write and read each take a few milliseconds, nothing beside the 6 s or more of simulation. The
 bytes are a function of the record and the pyarrow version only (no timestamps; one row group;
 dictionary encoding off, so no size-dependent fallback): the same record gives the same bytes in
