@@ -26,7 +26,7 @@ from tests.cli_bad_input import BadInput, check_refused
 
 def test_the_default_preset_drives_every_shipped_course_for_its_whole_duration() -> None:
     preset = dataset_preset("default")
-    assert SHIPPED_COURSES == shipped_course_names()
+    assert shipped_course_names() == SHIPPED_COURSES
     assert [entry.course for entry in preset.courses] == list(shipped_course_names())
     assert all(entry.episodes == DEFAULT_EPISODES_PER_COURSE for entry in preset.courses)
     assert all(entry.duration_s is None for entry in preset.courses)  # the course's own
