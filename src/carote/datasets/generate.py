@@ -241,7 +241,9 @@ def _engine(workers: int | None, scheduler: str | None) -> Iterator[tuple[Submit
                     threads_per_worker=1,
                     processes=True,
                     host="127.0.0.1",
-                    dashboard_address=None,
+                    # a free port for the scheduler's HTTP server (None still takes 8787,
+                    # and a second dataset run on the machine then warns of the clash)
+                    dashboard_address=":0",
                 )
             )
             client = stack.enter_context(Client(cluster))  # type: ignore[no-untyped-call]

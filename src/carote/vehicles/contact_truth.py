@@ -28,6 +28,7 @@ __all__ = [
     "FlipperContactSample",
     "debounce_labels",
     "flipper_contact_sample",
+    "write_flipper_contact",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -73,14 +74,52 @@ def flipper_contact_sample(
         flipper_dofs: qvel addresses of the four flippers.
         floor_n: Normal-force floor [N] of the raw label.
     """
-    import mujoco
-
     force_world = np.zeros((4, 3))
     normal = np.zeros(4)
+    torque = np.zeros(4)
     touching = np.zeros(4, dtype=bool)
+    deepest = write_flipper_contact(
+        model, data, flipper_of_geom, flipper_dofs, floor_n, force_world, normal, torque, touching
+    )
+    return FlipperContactSample(force_world, normal, torque, touching, deepest)
+
+
+def write_flipper_contact(
+    model: Any,
+    data: Any,
+    flipper_of_geom: npt.NDArray[np.intp],
+    flipper_dofs: tuple[int, ...] | list[int],
+    floor_n: float,
+    force_world_n: FloatArray,
+    normal_force_n: FloatArray,
+    external_torque_nm: FloatArray,
+    touching: BoolArray,
+) -> float:
+    """:func:`flipper_contact_sample` written into given arrays (an episode's rows, no allocation).
+
+    Args:
+        model: The ``mujoco.MjModel``.
+        data: The ``mujoco.MjData`` just stepped.
+        flipper_of_geom: For each geom id, the flipper index 0-3 of the rim, or -1.
+        flipper_dofs: qvel addresses of the four flippers.
+        floor_n: Normal-force floor [N] of the raw label.
+        force_world_n: Output (4, 3), overwritten.
+        normal_force_n: Output (4,), overwritten.
+        external_torque_nm: Output (4,), overwritten.
+        touching: Output (4,), overwritten.
+
+    Returns:
+        The deepest penetration [m] of any vehicle-terrain contact (0 if none).
+    """
+    import mujoco
+
+    force_world_n[:] = 0.0
+    normal_force_n[:] = 0.0
+    touching[:] = False
     count = int(data.ncon)
     if count == 0:
-        return FlipperContactSample(force_world, normal, np.zeros(4), touching, 0.0)
+        external_torque_nm[:] = 0.0
+        return 0.0
     contacts = data.contact
     dist = contacts.dist[:count]
     owner1 = flipper_of_geom[contacts.geom1[:count]]
@@ -96,24 +135,22 @@ def flipper_contact_sample(
         frames = contacts.frame[mine].reshape(-1, 3, 3)
         world = sign[:, None] * np.einsum("kij,ki->kj", frames, local[:, :3])
         flippers = owner[mine]
-        np.add.at(force_world, flippers, world)
-        np.add.at(normal, flippers, local[:, 0])
+        np.add.at(force_world_n, flippers, world)
+        np.add.at(normal_force_n, flippers, local[:, 0])
         touching[flippers[(dist[mine] <= 0.0) & (local[:, 0] > floor_n)]] = True
-    deepest = min(0.0, float(dist.min()))
-    dofs = list(flipper_dofs)
     # MuJoCo orders the constraint rows equality, friction loss, joint limits, then contacts, and
     # qfrc_constraint = J^T f over all of them: without rows before the contacts it is the contact
     # torque; otherwise zero those rows (a joint limit's reaction is not a terrain torque)
     before_contacts = int(data.ne) + int(data.nf) + int(data.nl)
     if before_contacts == 0:
-        torque = data.qfrc_constraint[dofs]
+        external_torque_nm[:] = data.qfrc_constraint[list(flipper_dofs)]
     else:
         forces = data.efc_force[: int(data.nefc)].copy()
         forces[:before_contacts] = 0.0
         full = np.zeros(model.nv)
         mujoco.mj_mulJacTVec(model, data, full, forces)
-        torque = full[dofs]
-    return FlipperContactSample(force_world, normal, torque, touching, -deepest)
+        external_torque_nm[:] = full[list(flipper_dofs)]
+    return -min(0.0, float(dist.min()))
 
 
 def debounce_labels(raw: npt.ArrayLike, hold_s: float, dt_s: float) -> BoolArray:

@@ -31,12 +31,12 @@ from carote.vehicles.body_tree import flipper_names
 from carote.vehicles.contact_truth import (
     NORMAL_FORCE_FLOOR_N,
     debounce_labels,
-    flipper_contact_sample,
+    write_flipper_contact,
 )
 from carote.vehicles.operator import DrivePlan, Operator
 from carote.vehicles.parameters import ABSOLEM, VehicleParameters
 from carote.vehicles.pinocchio_model import mujoco_to_pinocchio_state
-from carote.vehicles.simulation import VehicleSimulation, build_vehicle_scene
+from carote.vehicles.simulation import VehicleScene, VehicleSimulation, build_vehicle_scene
 
 __all__ = ["DEBOUNCE_S", "FLIP_TILT_RAD", "EpisodeRecord", "ResidualSource", "run_episode"]
 
@@ -125,19 +125,13 @@ class EpisodeRecord:
         return int(self.time_s.size)
 
 
-#: Shapes of the per-sample columns after the sample axis (the debounced ``contact`` is derived).
+#: Shapes (after the sample axis) of the columns filled step by step; the state columns and the
+#: debounced ``contact`` are derived after the loop.
 _COLUMN_SHAPES: dict[str, tuple[int, ...]] = {
     "time_s": (),
     "track_command_mps": (2,),
-    "track_speed_mps": (2,),
     "flipper_reference_rad": (4,),
-    "flipper_angle_rad": (4,),
-    "flipper_rate_radps": (4,),
     "flipper_torque_nm": (4,),
-    "base_position_m": (3,),
-    "base_quaternion_wxyz": (4,),
-    "base_linear_velocity_mps": (3,),
-    "base_angular_velocity_radps": (3,),
     "contact_force_n": (4, 3),
     "contact_normal_force_n": (4,),
     "external_torque_nm": (4,),
@@ -158,6 +152,41 @@ def _yaw_of(w: float, x: float, y: float, z: float) -> float:
 def _nose_up_of(w: float, x: float, y: float, z: float) -> float:
     """Pitch [rad], positive nose up: minus the rotation about the base's y axis (Z-Y-X angles)."""
     return -math.asin(min(max(2.0 * (w * y - z * x), -1.0), 1.0))
+
+
+def _state_columns(
+    scene: VehicleScene, params: VehicleParameters, qpos: FloatArray, qvel: FloatArray
+) -> dict[str, FloatArray]:
+    """The recorded state columns from MuJoCo's (qpos, qvel) rows at the samples' starts.
+
+    The base's linear velocity goes into the base frame as
+    :func:`~carote.vehicles.pinocchio_model.mujoco_to_pinocchio_state` does it (the same
+    arithmetic, row by row), the belt speed is the mean track-wheel rate times the rim radius.
+    """
+    norm = np.sqrt(np.sum(qpos[:, 3:7] * qpos[:, 3:7], axis=1))
+    w, x, y, z = (qpos[:, 3 + i] / norm for i in range(4))
+    a, b, c = qvel[:, 0], qvel[:, 1], qvel[:, 2]
+    linear = np.empty((qpos.shape[0], 3))
+    linear[:, 0] = (
+        (1.0 - 2.0 * (y * y + z * z)) * a + 2.0 * (x * y + w * z) * b + 2.0 * (x * z - w * y) * c
+    )
+    linear[:, 1] = (
+        2.0 * (x * y - w * z) * a + (1.0 - 2.0 * (x * x + z * z)) * b + 2.0 * (y * z + w * x) * c
+    )
+    linear[:, 2] = (
+        2.0 * (x * z + w * y) * a + 2.0 * (y * z - w * x) * b + (1.0 - 2.0 * (x * x + y * y)) * c
+    )
+    track_dof = np.asarray(scene.track_wheel_dof, dtype=np.intp)  # (2, wheels per track)
+    wheel_scale = params.track_wheel_radius_m / track_dof.shape[1]
+    return {
+        "track_speed_mps": wheel_scale * qvel[:, track_dof].sum(axis=2),
+        "flipper_angle_rad": qpos[:, list(scene.flipper_qpos)],
+        "flipper_rate_radps": qvel[:, list(scene.flipper_dof)],
+        "base_position_m": qpos[:, :3].copy(),
+        "base_quaternion_wxyz": qpos[:, 3:7].copy(),
+        "base_linear_velocity_mps": linear,
+        "base_angular_velocity_radps": qvel[:, 3:6].copy(),
+    }
 
 
 def run_episode(
@@ -196,64 +225,48 @@ def run_episode(
     flipper_of_geom = np.full(model.ngeom, -1, dtype=np.intp)  # type: ignore[attr-defined]
     for index, geoms in enumerate(scene.flipper_geoms):
         flipper_of_geom[list(geoms)] = index
-    # one preallocated buffer per column, filled row by row (no per-step lists or stacking)
+    # one preallocated buffer per column, filled row by row (no per-step lists or stacking);
+    # the state columns come from whole-state logs after the loop
     buffers: dict[str, npt.NDArray[Any]] = {
         name: np.zeros((n, *shape), dtype=np.bool_ if name == "contact_raw" else np.float64)
         for name, shape in _COLUMN_SHAPES.items()
     }
+    qpos_log = np.zeros((n, model.nq))  # type: ignore[attr-defined]
+    qvel_log = np.zeros((n, model.nv))  # type: ignore[attr-defined]
     time_s, command_mps = buffers["time_s"], buffers["track_command_mps"]
-    speed_mps, reference_rad = buffers["track_speed_mps"], buffers["flipper_reference_rad"]
-    angle_rad, rate_radps = buffers["flipper_angle_rad"], buffers["flipper_rate_radps"]
-    torque_nm, position_m = buffers["flipper_torque_nm"], buffers["base_position_m"]
-    quaternion_wxyz = buffers["base_quaternion_wxyz"]
-    linear_mps = buffers["base_linear_velocity_mps"]
-    angular_radps = buffers["base_angular_velocity_radps"]
+    reference_rad, torque_nm = buffers["flipper_reference_rad"], buffers["flipper_torque_nm"]
     force_n, normal_n = buffers["contact_force_n"], buffers["contact_normal_force_n"]
     external_nm, raw = buffers["external_torque_nm"], buffers["contact_raw"]
     residual_nm = buffers["residual_nm"]
     residual_nm[:] = np.nan
-    track_dof = np.asarray(scene.track_wheel_dof, dtype=np.intp)  # (2, wheels per track)
-    # measured belt speed: the mean track-wheel rate times the rim radius
-    wheel_scale = params.track_wheel_radius_m / track_dof.shape[1]
-    flipper_qpos, flipper_dof = list(scene.flipper_qpos), list(scene.flipper_dof)
+    flipper_dof = list(scene.flipper_dof)
 
-    state = mujoco_to_pinocchio_state(data.qpos, data.qvel)  # Pinocchio's (q, v) now
     if residual is not None:
-        residual.reset(*state)
+        residual.reset(*mujoco_to_pinocchio_state(data.qpos, data.qvel))
     status, reason, deepest = "ok", "", 0.0
     # MuJoCo resets the state (silently, to the model's qpos0) when the accelerations blow up
     bad_acceleration = data.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
     samples = 0
     for k in range(n):
-        qpos = data.qpos
-        w, x, y, z = qpos[3:7].tolist()
-        position_m[k] = qpos[:3]
-        quaternion_wxyz[k] = qpos[3:7]
+        row = qpos_log[k]
+        row[:] = data.qpos
+        qvel_log[k] = data.qvel
+        w, x, y, z = row[3:7].tolist()
         now = float(data.time)
         command = operator.command(
-            now, position_m[k, 0], position_m[k, 1], _yaw_of(w, x, y, z), _nose_up_of(w, x, y, z),
-            dt,
-        )  # fmt: skip
+            now, row[0], row[1], _yaw_of(w, x, y, z), _nose_up_of(w, x, y, z), dt
+        )
         tracks = command.tracks
         time_s[k] = now
         command_mps[k] = (tracks.left_mps, tracks.right_mps)
-        speed_mps[k] = wheel_scale * data.qvel[track_dof].sum(axis=1)
-        angle_rad[k] = qpos[flipper_qpos]
-        rate_radps[k] = data.qvel[flipper_dof]
-        v = state[1]
-        linear_mps[k] = v[:3]
-        angular_radps[k] = v[3:6]
         sim.step(command)
         reference_rad[k] = sim.limiter.reference_rad
         torque_nm[k] = sim.flipper_torque_nm
-        truth = flipper_contact_sample(
-            model, data, flipper_of_geom, scene.flipper_dof, force_floor_n
-        )
-        deepest = max(deepest, truth.deepest_m)
-        force_n[k] = truth.force_world_n
-        normal_n[k] = truth.normal_force_n
-        external_nm[k] = truth.external_torque_nm
-        raw[k] = truth.touching
+        depth = write_flipper_contact(
+            model, data, flipper_of_geom, flipper_dof, force_floor_n,
+            force_n[k], normal_n[k], external_nm[k], raw[k],
+        )  # fmt: skip
+        deepest = max(deepest, depth)
         samples = k + 1
         qpos, qvel = data.qpos, data.qvel
         if not (math.isfinite(qpos @ qpos) and math.isfinite(qvel @ qvel)):
@@ -267,10 +280,11 @@ def run_episode(
             status, reason = "flipped", f"base tilted past 80 deg at t = {data.time:.3f} s"
         if status != "ok":
             break
-        state = mujoco_to_pinocchio_state(qpos, qvel)  # the next sample's too
-        if residual is not None:
+        if residual is not None:  # Pinocchio's (q, v) of the next sample
+            state = mujoco_to_pinocchio_state(qpos, qvel)
             residual_nm[k] = residual.update(*state, sim.flipper_torque_nm)
     arrays = {name: buffer[:samples] for name, buffer in buffers.items()}
+    arrays.update(_state_columns(scene, params, qpos_log[:samples], qvel_log[:samples]))
     arrays["contact"] = debounce_labels(arrays["contact_raw"], DEBOUNCE_S, dt)
     return EpisodeRecord(
         **arrays,
