@@ -15,11 +15,12 @@ Presets:
   driving in all. Why this size: at 1 kHz a course gives 160-240 s, i.e. 1250-1900 windows of
   256 samples (the thesis's best N = 8) at 50 % overlap per flipper, 5000-7500 for the four
   flippers, and 20 000-30 000 from the four courses a held-out-course split trains on; eight
-  episodes are eight groups per course for folds grouped by episode. The flippers touch the
-  terrain in 14-27 % of the samples (flat 14-15 %, rubble 15-16 %, mixed 21-31 %, step 24-26 %,
-  stairs 27 %: two seeds' whole episodes), a prior far from both ends. It builds in about ten
-  minutes with two workers on a loaded two-core machine (``docs/datasets.md`` has the
-  measurement); a learning curve in the classifier issue says whether more would help.
+  episodes are eight groups per course for folds grouped by episode. On the collection of
+  seed 0 the flippers touch the terrain in 18-32 % of the samples (flat 18 %, rubble 19 %,
+  step 23 %, stairs 26 %, mixed 32 %), a prior far from both ends. It built in 14.4 minutes
+  with two workers on the two-core machine shared with other jobs (load average 12-14);
+  ``docs/datasets.md`` has the measurement. A learning curve in the classifier issue says
+  whether more would help.
 - ``smoke``: one 1 s episode per shipped course, to try the pipeline end to end in seconds.
 """
 

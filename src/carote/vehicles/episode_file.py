@@ -9,14 +9,15 @@ and the operator's plan go into one JSON string under the schema metadata key
 ``carote.episode``, with the physics rate and the format version. Any Parquet reader (pandas,
 polars, DuckDB, Spark) opens the files; :func:`load_episode` rebuilds the record.
 
-Why Parquet (the issue's preference) and these writer settings, measured on 30 s episodes (30 000
-samples, 62 columns): zstd compression gives files about a third the size of the uncompressed
-``.npz`` of format 1 would take (whose floats zip's deflate packs as well but seven times slower), and the
-write and read each take a few milliseconds, nothing beside the 6 s or more of simulation. The
-bytes are a function of the record and the pyarrow version only (no timestamps; one row group;
-dictionary encoding off, so no size-dependent fallback): the same record gives the same bytes in
-any process, which the datasets' bit-identity across worker counts relies on; the dataset
-manifest records pyarrow's version with the other code versions.
+Why Parquet (the issue's preference) and these writer settings, measured on a 30 s episode of
+the mixed course (30 000 samples, 66 columns, under a load of 11 on two cores): 9.3 MB with zstd
+against 14.2 MB for the uncompressed ``.npz`` of format 1 (deflate gets the ``.npz`` to 9.0 MB
+but takes 3.8 s to write, against 0.17 s here); reading takes 0.29 s. Both are small beside
+the episode's simulation (6 s at best, 30 s under that load). The bytes are a function of the
+record and the pyarrow version only (no timestamps; one row group; dictionary encoding off, so
+no size-dependent fallback): an episode re-serialized in another process gives the file a Dask
+worker wrote, byte for byte, which the datasets' bit-identity across worker counts relies on;
+the dataset manifest records pyarrow's version with the other code versions.
 
 Format-1 files (``.npz``) are still read.
 """
