@@ -76,7 +76,9 @@ class Operator:
             times.append(following)
         self.plan = DrivePlan(seed, tuple(times), tuple(speeds), tuple(turns))
         self.profile = FlipperProfile(drive.flipper_profile, grid, seed=seed, params=params)
-        self._grid = grid
+        self._stop_x_m = (
+            grid.course.length_m + 0.2
+        )  # past the end: stop (summed once, not per step)
         self._params = params
         self._speed = 0.0
         self._targets = (0.0, 0.0, 0.0, 0.0)
@@ -97,8 +99,8 @@ class Operator:
         """
         index = bisect.bisect_right(self.plan.change_times_s, time_s) - 1
         cruise = self.plan.speeds_mps[index]
-        if x_m > self._grid.course.length_m + 0.2:
-            cruise = 0.0  # past the end: stop
+        if x_m > self._stop_x_m:
+            cruise = 0.0
         change = ACCELERATION_MPS2 * dt_s
         self._speed += min(max(cruise - self._speed, -change), change)
         heading = math.atan2(math.sin(yaw_rad), math.cos(yaw_rad))
