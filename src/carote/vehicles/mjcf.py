@@ -5,6 +5,17 @@ conaffinity=0`` and the terrain ``contype=0 conaffinity=1`` (overlapping sibling
 other otherwise; see the facts). Every pseudo-wheel has a velocity servo (``wheel_<body>``) and
 every flipper a torque motor (``flipper_<end>_<side>``) driven by
 :class:`carote.vehicles.flipper_servo.FlipperServo`, so the applied torque is known exactly.
+
+Speed (issue 11's target: 5x real time per dataset worker with the observer running, i.e. 200 us
+per 1 ms step for the whole episode loop). Profiled on the first 2 s of each shipped course with
+MuJoCo's timers, the step was almost all constraint solver with the dense Jacobian (flat ground:
+442 of 518 us, 5.7 Newton iterations, 24 contacts), then collision (55-100 us); the episode loop
+added about 50 us of Python, the contact truth and recording 55 us and the observer 50 us (load
+0.6). The settings below (sparse Jacobian, impratio 1, 10 cm heightfield cells) and a leaner
+episode loop took the CPU time per step of 10 s episodes with the observer, old and new code
+interleaved in one run (load 7), from 689 to 209 us on flat, 550 to 210 on mixed, 361 to 180 on
+rubble, 332 to 221 on stairs and 343 to 176 on step; ``benchmarks/bench_vehicle.py`` measures
+the wall time against the target.
 """
 
 from __future__ import annotations
