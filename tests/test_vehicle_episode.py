@@ -94,6 +94,34 @@ def test_the_true_external_torque_closes_the_flipper_rows_of_the_step_dynamics()
     assert worst < 1e-6
 
 
+@pytest.mark.parametrize("cone", ["elliptic", "pyramidal"])
+def test_the_flipper_forces_are_mujocos_contact_forces(cone: str) -> None:
+    """The elliptic fast path (efc rows) and the general one (mj_contactForce) agree with MuJoCo."""
+    scene = build_vehicle_scene(
+        parse_course('[[segment]]\ntype = "flat"\nlength_m = 3.0\n', "flat")
+    )
+    model = scene.model
+    model.opt.cone = getattr(mujoco.mjtCone, f"mjCONE_{cone.upper()}")
+    sim = VehicleSimulation(scene)
+    press = VehicleCommand(track_speeds_from_twist(0.1, 0.0), (-0.3,) * 4)  # onto the flippers
+    for _ in range(1200):
+        sim.step(press)
+    owner = np.full(model.ngeom, -1, dtype=np.intp)
+    for index, geoms in enumerate(scene.flipper_geoms):
+        owner[list(geoms)] = index
+    truth = flipper_contact_sample(model, sim.data, owner, scene.flipper_dof)
+    expected = np.zeros((4, 3))
+    local = np.zeros(6)
+    for i, contact in enumerate(sim.data.contact[: sim.data.ncon]):
+        flipper = max(owner[contact.geom1], owner[contact.geom2])
+        if flipper >= 0:
+            mujoco.mj_contactForce(model, sim.data, i, local)
+            sign = -1.0 if owner[contact.geom1] >= 0 else 1.0
+            expected[flipper] += sign * contact.frame.reshape(3, 3).T @ local[:3]
+    assert np.all(truth.normal_force_n > 10.0)  # every flipper carries load
+    np.testing.assert_allclose(truth.force_world_n, expected, rtol=1e-12, atol=1e-9)
+
+
 @given(st.lists(st.lists(st.booleans(), min_size=4, max_size=4), min_size=1, max_size=60))
 def test_the_debouncer_changes_only_after_the_hold_time(raw: list[list[bool]]) -> None:
     needed = 3

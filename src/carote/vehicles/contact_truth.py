@@ -37,6 +37,10 @@ BoolArray = npt.NDArray[np.bool_]
 #: Normal force [N] below which a touching rim does not count as contact (about 1 % of the
 #: vehicle's weight; the contact solver leaves forces of a few tenths of a newton on grazing rims).
 NORMAL_FORCE_FLOOR_N = 3.0
+#: Offsets of a contact's normal and two tangent rows from its first constraint row.
+_FRAME_ROWS = np.arange(3)
+#: Flipper indices as a column, for the per-flipper sums.
+_FLIPPER_INDEX = np.arange(4)[:, None]
 
 
 @dataclass(frozen=True)
@@ -126,17 +130,26 @@ def write_flipper_contact(
     owner = np.maximum(owner1, flipper_of_geom[contacts.geom2[:count]])
     mine = np.flatnonzero(owner >= 0)
     if mine.size:
-        local = np.zeros((mine.size, 6))
-        for row, i in enumerate(mine.tolist()):
-            mujoco.mj_contactForce(model, data, i, local[row])
+        address = contacts.efc_address[mine]
+        if model.opt.cone == int(mujoco.mjtCone.mjCONE_ELLIPTIC) and np.all(
+            (contacts.dim[mine] == 3) & (address >= 0)
+        ):
+            # elliptic cones keep a condim-3 contact's force in its frame as three rows
+            local = data.efc_force[address[:, None] + _FRAME_ROWS]
+        else:
+            local = np.zeros((mine.size, 6))
+            for row, i in enumerate(mine.tolist()):
+                mujoco.mj_contactForce(model, data, i, local[row])
         # the contact frame's rows are normal, tangent 1, tangent 2: world force = frame^T f;
         # the force acts from geom1 on geom2, so flip it where the rim is geom1
-        sign = np.where(owner1[mine] >= 0, -1.0, 1.0)
         frames = contacts.frame[mine].reshape(-1, 3, 3)
-        world = sign[:, None] * np.einsum("kij,ki->kj", frames, local[:, :3])
+        world = (frames * local[:, :3, None]).sum(axis=1)
+        world *= np.where(owner1[mine] >= 0, -1.0, 1.0)[:, None]
         flippers = owner[mine]
-        np.add.at(force_world_n, flippers, world)
-        np.add.at(normal_force_n, flippers, local[:, 0])
+        # sums per flipper (few contacts: a 4 x m selection matrix beats np.add.at)
+        select = (flippers == _FLIPPER_INDEX).astype(np.float64)
+        force_world_n += select @ world
+        normal_force_n += select @ local[:, 0]
         touching[flippers[(dist[mine] <= 0.0) & (local[:, 0] > floor_n)]] = True
     # MuJoCo orders the constraint rows equality, friction loss, joint limits, then contacts, and
     # qfrc_constraint = J^T f over all of them: without rows before the contacts it is the contact
