@@ -98,16 +98,20 @@ class FlipperRateLimiter:
     def update(self, targets_rad: npt.ArrayLike, dt_s: float) -> FloatArray:
         """Advance the references by one period ``dt_s`` [s] toward ``targets_rad`` [rad]."""
         try:
-            target = np.array(targets_rad, dtype=np.float64)
-            lean = target.shape == (4,) and math.isfinite(target @ target)
+            targets = np.asarray(targets_rad, dtype=np.float64).tolist()
+            lean = isinstance(targets, list) and len(targets) == 4 and math.isfinite(sum(targets))
         except (TypeError, ValueError):
             lean = False
         if not lean:  # the full check raises, naming the argument and what is valid
-            target = check.vector("targets_rad", targets_rad, 4)
-        # np.minimum / np.maximum: np.clip costs several microseconds on four entries (every step)
-        target = np.minimum(np.maximum(target, self._low), self._high)
-        largest = self._rate * dt_s
-        change = np.minimum(np.maximum(target - self.reference_rad, -largest), largest)
-        self.reference_rad = self.reference_rad + change
-        self.rate_radps = change / dt_s
+            targets = check.vector("targets_rad", targets_rad, 4).tolist()
+        # four plain floats: numpy's per-call overhead dominates on four entries (every step);
+        # min / max give exactly np.clip's values
+        low, high, largest = self._low, self._high, self._rate * dt_s
+        references, rates = [], []
+        for reference, target in zip(self.reference_rad.tolist(), targets, strict=True):
+            change = min(max(min(max(target, low), high) - reference, -largest), largest)
+            references.append(reference + change)
+            rates.append(change / dt_s)
+        self.reference_rad = np.array(references)
+        self.rate_radps = np.array(rates)
         return self.reference_rad

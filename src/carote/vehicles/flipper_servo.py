@@ -43,9 +43,17 @@ class FlipperServo:
     ) -> FlipperServoOutput:
         """Torques [N m] for references r, dr [rad, rad/s] at angles q, dq [rad, rad/s] (all (4,))."""
         p = self.params
-        raw = p.flipper_kp_nm_per_rad * (reference_rad - angle_rad) + p.flipper_kd_nms_per_rad * (
-            reference_rate_radps - rate_radps
-        )
-        limit = p.flipper_effort_limit_nm
-        # np.minimum / np.maximum rather than np.clip: the same values, a fraction of the cost
-        return FlipperServoOutput(np.minimum(np.maximum(raw, -limit), limit), np.abs(raw) > limit)
+        kp, kd, limit = p.flipper_kp_nm_per_rad, p.flipper_kd_nms_per_rad, p.flipper_effort_limit_nm
+        # four plain floats: numpy's per-call overhead dominates on four entries (every step)
+        torques, saturated = [], []
+        for r, dr, q, dq in zip(
+            np.asarray(reference_rad).tolist(),
+            np.asarray(reference_rate_radps).tolist(),
+            np.asarray(angle_rad).tolist(),
+            np.asarray(rate_radps).tolist(),
+            strict=True,
+        ):
+            raw = kp * (r - q) + kd * (dr - dq)
+            torques.append(min(max(raw, -limit), limit))
+            saturated.append(abs(raw) > limit)
+        return FlipperServoOutput(np.array(torques), np.array(saturated))
