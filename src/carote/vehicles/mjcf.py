@@ -12,10 +12,14 @@ MuJoCo's timers, the step was almost all constraint solver with the dense Jacobi
 442 of 518 us, 5.7 Newton iterations, 24 contacts), then collision (55-100 us); the episode loop
 added about 50 us of Python, the contact truth and recording 55 us and the observer 50 us (load
 0.6). The settings below (sparse Jacobian, impratio 1, 10 cm heightfield cells) and a leaner
-episode loop took the CPU time per step of 10 s episodes with the observer, old and new code
-interleaved in one run (load 7), from 689 to 209 us on flat, 550 to 210 on mixed, 361 to 180 on
-rubble, 332 to 221 on stairs and 343 to 176 on step; ``benchmarks/bench_vehicle.py`` measures
-the wall time against the target.
+episode loop (preallocated columns, state columns and debounced labels computed after the loop,
+contact truth written in place, the flipper servo and rate limiter on plain floats) took the
+CPU time per step of 10 s episodes with the observer, old and new code interleaved in one run
+under a load of 8-9 on two cores, from 689-727 to 193-204 us on flat, 537-658 to 186-190 on
+mixed, 348-431 to 160-175 on rubble, 338-377 to 170-198 on stairs and 330-374 to 170-184 on
+step (wall time, which that load inflates two- to fourfold: 396-516 against 674-1997 us). The
+observer takes about a third of a step (rubble, load 10: 117 us CPU without it, 182 with it), ``mj_step``
+about half. ``benchmarks/bench_vehicle.py`` measures the wall time against the target.
 """
 
 from __future__ import annotations
