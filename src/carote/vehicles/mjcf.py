@@ -18,8 +18,8 @@ CPU time per step of 10 s episodes with the observer, old and new code interleav
 under a load of 8-9 on two cores, from 689-727 to 193-204 us on flat, 537-658 to 186-190 on
 mixed, 348-431 to 160-175 on rubble, 338-377 to 170-198 on stairs and 330-374 to 170-184 on
 step (wall time, which that load inflates two- to fourfold: 396-516 against 674-1997 us). The
-observer takes about a third of a step (rubble, load 10: 117 us CPU without it, 182 with it), ``mj_step``
-about half. ``benchmarks/bench_vehicle.py`` measures the wall time against the target.
+observer takes about a third of a step (rubble, load 10: 117 us CPU without it, 182 with it),
+``mj_step`` about half. ``benchmarks/bench_vehicle.py`` measures the wall time against the target.
 """
 
 from __future__ import annotations
