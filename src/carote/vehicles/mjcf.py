@@ -68,7 +68,8 @@ CONTACT_TIMECONST_S = 0.01
 IMPRATIO = 1.0
 #: Friction cone of the contacts (MuJoCo ``cone``). Elliptic: with pyramidal cones the rims creep
 #: on the stair nosings and the vehicle stalls on the flight of the stairs test (short of x = 2 m),
-#: at impratio 1, 10 and 50 and with 10 no-slip iterations. Pyramidal cones cost about a third
+#: at impratio 10 and 50, and with 10 no-slip iterations at impratio 1 and 10 (the shipped
+#: flight too: 1.84 m instead of past 2 m, at impratio 10 and 50). Pyramidal cones cost a third
 #: less per step once the Jacobian is sparse (117 against 163 us of ``mj_step`` on flat ground,
 #: CPU time under a load of 9), a smaller gain than the sparse Jacobian's.
 FRICTION_CONE = "elliptic"
