@@ -67,9 +67,9 @@ CONTACT_TIMECONST_S = 0.01
 #: (seeds 1 and 2, 30 s: stairs at x = 6.39 and 6.46 m, step 3.52 and 3.68 m, mixed 5.1 and 4.3 m).
 IMPRATIO = 1.0
 #: Friction cone of the contacts (MuJoCo ``cone``). Elliptic: with pyramidal cones the rims creep
-#: on the stair nosings and the vehicle stalls on the flight of the stairs test (short of x = 2 m),
-#: at impratio 10 and 50, and with 10 no-slip iterations at impratio 1 and 10 (the shipped
-#: flight too: 1.84 m instead of past 2 m, at impratio 10 and 50). Pyramidal cones cost a third
+#: on the stair nosings and the vehicle stalls, on the stairs test's flight (short of x = 2 m) at
+#: impratio 10 and with 10 no-slip iterations at impratio 1 and 10, on the shipped flight (1.84 m
+#: instead of past 2 m) at impratio 10 and 50 (an earlier measurement). Pyramidal cones cost a third
 #: less per step once the Jacobian is sparse (117 against 163 us of ``mj_step`` on flat ground,
 #: CPU time under a load of 9), a smaller gain than the sparse Jacobian's.
 FRICTION_CONE = "elliptic"
