@@ -14,7 +14,11 @@ from carote.errors import InputError
 from carote.terrain.course import parse_course
 from carote.vehicles import episode as episode_module
 from carote.vehicles.commands import VehicleCommand, track_speeds_from_twist
-from carote.vehicles.contact_truth import ContactDebouncer, flipper_contact_sample
+from carote.vehicles.contact_truth import (
+    ContactDebouncer,
+    debounce_labels,
+    flipper_contact_sample,
+)
 from carote.vehicles.episode import DEBOUNCE_S, run_episode
 from carote.vehicles.episode_file import load_episode, save_episode
 from carote.vehicles.mjcf import PHYSICS_DT_S
@@ -90,6 +94,34 @@ def test_the_true_external_torque_closes_the_flipper_rows_of_the_step_dynamics()
     assert worst < 1e-6
 
 
+@pytest.mark.parametrize("cone", ["elliptic", "pyramidal"])
+def test_the_flipper_forces_are_mujocos_contact_forces(cone: str) -> None:
+    """The elliptic fast path (efc rows) and the general one (mj_contactForce) agree with MuJoCo."""
+    scene = build_vehicle_scene(
+        parse_course('[[segment]]\ntype = "flat"\nlength_m = 3.0\n', "flat")
+    )
+    model = scene.model
+    model.opt.cone = getattr(mujoco.mjtCone, f"mjCONE_{cone.upper()}")
+    sim = VehicleSimulation(scene)
+    press = VehicleCommand(track_speeds_from_twist(0.1, 0.0), (-0.3,) * 4)  # onto the flippers
+    for _ in range(1200):
+        sim.step(press)
+    owner = np.full(model.ngeom, -1, dtype=np.intp)
+    for index, geoms in enumerate(scene.flipper_geoms):
+        owner[list(geoms)] = index
+    truth = flipper_contact_sample(model, sim.data, owner, scene.flipper_dof)
+    expected = np.zeros((4, 3))
+    local = np.zeros(6)
+    for i, contact in enumerate(sim.data.contact[: sim.data.ncon]):
+        flipper = max(owner[contact.geom1], owner[contact.geom2])
+        if flipper >= 0:
+            mujoco.mj_contactForce(model, sim.data, i, local)
+            sign = -1.0 if owner[contact.geom1] >= 0 else 1.0
+            expected[flipper] += sign * contact.frame.reshape(3, 3).T @ local[:3]
+    assert np.all(truth.normal_force_n > 10.0)  # every flipper carries load
+    np.testing.assert_allclose(truth.force_world_n, expected, rtol=1e-12, atol=1e-9)
+
+
 @given(st.lists(st.lists(st.booleans(), min_size=4, max_size=4), min_size=1, max_size=60))
 def test_the_debouncer_changes_only_after_the_hold_time(raw: list[list[bool]]) -> None:
     needed = 3
@@ -103,6 +135,19 @@ def test_the_debouncer_changes_only_after_the_hold_time(raw: list[list[bool]]) -
         np.testing.assert_array_equal(state[steady], sample[steady])
         np.testing.assert_array_equal(state[~steady], previous[~steady])
         previous = state
+
+
+@given(
+    st.lists(st.lists(st.booleans(), min_size=4, max_size=4), min_size=0, max_size=80),
+    st.integers(1, 12),
+)
+def test_the_whole_sequence_debouncer_equals_the_step_by_step_one(
+    raw: list[list[bool]], needed: int
+) -> None:
+    samples = np.asarray(raw, dtype=bool).reshape(-1, 4)
+    stepper = ContactDebouncer(hold_s=needed * 1e-3, dt_s=1e-3)
+    expected = np.array([stepper.update(sample) for sample in samples]).reshape(-1, 4)
+    np.testing.assert_array_equal(debounce_labels(samples, needed * 1e-3, 1e-3), expected)
 
 
 def test_the_residual_slot_feeds_an_observer_pinocchios_state_and_the_flipper_torques() -> None:
@@ -139,7 +184,7 @@ def test_same_seed_same_episode_and_the_file_round_trips(record, tmp_path: Path)
     np.testing.assert_array_equal(again.external_torque_nm, record.external_torque_nm[:1000])
     other = run_episode(STEP, seed=6, duration_s=1.0)
     assert other.plan != again.plan
-    path = save_episode(tmp_path / "episode.npz", record)
+    path = save_episode(tmp_path / "episode.parquet", record)
     loaded = load_episode(path)
     for name in ("time_s", "contact", "contact_force_n", "residual_nm", "flipper_torque_nm"):
         np.testing.assert_array_equal(getattr(loaded, name), getattr(record, name))
@@ -149,12 +194,51 @@ def test_same_seed_same_episode_and_the_file_round_trips(record, tmp_path: Path)
         5,
         "ok",
     )
-    assert path.read_bytes() == save_episode(tmp_path / "again.npz", loaded).read_bytes()
+    assert path.read_bytes() == save_episode(tmp_path / "again.parquet", loaded).read_bytes()
     assert not list(tmp_path.glob(".*.tmp"))
 
 
+def test_the_file_is_plain_parquet_with_named_columns_and_format_1_still_reads(
+    record, tmp_path: Path
+) -> None:
+    import json
+
+    import pyarrow.parquet as pq
+
+    path = save_episode(tmp_path / "episode.parquet", record)
+    table = pq.read_table(path)
+    assert table.num_rows == record.samples
+    np.testing.assert_array_equal(
+        table.column("flipper_angle_rad.flipper_front_left").to_numpy(),
+        record.flipper_angle_rad[:, 0],
+    )
+    np.testing.assert_array_equal(
+        table.column("contact_force_n.flipper_rear_right.z").to_numpy(),
+        record.contact_force_n[:, 3, 2],
+    )
+    assert table.column("contact.flipper_front_right").type == "bool"
+    # a format-1 file (.npz, arrays under their field names, JSON metadata)
+    metadata = json.loads(table.schema.metadata[b"carote.episode"])
+    metadata["format_version"] = 1
+    arrays = {name: getattr(record, name) for name in ("time_s", "contact", "residual_nm")}
+    others = {
+        f: getattr(record, f)
+        for f in record.__dataclass_fields__
+        if isinstance(getattr(record, f), np.ndarray) and f not in arrays
+    }
+    old = tmp_path / "old.npz"
+    np.savez(old, metadata=np.array(json.dumps(metadata)), **arrays, **others)
+    loaded = load_episode(old)
+    np.testing.assert_array_equal(loaded.contact_force_n, record.contact_force_n)
+    assert loaded.plan == record.plan
+    broken = tmp_path / "broken.npz"
+    broken.write_bytes(b"PK\x03\x04 not a zip archive")
+    with pytest.raises(InputError, match="not a readable episode file"):
+        load_episode(broken)
+
+
 def test_a_bad_file_and_a_flipped_vehicle_are_reported(tmp_path: Path, monkeypatch) -> None:
-    bad = tmp_path / "bad.npz"
+    bad = tmp_path / "bad.parquet"
     bad.write_bytes(b"not an archive")
     with pytest.raises(InputError, match="not a readable episode file"):
         load_episode(bad)

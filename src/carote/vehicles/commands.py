@@ -11,6 +11,7 @@ the top speed. Tracks slip sideways while turning, so the yaw rate reached is be
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -96,9 +97,21 @@ class FlipperRateLimiter:
 
     def update(self, targets_rad: npt.ArrayLike, dt_s: float) -> FloatArray:
         """Advance the references by one period ``dt_s`` [s] toward ``targets_rad`` [rad]."""
-        target = np.clip(check.vector("targets_rad", targets_rad, 4), self._low, self._high)
-        largest = self._rate * dt_s
-        change = np.clip(target - self.reference_rad, -largest, largest)
-        self.reference_rad = self.reference_rad + change
-        self.rate_radps = change / dt_s
+        try:
+            targets = np.asarray(targets_rad, dtype=np.float64).tolist()
+            lean = isinstance(targets, list) and len(targets) == 4 and math.isfinite(sum(targets))
+        except (TypeError, ValueError):
+            lean = False
+        if not lean:  # the full check raises, naming the argument and what is valid
+            targets = check.vector("targets_rad", targets_rad, 4).tolist()
+        # four plain floats: numpy's per-call overhead dominates on four entries (every step);
+        # min / max give exactly np.clip's values
+        low, high, largest = self._low, self._high, self._rate * dt_s
+        references, rates = [], []
+        for reference, target in zip(self.reference_rad.tolist(), targets, strict=True):
+            change = min(max(min(max(target, low), high) - reference, -largest), largest)
+            references.append(reference + change)
+            rates.append(change / dt_s)
+        self.reference_rad = np.array(references)
+        self.rate_radps = np.array(rates)
         return self.reference_rad

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -30,13 +30,13 @@ from carote.terrain.course import Course
 from carote.vehicles.body_tree import flipper_names
 from carote.vehicles.contact_truth import (
     NORMAL_FORCE_FLOOR_N,
-    ContactDebouncer,
-    flipper_contact_sample,
+    debounce_labels,
+    write_flipper_contact,
 )
 from carote.vehicles.operator import DrivePlan, Operator
 from carote.vehicles.parameters import ABSOLEM, VehicleParameters
 from carote.vehicles.pinocchio_model import mujoco_to_pinocchio_state
-from carote.vehicles.simulation import VehicleSimulation, build_vehicle_scene
+from carote.vehicles.simulation import VehicleScene, VehicleSimulation, build_vehicle_scene
 
 __all__ = ["DEBOUNCE_S", "FLIP_TILT_RAD", "EpisodeRecord", "ResidualSource", "run_episode"]
 
@@ -125,20 +125,68 @@ class EpisodeRecord:
         return int(self.time_s.size)
 
 
+#: Shapes (after the sample axis) of the columns filled step by step; the state columns and the
+#: debounced ``contact`` are derived after the loop.
+_COLUMN_SHAPES: dict[str, tuple[int, ...]] = {
+    "time_s": (),
+    "track_command_mps": (2,),
+    "flipper_reference_rad": (4,),
+    "flipper_torque_nm": (4,),
+    "contact_force_n": (4, 3),
+    "contact_normal_force_n": (4,),
+    "external_torque_nm": (4,),
+    "contact_raw": (4,),
+    "residual_nm": (4,),
+}
+
+
 def _tilt(quaternion: FloatArray) -> float:
-    x, y = quaternion[1], quaternion[2]
-    return math.acos(float(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0)))
+    x, y = float(quaternion[1]), float(quaternion[2])
+    return math.acos(min(max(1.0 - 2.0 * (x * x + y * y), -1.0), 1.0))
 
 
-def _yaw(quaternion: FloatArray) -> float:
-    w, x, y, z = quaternion
+def _yaw_of(w: float, x: float, y: float, z: float) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def _nose_up(quaternion: FloatArray) -> float:
+def _nose_up_of(w: float, x: float, y: float, z: float) -> float:
     """Pitch [rad], positive nose up: minus the rotation about the base's y axis (Z-Y-X angles)."""
-    w, x, y, z = quaternion
-    return -math.asin(float(np.clip(2.0 * (w * y - z * x), -1.0, 1.0)))
+    return -math.asin(min(max(2.0 * (w * y - z * x), -1.0), 1.0))
+
+
+def _state_columns(
+    scene: VehicleScene, params: VehicleParameters, qpos: FloatArray, qvel: FloatArray
+) -> dict[str, FloatArray]:
+    """The recorded state columns from MuJoCo's (qpos, qvel) rows at the samples' starts.
+
+    The base's linear velocity goes into the base frame as
+    :func:`~carote.vehicles.pinocchio_model.mujoco_to_pinocchio_state` does it (the same
+    arithmetic, row by row), the belt speed is the mean track-wheel rate times the rim radius.
+    """
+    norm = np.sqrt(np.sum(qpos[:, 3:7] * qpos[:, 3:7], axis=1))
+    w, x, y, z = (qpos[:, 3 + i] / norm for i in range(4))
+    a, b, c = qvel[:, 0], qvel[:, 1], qvel[:, 2]
+    linear = np.empty((qpos.shape[0], 3))
+    linear[:, 0] = (
+        (1.0 - 2.0 * (y * y + z * z)) * a + 2.0 * (x * y + w * z) * b + 2.0 * (x * z - w * y) * c
+    )
+    linear[:, 1] = (
+        2.0 * (x * y - w * z) * a + (1.0 - 2.0 * (x * x + z * z)) * b + 2.0 * (y * z + w * x) * c
+    )
+    linear[:, 2] = (
+        2.0 * (x * z + w * y) * a + 2.0 * (y * z - w * x) * b + (1.0 - 2.0 * (x * x + y * y)) * c
+    )
+    track_dof = np.asarray(scene.track_wheel_dof, dtype=np.intp)  # (2, wheels per track)
+    wheel_scale = params.track_wheel_radius_m / track_dof.shape[1]
+    return {
+        "track_speed_mps": wheel_scale * qvel[:, track_dof].sum(axis=2),
+        "flipper_angle_rad": qpos[:, list(scene.flipper_qpos)],
+        "flipper_rate_radps": qvel[:, list(scene.flipper_dof)],
+        "base_position_m": qpos[:, :3].copy(),
+        "base_quaternion_wxyz": qpos[:, 3:7].copy(),
+        "base_linear_velocity_mps": linear,
+        "base_angular_velocity_radps": qvel[:, 3:6].copy(),
+    }
 
 
 def run_episode(
@@ -148,6 +196,7 @@ def run_episode(
     residual: ResidualSource | None = None,
     params: VehicleParameters = ABSOLEM,
     force_floor_n: float = NORMAL_FORCE_FLOOR_N,
+    start_x_m: float = 0.0,
 ) -> EpisodeRecord:
     """Drive ``course`` for ``duration_s`` (default: the course's) and record it.
 
@@ -158,6 +207,8 @@ def run_episode(
         residual: Optional residual generator (see the module docstring).
         params: The vehicle.
         force_floor_n: Normal-force floor [N] of the raw contact label.
+        start_x_m: Start position [m] of the base along the course (0: its start; the benchmark
+            starts ahead of a course's first obstacle).
 
     Returns:
         The record; an episode that diverges or flips over ends there, with ``status`` and
@@ -165,7 +216,7 @@ def run_episode(
     """
     import mujoco
 
-    scene = build_vehicle_scene(course, seed=seed, params=params)
+    scene = build_vehicle_scene(course, seed=seed, params=params, start_x_m=start_x_m)
     sim = VehicleSimulation(scene)
     model, data = scene.model, sim.data
     operator = Operator(scene.grid, seed, params)
@@ -174,65 +225,67 @@ def run_episode(
     flipper_of_geom = np.full(model.ngeom, -1, dtype=np.intp)  # type: ignore[attr-defined]
     for index, geoms in enumerate(scene.flipper_geoms):
         flipper_of_geom[list(geoms)] = index
-    debouncer = ContactDebouncer(DEBOUNCE_S, dt)
-    columns: dict[str, list[npt.NDArray[np.generic]]] = {}
+    # one preallocated buffer per column, filled row by row (no per-step lists or stacking);
+    # the state columns come from whole-state logs after the loop
+    buffers: dict[str, npt.NDArray[Any]] = {
+        name: np.zeros((n, *shape), dtype=np.bool_ if name == "contact_raw" else np.float64)
+        for name, shape in _COLUMN_SHAPES.items()
+    }
+    qpos_log = np.zeros((n, model.nq))  # type: ignore[attr-defined]
+    qvel_log = np.zeros((n, model.nv))  # type: ignore[attr-defined]
+    time_s, command_mps = buffers["time_s"], buffers["track_command_mps"]
+    reference_rad, torque_nm = buffers["flipper_reference_rad"], buffers["flipper_torque_nm"]
+    force_n, normal_n = buffers["contact_force_n"], buffers["contact_normal_force_n"]
+    external_nm, raw = buffers["external_torque_nm"], buffers["contact_raw"]
+    residual_nm = buffers["residual_nm"]
+    residual_nm[:] = np.nan
+    flipper_dof = list(scene.flipper_dof)
 
-    def put(name: str, value: npt.NDArray[np.generic]) -> None:
-        columns.setdefault(name, []).append(value)
-
-    state = mujoco_to_pinocchio_state(data.qpos, data.qvel)  # Pinocchio's (q, v) now
     if residual is not None:
-        residual.reset(*state)
+        residual.reset(*mujoco_to_pinocchio_state(data.qpos, data.qvel))
     status, reason, deepest = "ok", "", 0.0
     # MuJoCo resets the state (silently, to the model's qpos0) when the accelerations blow up
     bad_acceleration = data.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
-    for _ in range(n):
-        qpos = data.qpos.copy()
-        quaternion = qpos[3:7]
-        v = state[1]
+    samples = 0
+    for k in range(n):
+        row = qpos_log[k]
+        row[:] = data.qpos
+        qvel_log[k] = data.qvel
+        w, x, y, z = row[3:7].tolist()
+        now = float(data.time)
         command = operator.command(
-            float(data.time), qpos[0], qpos[1], _yaw(quaternion), _nose_up(quaternion), dt
+            now, row[0], row[1], _yaw_of(w, x, y, z), _nose_up_of(w, x, y, z), dt
         )
-        put("time_s", np.array(data.time))
-        put("track_command_mps", np.array([command.tracks.left_mps, command.tracks.right_mps]))
-        put("track_speed_mps", sim.track_speeds_mps())
-        put("flipper_angle_rad", sim.flipper_angles_rad())
-        put("flipper_rate_radps", sim.flipper_rates_radps())
-        put("base_position_m", qpos[:3])
-        put("base_quaternion_wxyz", quaternion.copy())
-        put("base_linear_velocity_mps", v[:3])
-        put("base_angular_velocity_radps", v[3:6])
+        tracks = command.tracks
+        time_s[k] = now
+        command_mps[k] = (tracks.left_mps, tracks.right_mps)
         sim.step(command)
-        put("flipper_reference_rad", sim.limiter.reference_rad.copy())
-        put("flipper_torque_nm", sim.flipper_torque_nm.copy())
-        truth = flipper_contact_sample(
-            model, data, flipper_of_geom, scene.flipper_dof, force_floor_n
-        )
-        deepest = max(deepest, truth.deepest_m)
-        put("contact_force_n", truth.force_world_n)
-        put("contact_normal_force_n", truth.normal_force_n)
-        put("external_torque_nm", truth.external_torque_nm)
-        put("contact_raw", truth.touching)
-        put("contact", debouncer.update(truth.touching))
-        if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+        reference_rad[k] = sim.limiter.reference_rad
+        torque_nm[k] = sim.flipper_torque_nm
+        depth = write_flipper_contact(
+            model, data, flipper_of_geom, flipper_dof, force_floor_n,
+            force_n[k], normal_n[k], external_nm[k], raw[k],
+        )  # fmt: skip
+        deepest = max(deepest, depth)
+        samples = k + 1
+        qpos, qvel = data.qpos, data.qvel
+        if not (math.isfinite(qpos @ qpos) and math.isfinite(qvel @ qvel)):
             status, reason = "diverged", f"non-finite state after t = {data.time:.3f} s"
         elif bad_acceleration.number > 0:
             status, reason = (
                 "diverged",
                 f"unstable accelerations (reset by MuJoCo) at t = {data.time:.3f} s",
             )
-        elif _tilt(data.qpos[3:7]) > FLIP_TILT_RAD:
+        elif _tilt(qpos[3:7]) > FLIP_TILT_RAD:
             status, reason = "flipped", f"base tilted past 80 deg at t = {data.time:.3f} s"
-        if status == "ok":
-            state = mujoco_to_pinocchio_state(data.qpos, data.qvel)  # the next sample's too
-        if residual is not None and status == "ok":
-            r = residual.update(*state, sim.flipper_torque_nm)
-            put("residual_nm", np.asarray(r, dtype=np.float64))
-        else:
-            put("residual_nm", np.full(4, np.nan))
         if status != "ok":
             break
-    arrays = {name: np.asarray(values) for name, values in columns.items()}
+        if residual is not None:  # Pinocchio's (q, v) of the next sample
+            state = mujoco_to_pinocchio_state(qpos, qvel)
+            residual_nm[k] = residual.update(*state, sim.flipper_torque_nm)
+    arrays = {name: buffer[:samples] for name, buffer in buffers.items()}
+    arrays.update(_state_columns(scene, params, qpos_log[:samples], qvel_log[:samples]))
+    arrays["contact"] = debounce_labels(arrays["contact_raw"], DEBOUNCE_S, dt)
     return EpisodeRecord(
         **arrays,
         course=course.name,
