@@ -16,11 +16,18 @@ interface too (or wraps its inverse dynamics in :class:`~carote.dynamics.Inverse
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+
+import numpy as np
 
 from carote.errors import UnknownJointError
 from carote.validation import FloatArray
 
-__all__ = ["RigidBodyModel"]
+__all__ = ["RigidBodyModel", "RowTerms"]
+
+#: ``(q, v) -> (S M, S b)``: the observed rows of the mass matrix and of a bias term, built once by
+#: :meth:`RigidBodyModel.row_terms` and called every sample on validated inputs.
+RowTerms = Callable[[FloatArray, FloatArray], tuple[FloatArray, FloatArray]]
 
 
 class RigidBodyModel(ABC):
@@ -56,6 +63,37 @@ class RigidBodyModel(ABC):
                 raise UnknownJointError(name, self.coordinate_names)
             result.append(index[name])
         return tuple(result)
+
+    def row_terms(self, rows: Sequence[int], momentum: bool = False) -> RowTerms:
+        r"""An evaluator of the rows ``S`` of the observed coordinates, built once per observer.
+
+        The evaluator maps validated ``(q, v)`` to ``(S M, S (C v + g + \tau_f))`` (``n_obs, nv``
+        and ``n_obs,``), or with ``momentum`` to ``(S M, S (C^T v - g - \tau_f))``: what the
+        momentum observer needs each sample (eqs. 2.44-2.47). This generic one takes the rows of
+        the full terms; a model may override it to skip work on unobserved rows, with the same
+        floating-point results.
+
+        Args:
+            rows: Indices in ``v`` of the observed coordinates (from :meth:`coordinate_index`).
+            momentum: The momentum-rate bias ``C^T v - g`` instead of ``C v + g``.
+        """
+        index = np.asarray(rows, dtype=np.intp)
+        start = int(index[0]) if index.size else 0
+        take: slice | np.ndarray = (
+            slice(start, start + index.size)
+            if np.array_equal(index, np.arange(start, start + index.size))
+            else index
+        )
+
+        def evaluate(q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
+            friction = self.friction(v)[take]
+            if momentum:
+                mass, beta = self.mass_and_momentum_bias(q, v)
+                return mass[take], beta[take] - friction
+            mass, bias = self.mass_and_bias(q, v)
+            return mass[take], bias[take] + friction
+
+        return evaluate
 
     @abstractmethod
     def mass_and_bias(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:

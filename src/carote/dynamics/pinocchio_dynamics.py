@@ -13,21 +13,23 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from carote.dynamics.model import RigidBodyModel
+from carote.dynamics.model import RigidBodyModel, RowTerms
 from carote.robots.mobile_manipulator import MobileManipulator
 from carote.validation import FloatArray
 
 __all__ = ["FloatingBaseDynamics", "MobileManipulatorDynamics"]
 
 
-def _upper_triangle_index(columns: npt.NDArray[np.intp], size: int) -> npt.NDArray[np.intp]:
-    """Flat indices into CRBA's upper triangle of ``M[columns][:, columns]``, ``(n * n,)``.
+def _upper_triangle_index(
+    columns: npt.NDArray[np.intp], size: int, rows: npt.NDArray[np.intp] | None = None
+) -> npt.NDArray[np.intp]:
+    """Flat indices into CRBA's upper triangle of ``M[rows][:, columns]``, ``(n_rows * n,)``.
 
     CRBA fills only the upper triangle; entry ``(i, j)`` of the reordered symmetric matrix is
-    Pinocchio's ``(a, b) = (columns[i], columns[j])`` read as ``(min, max)``, so one ``take``
-    both symmetrizes and reorders.
+    Pinocchio's ``(a, b) = (rows[i], columns[j])`` read as ``(min, max)``, so one ``take``
+    both symmetrizes and reorders. ``rows`` (Pinocchio's indices) defaults to ``columns``.
     """
-    a = columns[:, None]
+    a = (columns if rows is None else rows)[:, None]
     b = columns[None, :]
     index: npt.NDArray[np.intp] = (np.minimum(a, b) * size + np.maximum(a, b)).ravel()
     return index
@@ -88,6 +90,39 @@ class MobileManipulatorDynamics(RigidBodyModel):
         mass = upper.take(self._mass_index).reshape(self._n, self._n)
         return mass, beta.take(self._columns)
 
+    def row_terms(self, rows: Sequence[int], momentum: bool = False) -> RowTerms:
+        """The observed rows of ``M`` and ``C dq + g + tau_f`` from one CRBA and one RNEA.
+
+        Bit for bit the rows of :meth:`mass_and_bias` plus :meth:`friction`, without building the
+        whole reordered matrix each sample. ``momentum`` (and a subclass with its own friction)
+        takes the generic path of :meth:`RigidBodyModel.row_terms`.
+        """
+        if momentum or type(self).friction is not MobileManipulatorDynamics.friction:
+            return super().row_terms(rows, momentum)
+        index = np.asarray(rows, dtype=np.intp)
+        pin_rows = self._columns.take(index)
+        mass_index = _upper_triangle_index(self._columns, self._n, pin_rows)
+        shape = (index.size, self._n)
+        viscous, coulomb = self._viscous.take(index), self._coulomb.take(index)
+        model, data, v_pin = self._model, self._data, self._v_pin
+        prepare, crba, effects, sign = (
+            self._pinocchio_state,
+            pin.crba,
+            pin.nonLinearEffects,
+            np.sign,
+        )
+
+        def evaluate(q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
+            q_pin = prepare(q, v)
+            upper = crba(model, data, q_pin)
+            bias = effects(model, data, q_pin, v_pin)
+            rates = v.take(index)
+            mass: FloatArray = upper.take(mass_index).reshape(shape)
+            rows_bias: FloatArray = bias.take(pin_rows) + (viscous * rates + coulomb * sign(rates))
+            return mass, rows_bias
+
+        return evaluate
+
     def friction(self, v: FloatArray) -> FloatArray:
         """``F_v dq + F_s sgn(dq)`` ``(n,)`` from the robot's joint friction."""
         result: FloatArray = self._viscous * v + self._coulomb * np.sign(v)
@@ -141,6 +176,33 @@ class FloatingBaseDynamics(RigidBodyModel):
         gravity = pin.computeGeneralizedGravity(self._model, self._data, q)
         beta: FloatArray = coriolis.T @ v - gravity
         return upper.take(self._mass_index).reshape(self.nv, self.nv), beta
+
+    def row_terms(self, rows: Sequence[int], momentum: bool = False) -> RowTerms:
+        """The observed rows of ``M`` and ``C v + g + tau_f`` from one CRBA and one RNEA.
+
+        Bit for bit the rows of :meth:`mass_and_bias` plus :meth:`friction`, without building the
+        whole ``(nv, nv)`` matrix each sample (the vehicle's observer reads 4 of 42 rows).
+        ``momentum`` (and a subclass with its own friction) takes the generic path of
+        :meth:`RigidBodyModel.row_terms`.
+        """
+        if momentum or type(self).friction is not FloatingBaseDynamics.friction:
+            return super().row_terms(rows, momentum)
+        index = np.asarray(rows, dtype=np.intp)
+        mass_index = _upper_triangle_index(np.arange(self.nv, dtype=np.intp), self.nv, index)
+        shape = (index.size, self.nv)
+        viscous, coulomb = self._viscous.take(index), self._coulomb.take(index)
+        model, data = self._model, self._data
+        crba, effects, sign = pin.crba, pin.nonLinearEffects, np.sign
+
+        def evaluate(q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:
+            upper = crba(model, data, q)
+            bias = effects(model, data, q, v)
+            rates = v.take(index)
+            mass: FloatArray = upper.take(mass_index).reshape(shape)
+            rows_bias: FloatArray = bias.take(index) + (viscous * rates + coulomb * sign(rates))
+            return mass, rows_bias
+
+        return evaluate
 
     def friction(self, v: FloatArray) -> FloatArray:
         """``F_v v + F_s sgn(v)`` ``(nv,)`` from the model's ``damping`` and ``friction``."""

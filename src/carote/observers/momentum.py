@@ -148,6 +148,9 @@ class MomentumObserver:
         self._blend = 1.0 - self._decay
         self._residual = np.zeros(n_obs)
         self._started = False
+        # Sizes and the rows' evaluator, fixed here so that a sample pays for no look-ups.
+        self._nq, self._nv, self._n_obs = model.nq, model.nv, n_obs
+        self._terms = model.row_terms(tuple(int(i) for i in self._rows), momentum=not self._exact)
         # Discrete-exact memory: S M_k, S (C_k v_k + g_k + tau_f), v_k.
         self._mass_rows = np.zeros((n_obs, model.nv))
         self._bias_rows = np.zeros(n_obs)
@@ -162,24 +165,18 @@ class MomentumObserver:
         return self._residual.copy()
 
     def _checked(self, q: npt.ArrayLike, dq: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
-        q_arr = _state_vector("q", q, self.model.nq)
-        v = _state_vector("dq", dq, self.model.nv)
+        q_arr = _state_vector("q", q, self._nq)
+        v = _state_vector("dq", dq, self._nv)
         if not self.moving_base:
             v = np.where(self._unobserved, 0.0, v)
         return q_arr, v
 
     def _remember(self, q: FloatArray, v: FloatArray) -> None:
         """Store the model's terms at sample ``k`` (the rows of the observed joints)."""
-        rows = self._take
-        friction = self.model.friction(v)[rows]
         if self._exact:
-            M, bias = self.model.mass_and_bias(q, v)
-            self._mass_rows = M[rows]
-            self._bias_rows = bias[rows] + friction
+            self._mass_rows, self._bias_rows = self._terms(q, v)
         else:
-            M, beta = self.model.mass_and_momentum_bias(q, v)
-            self._mass_rows = M[rows]
-            self._beta_rows = beta[rows] - friction
+            self._mass_rows, self._beta_rows = self._terms(q, v)
         self._velocity = v
 
     def reset(self, q: npt.ArrayLike, dq: npt.ArrayLike) -> None:
@@ -211,22 +208,24 @@ class MomentumObserver:
             raise ModelError(
                 "call MomentumObserver.reset(q, dq) with the first state before update"
             )
-        torque = _state_vector("tau", tau, len(self.joint_names))
+        torque = _state_vector("tau", tau, self._n_obs)
         q_arr, v = self._checked(q, dq)
-        h = self.dt
         if self._exact:
             # S M_k (v_{k+1} - v_k) / h + S (C v + g + tau_f)_k - tau_k: tau_ext over the step.
-            measured = self._mass_rows @ ((v - self._velocity) / h) + (self._bias_rows - torque)
-            self._residual = self._decay * self._residual + self._blend * measured
-            self._remember(q_arr, v)
+            measured = self._mass_rows @ ((v - self._velocity) / self.dt) + (
+                self._bias_rows - torque
+            )
+            residual = self._decay * self._residual + self._blend * measured
+            self._mass_rows, self._bias_rows = self._terms(q_arr, v)
         else:
-            self._momentum_estimate = self._momentum_estimate + h * (
+            self._momentum_estimate = self._momentum_estimate + self.dt * (
                 torque + self._beta_rows + self._residual
             )
-            self._remember(q_arr, v)
-            momentum = self._mass_rows @ v
-            self._residual = self.gain * (momentum - self._momentum_estimate)
-        return self._residual.copy()
+            self._mass_rows, self._beta_rows = self._terms(q_arr, v)
+            residual = self.gain * (self._mass_rows @ v - self._momentum_estimate)
+        self._velocity = v
+        self._residual = residual
+        return residual.copy()
 
     def run(self, q: npt.ArrayLike, dq: npt.ArrayLike, tau: npt.ArrayLike) -> FloatArray:
         """Feed ``K`` samples in order (rows of ``q`` ``(K, nq)``, ``dq`` ``(K, nv)``, ``tau``).
@@ -234,8 +233,8 @@ class MomentumObserver:
         Returns:
             The residual after each sample ``(K, n_obs)`` [N m].
         """
-        q_rows = check.matrix("q", q, None, self.model.nq)
-        dq_rows = check.matrix("dq", dq, q_rows.shape[0], self.model.nv)
+        q_rows = check.matrix("q", q, None, self._nq)
+        dq_rows = check.matrix("dq", dq, q_rows.shape[0], self._nv)
         tau_rows = check.matrix("tau", tau, q_rows.shape[0], len(self.joint_names))
         return np.array(
             [self.update(a, b, c) for a, b, c in zip(q_rows, dq_rows, tau_rows, strict=True)]
