@@ -23,11 +23,14 @@ import numpy as np
 from carote.errors import UnknownJointError
 from carote.validation import FloatArray
 
-__all__ = ["RigidBodyModel", "RowTerms"]
+__all__ = ["RigidBodyModel", "RowInverseDynamics", "RowTerms"]
 
 #: ``(q, v) -> (S M, S b)``: the observed rows of the mass matrix and of a bias term, built once by
 #: :meth:`RigidBodyModel.row_terms` and called every sample on validated inputs.
 RowTerms = Callable[[FloatArray, FloatArray], tuple[FloatArray, FloatArray]]
+#: ``(q, v, a) -> S (M a + C v + g + tau_f(v))``: the observed rows of the inverse dynamics with
+#: friction, built once by :meth:`RigidBodyModel.row_inverse_dynamics`.
+RowInverseDynamics = Callable[[FloatArray, FloatArray, FloatArray], FloatArray]
 
 
 class RigidBodyModel(ABC):
@@ -94,6 +97,21 @@ class RigidBodyModel(ABC):
             return mass[take], bias[take] + friction
 
         return evaluate
+
+    def row_inverse_dynamics(self, rows: Sequence[int]) -> RowInverseDynamics | None:
+        r"""A one-call evaluator of ``S (M a + C v + g + \tau_f(v))`` (eq. 2.37), or None.
+
+        The momentum observer's discrete-exact step needs exactly this at sample ``k`` with
+        ``a = (v_{k+1} - v_k) / h`` (its module docstring). A model that can evaluate the rows
+        faster than through :meth:`row_terms` returns the evaluator; equal to ``S M a + S b``
+        up to rounding (the order of the sums differs). None (this default) keeps the observer on
+        :meth:`row_terms`.
+
+        Args:
+            rows: Indices in ``v`` of the observed coordinates.
+        """
+        del rows
+        return None
 
     @abstractmethod
     def mass_and_bias(self, q: FloatArray, v: FloatArray) -> tuple[FloatArray, FloatArray]:

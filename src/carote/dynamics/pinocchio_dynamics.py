@@ -13,7 +13,8 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from carote.dynamics.model import RigidBodyModel, RowTerms
+from carote.dynamics.model import RigidBodyModel, RowInverseDynamics, RowTerms
+from carote.dynamics.observed_subtree import ObservedSubtree
 from carote.robots.mobile_manipulator import MobileManipulator
 from carote.validation import FloatArray
 
@@ -203,6 +204,36 @@ class FloatingBaseDynamics(RigidBodyModel):
             return mass, rows_bias
 
         return evaluate
+
+    def row_inverse_dynamics(self, rows: Sequence[int]) -> RowInverseDynamics | None:
+        """``S (M a + C v + g + tau_f)`` from one RNEA on the joints the rows depend on.
+
+        The RNEA runs on the :class:`ObservedSubtree` of ``rows`` (for the vehicle's flippers:
+        the chassis, the flippers and their wheels, 21 of 37 joints), whose observed rows equal
+        the full model's. A subclass with its own friction gets None (the generic path).
+        """
+        if type(self).friction is not FloatingBaseDynamics.friction:
+            return None
+        index = np.asarray(rows, dtype=np.intp)
+        subtree = ObservedSubtree(self._model, [int(i) for i in index])
+        model, data = subtree.model, subtree.model.createData()
+        q_index, v_index, sub_rows = subtree.q_index, subtree.v_index, subtree.rows
+        viscous, coulomb = self._viscous.take(index), self._coulomb.take(index)
+        rnea, sign = pin.rnea, np.sign
+
+        def evaluate(q: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
+            tau = rnea(model, data, q.take(q_index), v.take(v_index), a.take(v_index))
+            rates = v.take(index)
+            result: FloatArray = tau.take(sub_rows) + (viscous * rates + coulomb * sign(rates))
+            return result
+
+        def frictionless(q: FloatArray, v: FloatArray, a: FloatArray) -> FloatArray:
+            tau = rnea(model, data, q.take(q_index), v.take(v_index), a.take(v_index))
+            result: FloatArray = tau.take(sub_rows)
+            return result
+
+        # the vehicle's joints carry no friction in the model: adding zeros would only cost time
+        return evaluate if viscous.any() or coulomb.any() else frictionless
 
     def friction(self, v: FloatArray) -> FloatArray:
         """``F_v v + F_s sgn(v)`` ``(nv,)`` from the model's ``damping`` and ``friction``."""

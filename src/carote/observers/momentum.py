@@ -150,7 +150,12 @@ class MomentumObserver:
         self._started = False
         # Sizes and the rows' evaluator, fixed here so that a sample pays for no look-ups.
         self._nq, self._nv, self._n_obs = model.nq, model.nv, n_obs
-        self._terms = model.row_terms(tuple(int(i) for i in self._rows), momentum=not self._exact)
+        rows = tuple(int(i) for i in self._rows)
+        self._terms = model.row_terms(rows, momentum=not self._exact)
+        # Discrete-exact in one call per sample where the model offers it: the rows of the
+        # inverse dynamics at sample k, evaluated at k + 1 once the step's acceleration is known.
+        self._inverse_dynamics = model.row_inverse_dynamics(rows) if self._exact else None
+        self._position = np.zeros(model.nq)
         # Discrete-exact memory: S M_k, S (C_k v_k + g_k + tau_f), v_k.
         self._mass_rows = np.zeros((n_obs, model.nv))
         self._bias_rows = np.zeros(n_obs)
@@ -187,8 +192,11 @@ class MomentumObserver:
             dq: Coordinate rates ``(nv,)``: observed joints and base [rad/s, m/s].
         """
         q_arr, v = self._checked(q, dq)
-        self._remember(q_arr, v)
-        self._momentum_estimate = self._mass_rows @ v
+        if self._inverse_dynamics is not None:
+            self._position, self._velocity = q_arr.copy(), v.copy()
+        else:
+            self._remember(q_arr, v)
+            self._momentum_estimate = self._mass_rows @ v
         self._residual = np.zeros(len(self.joint_names))
         self._started = True
 
@@ -210,6 +218,14 @@ class MomentumObserver:
             )
         torque = _state_vector("tau", tau, self._n_obs)
         q_arr, v = self._checked(q, dq)
+        if self._inverse_dynamics is not None:
+            # The same S (M_k a + C_k v_k + g_k + tau_f) - tau_k, a = (v_{k+1} - v_k) / h, by RNEA.
+            acceleration = (v - self._velocity) / self.dt
+            measured = self._inverse_dynamics(self._position, self._velocity, acceleration) - torque
+            residual = self._decay * self._residual + self._blend * measured
+            self._position, self._velocity = q_arr.copy(), v.copy()
+            self._residual = residual
+            return residual.copy()
         if self._exact:
             # S M_k (v_{k+1} - v_k) / h + S (C v + g + tau_f)_k - tau_k: tau_ext over the step.
             measured = self._mass_rows @ ((v - self._velocity) / self.dt) + (
