@@ -5,8 +5,10 @@ flipper observer, every column recorded at 1 kHz) of :data:`SIMULATED_S` simulat
 :data:`LEAD_IN_M` before the end of the course's first segment, so that the episode meets the
 course's first obstacle (stairs, step, rubble) rather than only its flat start. The issue's
 target, >= 5x real time per worker, is a median of at most 200 us of wall time per 1 ms step,
-i.e. ``SIMULATED_S / 5`` per call. The peer case (rubble without the observer) shows the
-observer's share. Wall times depend on the machine's load: the note prints it, with the
+i.e. ``SIMULATED_S / 5`` per call. The peer cases on rubble show the observer's share: without
+the observer, and with the observer on its generic path (the rows of the whole CRBA and RNEA
+each sample, as before the one-RNEA step of :meth:`FloatingBaseDynamics.row_inverse_dynamics`;
+the residuals agree to 1.4e-14 N m). Wall times depend on the machine's load: the note prints it, with the
 real-time factors of the last calls and the CPU time per step (which load inflates less).
 
 ``python benchmarks/bench_vehicle.py`` prints the real-time factor of every shipped course over
@@ -17,9 +19,16 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Sequence
 
+from carote.dynamics import FloatingBaseDynamics, RowInverseDynamics
+from carote.observers import MomentumObserver
 from carote.terrain.course import Course, load_course, shipped_course_names
 from carote.vehicles import flipper_observer, run_episode
+from carote.vehicles.body_tree import flipper_names
+from carote.vehicles.flipper_observer import DEFAULT_FLIPPER_OBSERVER_GAIN
+from carote.vehicles.mjcf import PHYSICS_DT_S
+from carote.vehicles.pinocchio_model import vehicle_pinocchio_model
 from harness import Case
 
 SIMULATED_S = 3.0
@@ -28,17 +37,32 @@ LEAD_IN_M = 0.4
 _last: dict[str, tuple[float, float]] = {}
 
 
+class _GenericRows(FloatingBaseDynamics):
+    """The vehicle's dynamics without the one-RNEA step: the observer's generic path."""
+
+    def row_inverse_dynamics(self, rows: Sequence[int]) -> RowInverseDynamics | None:
+        return None
+
+
+def generic_flipper_observer() -> MomentumObserver:
+    dynamics = _GenericRows(vehicle_pinocchio_model(), actuated=flipper_names())
+    return MomentumObserver(
+        dynamics, DEFAULT_FLIPPER_OBSERVER_GAIN, PHYSICS_DT_S, joints=flipper_names()
+    )
+
+
 def _start_x_m(course: Course) -> float:
     return max(0.0, course.segments[0].length_m - LEAD_IN_M) if len(course.segments) > 1 else 0.0
 
 
-def _episode(name: str, course: Course, observer: bool = True) -> None:
+def _episode(name: str, course: Course, observer: bool = True, generic: bool = False) -> None:
     wall, cpu = time.perf_counter(), time.process_time()
+    residual = (generic_flipper_observer() if generic else flipper_observer()) if observer else None
     record = run_episode(
         course,
         seed=1,
         duration_s=SIMULATED_S,
-        residual=flipper_observer() if observer else None,
+        residual=residual,
         start_x_m=_start_x_m(course),
     )
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
@@ -54,10 +78,9 @@ def _note() -> str:
     return f"real-time factors of the last calls: {factors}; load average {load} on {os.cpu_count()} cores"
 
 
-def _name(course_name: str, observer: bool = True) -> str:
-    return (
-        f"vehicle: {course_name} episode {SIMULATED_S:g} s, observer {'on' if observer else 'off'}"
-    )
+def _name(course_name: str, observer: bool = True, generic: bool = False) -> str:
+    state = ("on (generic rows)" if generic else "on") if observer else "off"
+    return f"vehicle: {course_name} episode {SIMULATED_S:g} s, observer {state}"
 
 
 def _cases() -> list[Case]:
@@ -77,6 +100,10 @@ def _cases() -> list[Case]:
     rubble = load_course("rubble")
     bare = _name("rubble", observer=False)
     cases.append(Case(bare, lambda: _episode(bare, rubble, observer=False), peer=_name("rubble")))
+    generic = _name("rubble", generic=True)
+    cases.append(
+        Case(generic, lambda: _episode(generic, rubble, generic=True), peer=_name("rubble"))
+    )
     return cases
 
 

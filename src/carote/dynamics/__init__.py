@@ -2,7 +2,7 @@
 
 from carote.dynamics.friction import friction_torque
 from carote.dynamics.inverse_dynamics_model import InverseDynamicsModel
-from carote.dynamics.model import RigidBodyModel
+from carote.dynamics.model import RigidBodyModel, RowInverseDynamics, RowTerms
 from carote.dynamics.pinocchio_dynamics import FloatingBaseDynamics, MobileManipulatorDynamics
 from carote.dynamics.reduced import ReducedDynamics, reduced_dynamics, reduced_forward_dynamics
 from carote.dynamics.rigid_body import (
@@ -19,6 +19,8 @@ __all__ = [
     "MobileManipulatorDynamics",
     "ReducedDynamics",
     "RigidBodyModel",
+    "RowInverseDynamics",
+    "RowTerms",
     "forward_dynamics",
     "friction_torque",
     "gravity",
