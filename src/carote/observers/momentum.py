@@ -17,6 +17,10 @@ accelerations (eq. 4.4). Two discretizations with sample time ``h`` are offered:
   external torque ``w_k``; the residual dynamics ``dr/dt = K (tau_ext - r)`` (eq. 4.3) is then
   discretized exactly for a zero-order hold: ``r_{k+1} = e^{-K h} r_k + (1 - e^{-K h}) w_k``.
   When ``v`` is the simulator's own velocity, ``r`` equals the filtered true external torque.
+  The bracket is ``S`` times the inverse dynamics at sample ``k`` with ``a = (v_{k+1} - v_k)/h``:
+  a model that offers :meth:`~carote.dynamics.RigidBodyModel.row_inverse_dynamics` (the floating-
+  base vehicle) evaluates it in one RNEA at ``k + 1``; the others keep ``S M_k`` and the bias rows
+  from sample ``k`` (:meth:`~carote.dynamics.RigidBodyModel.row_terms`). The two agree to rounding.
 - ``"forward_euler"``: eq. 2.47 integrated by forward Euler, as most public code does:
   ``p_hat_{k+1} = p_hat_k + h S (tau_k + C_k^T v_k - g_k - tau_f + r_k)``,
   ``r_{k+1} = K (S M_{k+1} v_{k+1} - p_hat_{k+1})``.
@@ -216,8 +220,22 @@ class MomentumObserver:
             raise ModelError(
                 "call MomentumObserver.reset(q, dq) with the first state before update"
             )
-        torque = _state_vector("tau", tau, self._n_obs)
-        q_arr, v = self._checked(q, dq)
+        q_arr = np.asarray(q, dtype=np.float64)
+        v = np.asarray(dq, dtype=np.float64)
+        torque = np.asarray(tau, dtype=np.float64)
+        # one finiteness test for the three inputs (sums of squares cannot cancel); any doubt
+        # goes through the per-argument checks, which name the culprit
+        if (
+            q_arr.shape != (self._nq,)
+            or v.shape != (self._nv,)
+            or torque.shape != (self._n_obs,)
+            or not math.isfinite(q_arr @ q_arr + v @ v + torque @ torque)
+        ):
+            torque = _state_vector("tau", tau, self._n_obs)
+            q_arr = _state_vector("q", q, self._nq)
+            v = _state_vector("dq", dq, self._nv)
+        if not self.moving_base:
+            v = np.where(self._unobserved, 0.0, v)
         if self._inverse_dynamics is not None:
             # The same S (M_k a + C_k v_k + g_k + tau_f) - tau_k, a = (v_{k+1} - v_k) / h, by RNEA.
             acceleration = (v - self._velocity) / self.dt
