@@ -5,6 +5,7 @@ Commands:
     carote info --urdf FILE ...              the same for any URDF arm on a chosen base
     carote experiment vo --figure F --out D  reproduce a figure of thesis chapter 5
     carote report vo --out D                 HTML page: thesis claims beside our numbers
+    carote report contact --out D            HTML page of the chapter-4 contact claims
     carote vo triplet I1 I2 I3 --camera C    relative poses of three images
     carote vo sequence DIR --camera C        the same for consecutive triplets of a folder
     carote experiment orbit --scenario S     a chapter-3 scenario in MuJoCo
@@ -299,6 +300,13 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_report_contact(args: argparse.Namespace) -> int:
+    from carote.experiments.report_contact import render_contact_report
+
+    print(render_contact_report(args.out))
+    return 0
+
+
 def _cmd_report_vo(args: argparse.Namespace) -> int:
     from carote.experiments.report_vo import render_vo_report
 
@@ -552,7 +560,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     orbit.add_argument("--json", action="store_true", help="print the summary as JSON")
     orbit.set_defaults(func=_cmd_experiment_orbit)
-    from carote.experiments.contact import add_contact_experiment  # light: no extra imported
+    from carote.experiments.contact_cli import add_contact_experiment  # light: no extra imported
 
     add_contact_experiment(experiments)
     from carote.experiments.carote_cli import add_carote_experiment
@@ -587,6 +595,11 @@ def build_parser() -> argparse.ArgumentParser:
     report_vo = reports.add_parser("vo", help="chapter 5: thesis claims beside our numbers")
     report_vo.add_argument("--out", required=True, help="folder holding the figures")
     report_vo.set_defaults(func=_cmd_report_vo)
+    report_contact = reports.add_parser(
+        "contact", help="chapter 4: flipper-contact claims beside our numbers"
+    )
+    report_contact.add_argument("--out", required=True, help="folder of experiment contact")
+    report_contact.set_defaults(func=_cmd_report_contact)
     report_orbit = reports.add_parser(
         "orbit", help="chapter 3: scenarios beside the thesis's claims"
     )

@@ -1,4 +1,4 @@
-"""Reproduction of the thesis's contact tables (chapter 4.3): Table 4.1 for now.
+"""Reproduction of the thesis's contact experiment (chapter 4.3): Tables 4.1-4.3, Figures 4.3-4.6.
 
 Table 4.1 ("Data-set organization") lists, for N = 5..9 and h = 3..9, the coefficients per leaf
 (#f), the leaves (#n = 2^h), the number of windows, the feature dimension (#f #n) and the B range.
@@ -8,68 +8,43 @@ B range is a choice, so both are printed as the thesis gives them. Beside each r
 that ``pywt.dwt_max_level`` calls useful and the coefficients per leaf of the orthonormal
 ``"periodization"`` mode, which shows how much of the symmetric expansion is boundary extension.
 
-Tables 4.2 and 4.3 need the tracked-vehicle dataset (issue 11) and are not reproduced yet.
+Tables 4.2, 4.3, the baseline table and Figures 4.3-4.6 need a dataset (``--data``): they come
+from Algorithm 1's sweep (:mod:`carote.experiments.contact_sweep`) under the thesis's and the
+honest protocol (:mod:`carote.contact.protocols`), written under ``OUT/contact/``.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from carote.contact.sweep import SweepBudget, SweepGrid
+from carote.contact.thesis_tables import TABLE_4_1
 from carote.errors import ConfigurationError
 from carote.experiments._io import write_atomic, write_json
+from carote.experiments.contact_cli import add_contact_experiment
+from carote.experiments.contact_sweep import EXPONENTS, HEIGHTS, WindowSettings
 
 __all__ = [
+    "DATA_TABLES",
     "TABLES",
     "THESIS_TABLE_4_1",
+    "ContactRun",
     "add_contact_experiment",
     "contact_table_4_1",
+    "run_contact_experiment",
     "run_contact_table",
 ]
 
-TABLES = ("4.1",)
+TABLES = ("4.1", "4.2", "4.3", "baselines")
+#: Tables that need a dataset.
+DATA_TABLES = ("4.2", "4.3", "baselines")
 
-#: Table 4.1 of the thesis, transcribed: (N, h, #f, #n, data-set dim., feature dim., B as
-#: MATLAB's start:step:stop).
-THESIS_TABLE_4_1: tuple[tuple[int, int, int, int, int, int, str], ...] = (
-    (5, 3, 11, 8, 3878, 88, "11:11:22"),
-    (5, 4, 10, 16, 3878, 160, "10:10:40"),
-    (5, 5, 9, 32, 3878, 288, "9:9:72"),
-    (5, 6, 9, 64, 3878, 576, "9:9:162"),
-    (5, 7, 9, 128, 3878, 1152, "9:9:234"),
-    (5, 8, 9, 256, 3878, 2304, "9:9:576"),
-    (5, 9, 9, 512, 3878, 4608, "9:9:1530"),
-    (6, 3, 15, 8, 2279, 120, "15:15:30"),
-    (6, 4, 12, 16, 2279, 192, "12:12:48"),
-    (6, 5, 10, 32, 2279, 320, "10:10:100"),
-    (6, 6, 9, 64, 2279, 576, "9:9:189"),
-    (6, 7, 9, 128, 2279, 1152, "9:9:288"),
-    (6, 8, 9, 256, 2279, 2304, "9:9:576"),
-    (6, 9, 9, 512, 2279, 4608, "9:9:1530"),
-    (7, 3, 23, 8, 1466, 184, "23:23:46"),
-    (7, 4, 16, 16, 1466, 256, "16:16:64"),
-    (7, 5, 12, 32, 1466, 384, "12:12:60"),
-    (7, 6, 10, 64, 1466, 640, "10:10:120"),
-    (7, 7, 9, 128, 1466, 1152, "9:9:297"),
-    (7, 8, 9, 256, 1466, 2304, "9:9:576"),
-    (7, 9, 9, 512, 1466, 4608, "9:9:1530"),
-    (8, 3, 39, 8, 1028, 312, "39:39:78"),
-    (8, 4, 24, 16, 1028, 384, "24:24:48"),
-    (8, 5, 16, 32, 1028, 512, "16:16:128"),
-    (8, 6, 12, 64, 1028, 768, "12:12:144"),
-    (8, 7, 10, 128, 1028, 1280, "10:10:390"),
-    (8, 8, 9, 256, 1028, 2304, "9:9:288"),
-    (8, 9, 9, 512, 1028, 4608, "9:9:576"),
-    (9, 3, 71, 8, 617, 568, "71:71:142"),
-    (9, 4, 40, 16, 617, 640, "40:40:80"),
-    (9, 5, 24, 32, 617, 768, "24:24:120"),
-    (9, 6, 16, 64, 617, 1024, "16:16:96"),
-    (9, 7, 12, 128, 617, 1536, "12:12:144"),
-    (9, 8, 10, 256, 617, 2560, "10:10:270"),
-    (9, 9, 9, 512, 617, 4608, "9:9:477"),
-)
+#: Table 4.1 of the thesis (transcribed in :mod:`carote.contact.thesis_tables`): (N, h, #f, #n,
+#: data-set dim., feature dim., B as MATLAB's start:step:stop).
+THESIS_TABLE_4_1 = TABLE_4_1
 
 
 def contact_table_4_1(wavelet: str = "db5") -> list[dict[str, Any]]:
@@ -142,10 +117,10 @@ def run_contact_table(table: str, out: str | Path) -> dict[str, Any]:
     Returns:
         ``{"table", "rows", "matched", "json", "markdown"}``.
     """
-    if table not in TABLES:
+    if table != "4.1":
         raise ConfigurationError(
-            f"--table {table!r} is not reproducible yet; valid tables: {', '.join(TABLES)} "
-            "(4.2 and 4.3 need the tracked-vehicle dataset)"
+            f"--table {table!r} needs a dataset (--data DIR); without one only 4.1; valid "
+            f"tables: {', '.join(TABLES)}"
         )
     rows = contact_table_4_1()
     folder = Path(out) / "contact"
@@ -164,27 +139,129 @@ def run_contact_table(table: str, out: str | Path) -> dict[str, Any]:
     }
 
 
-def _cmd_experiment_contact(args: argparse.Namespace) -> int:
-    summary = run_contact_table(args.table, args.out)
-    if args.json:
-        print(json.dumps(summary, indent=2))
-    else:
-        print(
-            f"table {summary['table']}: {summary['matched']} of {summary['rows']} rows match the "
-            f"thesis; written to {summary['markdown']} and {summary['json']}"
-        )
-    return 0
+@dataclass(frozen=True)
+class ContactRun:
+    """Settings of one ``carote experiment contact`` run beyond the tables and figures asked.
+
+    Attributes:
+        data: Dataset folders or collections.
+        full: The thesis's full grid instead of the coarse default.
+        budget: Subsampling and FGM budget of every cell.
+        settings: How windows are cut.
+        exponents: N values of the sweep.
+        heights: h values of the sweep.
+        test_courses: Held-out courses (None: a seeded draw of 30 % of the courses).
+        baseline_cell: (N, h) of the baseline table.
+        workers: Local Dask workers (0: serial; None: one per core).
+        scheduler: Address of an existing Dask scheduler.
+        progress: Show progress bars.
+    """
+
+    data: tuple[str, ...]
+    full: bool = False
+    budget: SweepBudget = field(default_factory=SweepBudget)
+    settings: WindowSettings = field(default_factory=WindowSettings)
+    exponents: tuple[int, ...] = EXPONENTS
+    heights: tuple[int, ...] = HEIGHTS
+    test_courses: tuple[str, ...] | None = None
+    baseline_cell: tuple[int, int] = (8, 5)
+    workers: int | None = None
+    scheduler: str | None = None
+    progress: bool = True
 
 
-def add_contact_experiment(experiments: argparse._SubParsersAction[Any]) -> None:
-    """Register ``carote experiment contact`` on the ``experiment`` sub-command parsers."""
-    contact = experiments.add_parser(
-        "contact",
-        help="chapter 4: flipper-contact tables (Table 4.1 so far)",
-        description="Writes OUT/contact/table4_1.json and table4_1.md: the thesis's Table 4.1 "
-        "recomputed (coefficients per leaf, leaves, feature dimension) beside the thesis's values.",
+TABLE_4_2_COLUMNS = (
+    "N", "h", "windows", "prior",
+    "thesis_acc", "ours_t_test_accuracy", "thesis_cv", "ours_t_cv",
+    "thesis_log2_C", "ours_t_log2_C", "thesis_log2_gamma", "ours_t_log2_gamma",
+    "thesis_B", "ours_t_B", "thesis_C1", "ours_t_C1",
+    "ours_t_test_balanced_accuracy", "ours_t_test_f1", "ours_t_test_roc_auc", "ours_t_test_prior",
+    "ours_h_cv_balanced", "ours_h_test_accuracy", "ours_h_test_balanced_accuracy",
+    "ours_h_heldout_accuracy", "ours_h_heldout_balanced_accuracy", "ours_h_heldout_f1",
+    "ours_h_heldout_roc_auc", "ours_h_heldout_prior", "ours_h_B", "ours_h_C1",
+    "ours_h_selected", "ours_h_active_subsets", "ours_t_fit_s", "ours_h_fit_s",
+)  # fmt: skip
+
+TABLE_4_3_COLUMNS = (
+    "N", "h", "thesis_selected", "thesis_total", "total",
+    "ours_t_selected", "ours_t_B", "ours_t_active_subsets", "ours_t_leaves",
+    "ours_h_selected", "ours_h_B", "ours_h_active_subsets", "ours_h_leaves",
+)  # fmt: skip
+
+BASELINE_COLUMNS = (
+    "model",
+    "t_test_accuracy", "t_test_balanced_accuracy", "t_test_f1", "t_test_roc_auc", "t_test_prior",
+    "h_cv_balanced_accuracy", "h_test_accuracy", "h_test_balanced_accuracy",
+    "h_heldout_accuracy", "h_heldout_balanced_accuracy", "h_heldout_f1", "h_heldout_roc_auc",
+    "h_heldout_prior", "h_selected", "h_fit_s",
+)  # fmt: skip
+
+PROTOCOL_NOTE = (
+    "Columns `ours_t_*` / `t_*`: the thesis protocol (random 70/30 window split, k-fold CV for "
+    "(C, gamma) on the training windows, (B, C1) kept on the *test* accuracy, Algorithm 1 line "
+    "13). Columns `ours_h_*` / `h_*`: the honest protocol (held-out courses never trained on; the "
+    "other courses split 70/30 by episode; folds grouped by episode; every choice on the "
+    "validation folds' balanced accuracy; `test` = held-out episodes, `heldout` = held-out "
+    "courses). Accuracies, F1, ROC-AUC and priors (contact share of the test windows) in %."
+)
+
+
+def _budget_note(run: ContactRun, grid: SweepGrid, summary: dict[str, Any]) -> str:
+    budget = run.budget
+    return (
+        f"Data: {', '.join(run.data)} ({summary['episodes']} episodes; courses "
+        f"{', '.join(summary['courses'])}; held out: {', '.join(summary['test_courses'])}). "
+        f"Grid {grid.name}: C1 = 2^({_exponents(grid.fgm_c)}), C = 2^({_exponents(grid.svm_c)}), "
+        f"gamma = 2^({_exponents(grid.gamma)}), B = {grid.b_rule} multiples of #f. Budget per "
+        f"cell: at most {budget.max_train} training and {budget.max_test} test windows drawn per "
+        f"split, FGM <= {budget.fgm_max_iterations} subsets, subproblem tol "
+        f"{budget.fgm_subproblem_tol:g}. Windows: hop {run.settings.hop_fraction:g} L, decimation "
+        f"{run.settings.decimation}, label threshold {run.settings.threshold:g}."
     )
-    contact.add_argument("--table", required=True, help=f"table to reproduce: {', '.join(TABLES)}")
-    contact.add_argument("--out", required=True, help="output folder")
-    contact.add_argument("--json", action="store_true", help="print the summary as JSON")
-    contact.set_defaults(func=_cmd_experiment_contact)
+
+
+def _exponents(values: tuple[float, ...]) -> str:
+    import math
+
+    exps = [round(math.log2(v)) for v in values]
+    step = exps[1] - exps[0] if len(exps) > 1 else 1
+    return f"{exps[0]}..{exps[-1]} step {step}"
+
+
+def run_contact_experiment(
+    tables: Sequence[str], figures: Sequence[str], out: str | Path, run: ContactRun | None
+) -> dict[str, Any]:
+    """Write the tables and figures asked under ``OUT/contact/``; return the summary.
+
+    Table 4.1 needs no data; every other table and figure runs (or resumes) the sweep on
+    ``run.data``. The summary (``OUT/contact/summary.json``) holds the best cells, the numbers
+    the report compares with the thesis's claims and the paths written.
+
+    Raises:
+        ConfigurationError: An unknown table or figure, or a data table without ``--data``.
+    """
+    from carote.experiments.contact_figures import FIGURES
+
+    unknown = [t for t in tables if t not in TABLES] + [f for f in figures if f not in FIGURES]
+    if unknown:
+        raise ConfigurationError(
+            f"unknown table or figure {unknown[0]!r}; tables: {', '.join(TABLES)}; figures: "
+            f"{', '.join(FIGURES)}"
+        )
+    folder = Path(out) / "contact"
+    summary: dict[str, Any] = {"tables": {}, "figures": {}}
+    if "4.1" in tables:
+        summary["tables"]["4.1"] = run_contact_table("4.1", out)
+    needs_data = [t for t in tables if t in DATA_TABLES] + list(figures)
+    if not needs_data:
+        return summary
+    if run is None or not run.data:
+        raise ConfigurationError(
+            f"--table/--figure {needs_data[0]} needs a dataset: --data DIR (valid without data: "
+            "--table 4.1)"
+        )
+    from carote.experiments.contact_outputs import write_data_outputs
+
+    summary.update(write_data_outputs(tables, figures, folder, run))
+    write_json(folder / "summary.json", summary)
+    return summary
