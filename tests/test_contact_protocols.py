@@ -35,9 +35,11 @@ def test_thesis_split_is_a_random_70_30_partition_with_stratified_folds() -> Non
     assert split.train.size + split.test.size == labels.size
     assert np.intersect1d(split.train, split.test).size == 0
     assert split.test.size == round(0.3 * labels.size)
-    assert len(split.folds) == 5 and split.heldout.size == 0
+    assert len(split.folds) == 5
+    assert split.heldout.size == 0
     for fit, val in split.folds:
-        assert np.intersect1d(fit, val).size == 0 and fit.size + val.size == split.train.size
+        assert np.intersect1d(fit, val).size == 0
+        assert fit.size + val.size == split.train.size
     capped = thesis_split(labels, seed=3, max_train=50, max_test=20)
     assert (capped.train.size, capped.test.size) == (50, 20)
     assert np.isin(capped.train, split.train).all()
@@ -46,7 +48,8 @@ def test_thesis_split_is_a_random_70_30_partition_with_stratified_folds() -> Non
 def test_honest_split_holds_out_courses_and_never_splits_an_episode() -> None:
     labels, groups, courses = _toy()
     split = honest_split(labels, groups, courses, ("b",), seed=1)
-    assert set(courses[split.heldout]) == {"b"} and np.sum(courses == "b") == split.heldout.size
+    assert set(courses[split.heldout]) == {"b"}
+    assert np.sum(courses == "b") == split.heldout.size
     assert "b" not in set(courses[split.train]) | set(courses[split.test])
     assert not set(groups[split.train]) & set(groups[split.test])
     assert set(courses[split.test]) == {"a", "c", "d"}  # one held-out episode per course
@@ -63,7 +66,8 @@ def test_choose_test_courses_is_seeded_and_leaves_a_training_course() -> None:
     names = ["flat", "step", "stairs", "rubble", "mixed"]
     first = choose_test_courses(names, 0.3, seed=0)
     assert first == choose_test_courses(list(reversed(names)), 0.3, seed=0)
-    assert len(first) == 2 and set(first) < set(names)
+    assert len(first) == 2
+    assert set(first) < set(names)
     assert len(choose_test_courses(["a", "b"], 0.9)) == 1
     with pytest.raises(ContactInputError, match="at least 2 courses"):
         choose_test_courses(["a", "a"])

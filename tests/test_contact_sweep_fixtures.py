@@ -58,7 +58,9 @@ def synthetic_record(seed: int, samples: int = 3000) -> EpisodeRecord:
     )
 
 
-def write_collection(root: Path, courses: tuple[str, ...] = ("a", "b", "c"), episodes: int = 2) -> Path:
+def write_collection(
+    root: Path, courses: tuple[str, ...] = ("a", "b", "c"), episodes: int = 2
+) -> Path:
     """A collection ``root`` with one dataset folder per course, ``episodes`` episodes each."""
     for c, course in enumerate(courses):
         folder = root / course

@@ -50,8 +50,9 @@ def _cmd_experiment_contact(args: argparse.Namespace) -> int:
             progress=not args.json,
         )
     summary = run_contact_experiment(tables, figures, args.out, run)
-    if args.json:
-        print(json.dumps(summary, indent=2, default=str))
+    if args.json:  # Table 4.1 alone prints its own summary, as before the sweep existed
+        alone = tables == ["4.1"] and not figures
+        print(json.dumps(summary["tables"]["4.1"] if alone else summary, indent=2, default=str))
         return 130 if summary.get("interrupted") else 0
     for table, info in summary["tables"].items():
         if table == "4.1":

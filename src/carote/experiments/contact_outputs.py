@@ -63,7 +63,10 @@ def _baselines(
         results: dict[str, dict[str, Any]] = kept["results"]
         return results
     start = time.perf_counter()
-    results = run_baselines(sweep.windows[n], h, grid, run.budget, sweep.splits[n])
+    from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
+
+    with threadpool_limits(1):  # as in the sweep's tasks: one BLAS / OpenMP thread
+        results = run_baselines(sweep.windows[n], h, grid, run.budget, sweep.splits[n])
     write_json(
         path,
         {
