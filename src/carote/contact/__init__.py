@@ -4,11 +4,15 @@ Windows of a residual channel (:func:`window_residual`) become wavelet-packet fe
 (:func:`wavelet_packet_features`, eq. 4.7), the Feature Generating Machine selects among them
 (:func:`fit_fgm`, :class:`FGMSelector`, eq. 4.9) and an RBF SVM classifies the selection
 (:func:`fgm_rbf_svm`). Baselines: :class:`WindowThresholdClassifier`, :func:`l1_rbf_svm`. Online:
-:class:`ContactDetector`. Test data: :func:`synthetic_residual`.
+:class:`ContactDetector`. Test data: :func:`synthetic_residual`. Algorithm 1's sweep:
+:func:`episode_window_set`, :func:`window_extra_features`, :func:`thesis_split` /
+:func:`honest_split`, :func:`run_cell`.
 Needs the ``contact`` extra (PyWavelets, scikit-learn).
 """
 
+from carote.contact.dataset_windows import WindowSet, episode_window_set
 from carote.contact.errors import ContactError, ContactInputError, WaveletDepthError
+from carote.contact.extra_features import extra_feature_names, window_extra_features
 from carote.contact.fgm import FGMResult, fit_fgm, worst_case_subset
 from carote.contact.fgm_selector import FGMSelector
 from carote.contact.group_lasso import (
@@ -18,6 +22,8 @@ from carote.contact.group_lasso import (
 )
 from carote.contact.online import ContactDetector, DetectorOutput, RBFSVMScorer, calibrate_logistic
 from carote.contact.pipelines import fgm_rbf_svm, l1_rbf_svm
+from carote.contact.protocols import ProtocolSplit, honest_split, thesis_split, window_metrics
+from carote.contact.sweep import SweepBudget, SweepGrid, run_cell
 from carote.contact.synthetic import SyntheticResidual, synthetic_residual
 from carote.contact.wavelet_packets import (
     WaveletPacketLayout,
@@ -45,29 +51,40 @@ __all__ = [
     "FGMResult",
     "FGMSelector",
     "GroupLassoSolution",
+    "ProtocolSplit",
     "RBFSVMScorer",
     "ResidualWindows",
+    "SweepBudget",
+    "SweepGrid",
     "SyntheticResidual",
     "WaveletDepthError",
     "WaveletLeaf",
     "WaveletPacketLayout",
+    "WindowSet",
     "WindowThresholdClassifier",
     "calibrate_logistic",
     "coefficients_per_leaf",
+    "episode_window_set",
+    "extra_feature_names",
     "fgm_rbf_svm",
     "fit_fgm",
     "frequency_index",
     "gray_code",
+    "honest_split",
     "l1_rbf_svm",
     "leaf_nodes",
     "max_useful_height",
     "packet_cascade",
     "prox_squared_group_norm",
+    "run_cell",
     "solve_squared_group_lasso",
     "synthetic_residual",
+    "thesis_split",
     "wavelet_packet_features",
     "wavelet_packet_features_reference",
     "wavelet_packet_layout",
+    "window_extra_features",
+    "window_metrics",
     "window_residual",
     "window_statistic",
     "worst_case_subset",
