@@ -125,3 +125,34 @@ def test_sweep_runs_both_protocols_writes_cells_and_resumes(tmp_path: Path) -> N
     redo = run_sweep(changed, out, grid=TINY, budget=other, settings=settings, heights=(3,),
                      workers=0, progress=False)  # fmt: skip
     assert redo.computed == 1  # another budget: the kept cell's key no longer matches
+
+
+def test_ctrl_c_keeps_the_finished_cells_and_the_rerun_resumes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import carote.experiments.contact_sweep as module
+
+    data = write_collection(tmp_path / "data", courses=("a", "b"), episodes=3)
+    settings = WindowSettings(hop_fraction=0.5)
+    sweep = load_sweep_data([data], (5,), settings, TINY, BUDGET, test_courses=("b",))
+    original = module.run_cell
+    calls: list[int] = []
+
+    def interrupted_on_second(*args: object, **kwargs: object) -> dict[str, object]:
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return original(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(module, "run_cell", interrupted_on_second)
+    out = tmp_path / "out"
+    stopped = run_sweep(sweep, out, grid=TINY, budget=BUDGET, settings=settings, heights=(3, 4),
+                        workers=0, progress=False)  # fmt: skip
+    assert stopped.interrupted
+    assert [(c["N"], c["h"]) for c in stopped.cells] == [(5, 3)]
+    summary = json.loads(stopped.summary_path.read_text())
+    assert (summary["interrupted"], summary["cells_done"], summary["cells_total"]) == (True, 1, 2)
+    monkeypatch.setattr(module, "run_cell", original)
+    resumed = run_sweep(sweep, out, grid=TINY, budget=BUDGET, settings=settings, heights=(3, 4),
+                        workers=0, progress=False)  # fmt: skip
+    assert (resumed.kept, resumed.computed, resumed.interrupted) == (1, 1, False)
