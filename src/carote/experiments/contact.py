@@ -262,6 +262,9 @@ def run_contact_experiment(
         )
     from carote.experiments.contact_outputs import write_data_outputs
 
-    summary.update(write_data_outputs(tables, figures, folder, run))
+    outputs = write_data_outputs(tables, figures, folder, run)
+    summary["tables"].update(outputs.pop("tables"))
+    summary["figures"].update(outputs.pop("figures"))
+    summary.update(outputs)
     write_json(folder / "summary.json", summary)
     return summary
