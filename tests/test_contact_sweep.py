@@ -156,3 +156,38 @@ def test_ctrl_c_keeps_the_finished_cells_and_the_rerun_resumes(
     resumed = run_sweep(sweep, out, grid=TINY, budget=BUDGET, settings=settings, heights=(3, 4),
                         workers=0, progress=False)  # fmt: skip
     assert (resumed.kept, resumed.computed, resumed.interrupted) == (1, 1, False)
+
+
+def test_experiment_writes_tables_baselines_figures_and_the_report(tmp_path: Path) -> None:
+    from carote.experiments.contact import ContactRun, run_contact_experiment
+    from carote.experiments.report_contact import render_contact_report
+
+    data = write_collection(tmp_path / "data", courses=("a", "b"), episodes=3)
+    run = ContactRun(
+        data=(str(data),),
+        budget=BUDGET,
+        settings=WindowSettings(hop_fraction=0.5),
+        exponents=(5,),
+        heights=(3,),
+        test_courses=("b",),
+        baseline_cell=(5, 3),
+        workers=0,
+        progress=False,
+        grid=TINY,
+    )
+    out = tmp_path / "out"
+    tables = ["4.1", "4.2", "4.3", "baselines"]
+    summary = run_contact_experiment(tables, ["4.4", "4.5", "4.6"], out, run)
+    folder = out / "contact"
+    assert set(summary["tables"]) == set(tables)
+    for name in ("table4_2.md", "table4_3.md", "baselines.md", "fig4_4.png", "fig4_6.png"):
+        assert (folder / name).stat().st_size > 0, name
+    rows = json.loads((folder / "baselines.json").read_text())["rows"]
+    assert [r["model"] for r in rows][:2] == ["peak_threshold", "energy_threshold"]
+    assert all(0.0 <= r["h_heldout_balanced_accuracy"] <= 100.0 for r in rows)
+    table = json.loads((folder / "table4_2.json").read_text())["rows"][0]
+    assert (table["thesis_acc"], table["thesis_B"]) == (81.05, 22)  # Table 4.2, N = 5, h = 3
+    assert summary["headline"]["thesis_best"]["N"] == 5
+    page = render_contact_report(out).read_text()
+    assert "35 of 35 rows match" in page
+    assert "84.31 %" in page

@@ -21,12 +21,14 @@ Models with a choice follow the protocol's rule (thesis: the test split; honest:
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 from sklearn.ensemble import HistGradientBoostingClassifier  # type: ignore[import-untyped]
+from sklearn.exceptions import ConvergenceWarning  # type: ignore[import-untyped]
 from sklearn.feature_selection import SelectFromModel  # type: ignore[import-untyped]
 from sklearn.metrics import balanced_accuracy_score  # type: ignore[import-untyped]
 from sklearn.preprocessing import StandardScaler  # type: ignore[import-untyped]
@@ -66,6 +68,23 @@ BASELINES = (
 HGB_GRID = ((0.05, 15), (0.05, 31), (0.2, 15), (0.2, 31))
 
 
+def _l1_fit(X: FloatArray, y: IntArray, subset_size: int, C: float) -> Any:
+    return SelectFromModel(
+        LinearSVC(
+            penalty="l1", loss="squared_hinge", dual=False, C=C, max_iter=5000, random_state=0
+        ),
+        max_features=subset_size,
+        threshold=-np.inf,
+    ).fit(X, y)
+
+
+def _balanced(truth: IntArray, guess: IntArray) -> float:
+    """Balanced accuracy; plain accuracy when the fold holds one class only."""
+    if np.unique(truth).size < 2:
+        return float(np.mean(guess == truth))
+    return float(balanced_accuracy_score(truth, guess))
+
+
 def l1_selector() -> Selector:
     """At most B features by |w| of an L1 squared-hinge LinearSVC with C = C_l1 (standardized)."""
 
@@ -73,18 +92,9 @@ def l1_selector() -> Selector:
         subset_size: int, C: float, X: FloatArray, y: IntArray
     ) -> tuple[npt.NDArray[np.bool_], int]:
         scaled = StandardScaler().fit_transform(X)
-        model = SelectFromModel(
-            LinearSVC(
-                penalty="l1",
-                loss="squared_hinge",
-                dual=False,
-                C=C,
-                max_iter=5000,
-                random_state=0,
-            ),
-            max_features=subset_size,
-            threshold=-np.inf,
-        ).fit(scaled, y)
+        with warnings.catch_warnings():  # an unconverged L1 fit still ranks the features
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            model = _l1_fit(scaled, y, subset_size, C)
         support: npt.NDArray[np.bool_] = model.get_support()
         nonzero = np.abs(model.estimator_.coef_.ravel()) > 0.0
         support &= nonzero
@@ -132,7 +142,7 @@ def _threshold(
         )
         truth = y[train_rows[val_rows]]
         guess = fitted.predict(windows[train_rows[val_rows]])
-        cv.append((float(np.mean(guess == truth)), float(balanced_accuracy_score(truth, guess))))
+        cv.append((float(np.mean(guess == truth)), _balanced(truth, guess)))
     model = WindowThresholdClassifier(statistic).fit(windows[train_rows], y[train_rows])  # type: ignore[arg-type]
     chosen = {
         "threshold": model.threshold_,
@@ -157,7 +167,7 @@ def _boosting(split: ProtocolSplit, X: FloatArray, y: IntArray) -> dict[str, Any
             truth = y[train_rows[val_rows]]
             guess = model.predict(X[train_rows[val_rows]])
             accuracy.append(float(np.mean(guess == truth)))
-            balanced.append(float(balanced_accuracy_score(truth, guess)))
+            balanced.append(_balanced(truth, guess))
         model = HistGradientBoostingClassifier(
             learning_rate=rate, max_leaf_nodes=leaves, random_state=0
         ).fit(X[train_rows], y[train_rows])

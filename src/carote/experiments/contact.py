@@ -155,6 +155,7 @@ class ContactRun:
         workers: Local Dask workers (0: serial; None: one per core).
         scheduler: Address of an existing Dask scheduler.
         progress: Show progress bars.
+        grid: A grid of one's own instead of the coarse or full one (tests, studies).
     """
 
     data: tuple[str, ...]
@@ -168,6 +169,7 @@ class ContactRun:
     workers: int | None = None
     scheduler: str | None = None
     progress: bool = True
+    grid: SweepGrid | None = None
 
 
 TABLE_4_2_COLUMNS = (

@@ -128,7 +128,7 @@ def write_data_outputs(
     tables: Sequence[str], figures: Sequence[str], folder: Path, run: ContactRun
 ) -> dict[str, Any]:
     """Sweep, then the tables and figures asked (module docstring); the summary's data part."""
-    grid = full_grid() if run.full else coarse_grid()
+    grid = run.grid or (full_grid() if run.full else coarse_grid())
     start = time.perf_counter()
     sweep = load_sweep_data(
         run.data, run.exponents, run.settings, grid, run.budget, run.test_courses
