@@ -49,8 +49,8 @@ TARGETS = {
 
 
 def _baselines(
-    sweep: Any, run: ContactRun, grid: Any, key: str, folder: Path
-) -> dict[str, dict[str, Any]]:
+    sweep: Any, run: ContactRun, grid: Any, key: str, folder: Path, compute: bool = True
+) -> dict[str, dict[str, Any]] | None:
     n, h = run.baseline_cell
     if n not in sweep.windows:
         raise ConfigurationError(
@@ -62,6 +62,8 @@ def _baselines(
     if isinstance(kept, dict) and kept.get("key") == cell_key:
         results: dict[str, dict[str, Any]] = kept["results"]
         return results
+    if not compute:
+        return None
     start = time.perf_counter()
     from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
 
@@ -179,10 +181,16 @@ def write_data_outputs(
             TABLE_4_3_COLUMNS,
         )
     baselines: dict[str, Any] | None = None
-    if "baselines" in tables and not outcome.interrupted:
+    if "baselines" in tables:  # after an interrupt, only a baseline table already computed
         baselines = _baselines(
-            sweep, run, grid, sweep_key(sweep, run.settings, grid, run.budget), folder
+            sweep,
+            run,
+            grid,
+            sweep_key(sweep, run.settings, grid, run.budget),
+            folder,
+            compute=not outcome.interrupted,
         )
+    if baselines is not None:
         n, h = run.baseline_cell
         written["baselines"] = write_table(
             folder,
