@@ -187,6 +187,11 @@ def test_experiment_writes_tables_baselines_figures_and_the_report(tmp_path: Pat
     assert all(0.0 <= r["h_heldout_balanced_accuracy"] <= 100.0 for r in rows)
     table = json.loads((folder / "table4_2.json").read_text())["rows"][0]
     assert (table["thesis_acc"], table["thesis_B"]) == (81.05, 22)  # Table 4.2, N = 5, h = 3
+    markdown = (folder / "table4_2.md").read_text()
+    header = next(line for line in markdown.splitlines() if line.startswith("| N |"))
+    last = markdown.strip().splitlines()[-1]
+    assert last.count("|") == header.count("|")
+    assert "|  |" not in last  # every column of the table is filled
     assert summary["headline"]["thesis_best"]["N"] == 5
     page = render_contact_report(out).read_text()
     assert "35 of 35 rows match" in page

@@ -61,7 +61,7 @@ def table_4_2_rows(cells: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                 {
                     f"{short}_cv": _pct(chosen["cv_accuracy"]),
                     f"{short}_cv_balanced": _pct(chosen["cv_balanced_accuracy"]),
-                    f"{short}_log2_c": _log2(chosen["C"]),
+                    f"{short}_log2_C": _log2(chosen["C"]),
                     f"{short}_log2_gamma": _log2(chosen["gamma"]),
                     f"{short}_B": chosen["B"],
                     f"{short}_C1": chosen["C1"],
