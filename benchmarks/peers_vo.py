@@ -70,14 +70,35 @@ def _pixels(x: np.ndarray) -> np.ndarray:
     return x[:, :2] * FOCAL + PRINCIPAL
 
 
-def _poselib(x_i: np.ndarray, x_j: np.ndarray, threshold_px: float) -> Pose:
-    import poselib
+def _poselib(
+    min_iterations: int, max_iterations: int
+) -> Callable[[np.ndarray, np.ndarray, float], Pose]:
+    def run(x_i: np.ndarray, x_j: np.ndarray, threshold_px: float) -> Pose:
+        import poselib
 
-    # PoseLib: x2 ~ R x1 + t with x1 = view j, x2 = view i, i.e. exactly X_i = R_ij X_j + t_ij.
-    pose, _ = poselib.estimate_relative_pose(
-        _pixels(x_j), _pixels(x_i), CAMERA, CAMERA, {"max_epipolar_error": threshold_px}, {}
-    )
-    return np.asarray(pose.R), np.asarray(pose.t)
+        options = {
+            "max_epipolar_error": threshold_px,
+            "min_iterations": min_iterations,
+            "max_iterations": max_iterations,
+        }
+        # PoseLib: x2 ~ R x1 + t with x1 = view j, x2 = view i, i.e. X_i = R_ij X_j + t_ij.
+        pose, _ = poselib.estimate_relative_pose(
+            _pixels(x_j), _pixels(x_i), CAMERA, CAMERA, options, {}
+        )
+        return np.asarray(pose.R), np.asarray(pose.t)
+
+    return run
+
+
+#: PoseLib's ``RansacOptions`` iteration settings swept: ``(min_iterations, max_iterations)``.
+#: ``(1000, 100000)`` are its defaults; its adaptive stopping (success probability 0.9999,
+#: ``dyn_num_trials_mult = 3``) ends a run between the two.
+POSELIB_ITERATIONS = ((1000, 100000), (100, 100000), (50, 100000), (20, 100000), (50, 200))
+POSELIB_DEFAULT = "PoseLib min 1000 max 100000"
+POSELIB_BEST = "PoseLib best setting"
+#: Two PoseLib settings whose median rotation errors differ by less than this fraction count as
+#: equally accurate; the faster one is then its best.
+ACCURACY_TIE = 0.01
 
 
 def _opencv(method: str) -> Callable[[np.ndarray, np.ndarray, float], Pose]:
@@ -118,13 +139,14 @@ def _poselib_refine(result: RobustPairResult, x_i: np.ndarray, x_j: np.ndarray) 
 
 
 ROBUST: dict[str, Callable[[np.ndarray, np.ndarray, float], Pose]] = {
-    "PoseLib": _poselib,
+    **{f"PoseLib min {lo} max {hi}": _poselib(lo, hi) for lo, hi in POSELIB_ITERATIONS},
     "OpenCV USAC_MAGSAC": _opencv("USAC_MAGSAC"),
     "OpenCV USAC_ACCURATE": _opencv("USAC_ACCURATE"),
     "OpenCV RANSAC": _opencv("RANSAC"),
 }
 REFINE = "PoseLib refine (CAROTE start)"
 METHODS = (*ROBUST, "CAROTE", REFINE)
+POSELIB_SETTINGS = tuple(name for name in ROBUST if name.startswith("PoseLib"))
 
 Sample = tuple[float, float, float]  # rotation error [deg], translation error [deg], time [s]
 
@@ -195,13 +217,38 @@ def pairwise(
             for key, sample in _scene(planar, outliers, first_seed + seed).items():
                 collected.setdefault(key, []).append(sample)
         row: dict[str, dict[str, dict[str, float]]] = {}
-        for name in METHODS:
+        for name in (*ROBUST, "CAROTE", REFINE):
             per = {thr: _summary(collected[name, thr], thr) for thr in THRESHOLDS_PX}
             best = min(per.values(), key=lambda s: (s["rotation_deg_median"], s["time_ms_median"]))
             row[name] = {"best": best, "common": per[COMMON_PX]}
             row[name].update({f"{thr} px": s for thr, s in per.items()})
+        best_poselib = _poselib_best(row)
+        row[POSELIB_BEST] = {
+            "best": best_poselib,
+            "common": row[str(best_poselib["setting"])]["common"],
+        }
         rows[label] = row
     return rows
+
+
+def _poselib_best(row: dict[str, dict[str, dict[str, float]]]) -> dict[str, float]:
+    """PoseLib over every iteration setting and threshold: the most accurate, ties to the faster.
+
+    Accuracy is the median rotation error; settings within :data:`ACCURACY_TIE` of the lowest
+    count as tied and the one with the lowest median time among them is returned (with its
+    setting under ``"setting"``).
+    """
+    candidates = [
+        (name, summary)
+        for name in POSELIB_SETTINGS
+        if name in row
+        for key, summary in row[name].items()
+        if key.endswith(" px")
+    ]
+    lowest = min(s["rotation_deg_median"] for _, s in candidates)
+    tied = [(n, s) for n, s in candidates if s["rotation_deg_median"] <= lowest * (1 + ACCURACY_TIE)]
+    name, summary = min(tied, key=lambda c: c[1]["time_ms_median"])
+    return {**summary, "setting": name}  # type: ignore[dict-item]
 
 
 def _triplet_rotations(
@@ -296,7 +343,16 @@ def main() -> int:
     parser.add_argument("--scenes", type=int, default=200)
     parser.add_argument("--first-seed", type=int, default=1000)
     parser.add_argument("--json", type=Path)
+    parser.add_argument(
+        "--skip",
+        nargs="*",
+        default=[],
+        help="method names to leave out (quick tuning runs), e.g. 'OpenCV RANSAC'",
+    )
+    parser.add_argument("--no-three-view", action="store_true", help="skip the three-view row")
     args = parser.parse_args()
+    for name in args.skip:
+        ROBUST.pop(name)
     load_start = os.getloadavg()
     rows = pairwise(args.scenes, args.first_seed)
     table = Table(
@@ -310,9 +366,12 @@ def main() -> int:
         for name, summaries in row.items():
             for which in ("best", "common"):
                 s = summaries[which]
+                if name == POSELIB_BEST and which == "common":
+                    continue
+                shown = name if name != POSELIB_BEST else f"{name}: {s['setting']}"
                 table.add_row(
                     label,
-                    f"{name} ({which})",
+                    f"{shown} ({which})",
                     f"{s['threshold_px']:g}",
                     f"{s['rotation_deg_median']:.3f}",
                     f"{s['translation_deg_median']:.3f}",
@@ -322,7 +381,7 @@ def main() -> int:
         table.add_section()
     console = Console(width=150)
     console.print(table)
-    triplet = three_view()
+    triplet = {} if args.no_three_view else three_view()
     console.print("Three views, rotation error vs ground truth [deg]:", triplet)
     load = {"start": list(load_start), "end": list(os.getloadavg())}
     console.print("Load average (1, 5, 15 min) at start and end:", load)

@@ -91,7 +91,7 @@ def _twin_facing(
         return None
     a = np.column_stack([x_i, np.ones(len(x_i))])
     b = np.column_stack([x_j, np.ones(len(x_j))])
-    H = _homography(a, b, threshold, 0.9999)
+    H = _homography(a, b, threshold)
     if H is None:
         return None
     count, rotations, translations, normals = cv2.decomposeHomographyMat(H, np.eye(3))

@@ -41,13 +41,16 @@ from carote import validation as check
 from carote.errors import ConfigurationError, DegenerateGeometryError
 from carote.validation import FloatArray
 from carote.vision import _points
+from carote.vision._homography_kernel import homography_kernel
+from carote.vision._sampson_kernel import noise_scale_kernel, sampson_lm_kernel
 from carote.vision.essential import (
+    TANGENT_BASIS,
     EssentialFactors,
     essential_from_pose,
     project_to_essential,
     triangulate_depths,
 )
-from carote.vision.pair import choose_pose, refine_sampson, sampson_distances
+from carote.vision.pair import choose_pose, sampson_distances
 
 __all__ = ["RobustPairResult", "estimate_pair", "msac_score", "noise_scale"]
 
@@ -61,6 +64,8 @@ HOMOGRAPHY_THRESHOLD_RATIO = 1.25
 PARALLAX_SUPPORT = 0.25
 #: Cap on the four-point samples of the homography search (see :func:`_homography`).
 HOMOGRAPHY_ITERATIONS = 30
+#: Inlier re-selections and re-fits (DLT + LM) after the homography's RANSAC.
+HOMOGRAPHY_REFITS = 2
 #: Rounds of inlier re-selection and least squares in the final refinement.
 FINAL_ROUNDS = 3
 #: Repeats of the truncated MAD in :func:`noise_scale`.
@@ -71,7 +76,7 @@ LO_SIGMAS = 2.0
 CLEAN_DATA_SIGMAS = 5.0
 #: Independently seeded USAC runs whose essential matrices are the hypotheses: one run stops at
 #: the first model that meets the confidence, which may be a wrong local optimum.
-SAMPLER_RUNS = 4
+SAMPLER_RUNS = 1
 #: Cap on the iterations of one USAC run.
 MAX_SAMPLER_ITERATIONS = 5000
 
@@ -158,43 +163,27 @@ def _essential_hypotheses(
 
 
 def _homography(
-    x_i: FloatArray, x_j: FloatArray, threshold: float, confidence: float
+    x_i: FloatArray, x_j: FloatArray, threshold: float, seed: int = 0
 ) -> FloatArray | None:
-    """Robust homography ``x_i ~ H x_j``: RANSAC (:data:`HOMOGRAPHY_ITERATIONS`), then re-fits (LM).
+    """Robust homography ``x_i ~ H x_j``: RANSAC (:data:`HOMOGRAPHY_ITERATIONS`), then re-fits.
 
     The points given are the essential matrix's inliers, and a plane only matters when it holds
     most of them (:data:`PARALLAX_SUPPORT`), so a short search suffices: with three quarters of
     the points on the plane, 30 four-point samples miss it with probability ``(1 - 0.75^4)^30``
-    (about 1e-5).
+    (about 1e-5). The samples are solved by the normalized DLT and scored by their inliers
+    (:func:`_homography_errors` below ``HOMOGRAPHY_THRESHOLD_RATIO tau``); the best is re-fitted
+    by the normalized DLT on its inliers :data:`HOMOGRAPHY_REFITS` times (compiled loops,
+    :mod:`carote.vision._homography_kernel`). ``None`` when no sample is usable.
     """
-    import cv2
-
-    # Scale the normalized coordinates so that tau becomes one (pixel-like units for OpenCV).
-    scale = 1.0 / threshold
-    source = np.ascontiguousarray(x_j[:, :2] * scale)
-    target = np.ascontiguousarray(x_i[:, :2] * scale)
-    # OpenCV scores the one-sided transfer error, about twice the geometric distance.
-    found, mask = cv2.findHomography(
-        source,
-        target,
-        cv2.RANSAC,
-        2.0 * HOMOGRAPHY_THRESHOLD_RATIO,
-        maxIters=HOMOGRAPHY_ITERATIONS,
-        confidence=confidence,
+    H, found = homography_kernel()(
+        np.ascontiguousarray(x_i),
+        np.ascontiguousarray(x_j),
+        HOMOGRAPHY_THRESHOLD_RATIO * threshold,
+        HOMOGRAPHY_ITERATIONS,
+        HOMOGRAPHY_REFITS,
+        seed,
     )
-    if found is None or mask is None:
-        return None
-    unscale = np.diag([scale, scale, 1.0])
-    H: FloatArray = np.linalg.inv(unscale) @ np.asarray(found, dtype=np.float64) @ unscale
-    for _ in range(2):  # local optimization: re-select the inliers, re-fit (DLT + LM)
-        inliers = _homography_errors(H, x_i, x_j) < HOMOGRAPHY_THRESHOLD_RATIO * threshold
-        if inliers.sum() < 8:
-            break
-        refit, _ = cv2.findHomography(source[inliers], target[inliers], 0)
-        if refit is None:
-            break
-        H = np.linalg.inv(unscale) @ np.asarray(refit, dtype=np.float64) @ unscale
-    return H
+    return np.asarray(H) if found else None
 
 
 def _homography_errors(H: FloatArray, x_i: FloatArray, x_j: FloatArray) -> FloatArray:
@@ -228,6 +217,25 @@ def _homography_poses(
     return poses
 
 
+def _refine(
+    factors: EssentialFactors, x_i: FloatArray, x_j: FloatArray, iterations: int
+) -> EssentialFactors:
+    """Least squares on the Sampson residuals of the given correspondences (compiled LM).
+
+    The iteration of :func:`carote.vision.pair.refine_sampson` (gradient tolerance 1e-12).
+    """
+    U, V, _ = sampson_lm_kernel()(
+        factors.U,
+        factors.V,
+        TANGENT_BASIS,
+        np.ascontiguousarray(x_i),
+        np.ascontiguousarray(x_j),
+        1e-12,
+        iterations,
+    )
+    return EssentialFactors(U, V)
+
+
 def _local_optimization(
     start: EssentialFactors,
     x_i: FloatArray,
@@ -242,7 +250,7 @@ def _local_optimization(
     for _ in range(rounds):
         if inliers.sum() < 6:
             break
-        factors, _, _ = refine_sampson(factors, x_i[inliers], x_j[inliers], None, 1e-12, iterations)
+        factors = _refine(factors, x_i[inliers], x_j[inliers], iterations)
         updated = sampson_distances(factors, x_i, x_j) < threshold
         if np.array_equal(updated, inliers):
             break
@@ -258,15 +266,9 @@ def noise_scale(distances: FloatArray, threshold: float) -> float | None:
     distances' half-normal distribution short and biases the first value low; the repeats remove
     that bias and the dependence on ``tau``. ``None`` when fewer than 6 distances are in range.
     """
-    within = distances[distances < threshold]
-    if within.size < 6:
-        return None
-    sigma = 1.4826 * float(np.median(within))
-    for _ in range(SCALE_ROUNDS):
-        within = distances[distances < 3.0 * sigma]
-        if within.size < 6:
-            break
-        sigma = 1.4826 * float(np.median(within))
+    sigma = float(
+        noise_scale_kernel()(np.ascontiguousarray(distances, dtype=np.float64), threshold, SCALE_ROUNDS)
+    )
     return sigma if sigma > 0.0 else None
 
 
@@ -292,7 +294,7 @@ def _final_refinement(
             inliers = distances < 3.0 * sigma
         if inliers.sum() < 6:
             break
-        factors, _, _ = refine_sampson(factors, x_i[inliers], x_j[inliers], None, 1e-12, 10)
+        factors = _refine(factors, x_i[inliers], x_j[inliers], 10)
     return factors
 
 
@@ -318,6 +320,7 @@ def estimate_pair(
     confidence: float = 0.9999,
     seed: int = 0,
     keep: int = 3,
+    runs: int | None = None,
 ) -> RobustPairResult:
     """Robust relative pose from normalized correspondences with outliers (module docstring).
 
@@ -331,6 +334,7 @@ def estimate_pair(
         confidence: Success probability asked of the samplers, in ``(0, 1)``.
         seed: Seed of the samplers (run ``k`` of :data:`SAMPLER_RUNS` uses ``seed * runs + k``).
         keep: How many of the best-scored hypotheses are locally optimized.
+        runs: Seeded USAC runs that supply the hypotheses (default :data:`SAMPLER_RUNS`).
 
     Raises:
         DegenerateGeometryError: Fewer than 8 correspondences, collinear points, or no hypothesis.
@@ -341,7 +345,8 @@ def estimate_pair(
         raise ConfigurationError(f"confidence must lie in (0, 1), got {prob}")
     count = int(check.scalar("keep", keep, minimum=1))
     a, b = _points.pair(x_i, x_j, 8)
-    hypotheses = _essential_hypotheses(a, b, tau, prob, int(seed), SAMPLER_RUNS)
+    sampler_runs = SAMPLER_RUNS if runs is None else int(check.scalar("runs", runs, minimum=1))
+    hypotheses = _essential_hypotheses(a, b, tau, prob, int(seed), sampler_runs)
     if not hypotheses:
         raise DegenerateGeometryError("no essential matrix explains the correspondences x_i, x_j")
     score, factors = _best_locally_optimized(hypotheses, a, b, tau, count)
@@ -359,7 +364,7 @@ def estimate_pair(
     distances = sampson_distances(factors, a, b)
     inliers = distances < tau
     model: Model = "essential"
-    homography = _homography(a[inliers], b[inliers], tau, prob) if inliers.sum() >= 8 else None
+    homography = _homography(a[inliers], b[inliers], tau, int(seed)) if inliers.sum() >= 8 else None
     R, t = (
         choose_pose(factors, a[inliers], b[inliers])
         if inliers.sum()

@@ -1,0 +1,217 @@
+"""Compiled robust homography ``x_i ~ H x_j`` for the plane-and-parallax test of the pair estimator.
+
+Four-point samples solved by the normalized DLT with ``h_33 = 1`` (an 8 x 8 linear system),
+scored by the number of correspondences whose approximate geometric distance (half the
+symmetric transfer error, as :func:`carote.vision.robust_pair.homography_errors`) lies below the
+limit; the best is re-fitted by the normalized DLT on its inliers (the eigenvector of the
+smallest eigenvalue of ``A^T A``). Loops compiled with numba on first use (cached on disk next
+to this file when the folder is writable); the inputs are checked homogeneous points ``(N, 3)``
+with ``z = 1``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from carote.validation import FloatArray
+
+__all__ = ["homography_kernel"]
+
+
+def _conditioning(points: FloatArray) -> FloatArray:
+    """Hartley's conditioning: centroid to the origin, mean distance ``sqrt 2``."""
+    count = points.shape[0]
+    cx = 0.0
+    cy = 0.0
+    for n in range(count):
+        cx += points[n, 0]
+        cy += points[n, 1]
+    cx /= count
+    cy /= count
+    spread = 0.0
+    for n in range(count):
+        spread += math.sqrt((points[n, 0] - cx) ** 2 + (points[n, 1] - cy) ** 2)
+    spread /= count
+    scale = math.sqrt(2.0) / max(spread, 1e-300)
+    T = np.zeros((3, 3))
+    T[0, 0] = scale
+    T[1, 1] = scale
+    T[0, 2] = -scale * cx
+    T[1, 2] = -scale * cy
+    T[2, 2] = 1.0
+    return T
+
+
+def _errors_squared(H: FloatArray, H_inv: FloatArray, x_i: FloatArray, x_j: FloatArray) -> FloatArray:
+    """Squared approximate geometric distances: a quarter of the symmetric transfer error."""
+    count = x_i.shape[0]
+    out = np.empty(count)
+    for n in range(count):
+        fx = H[0, 0] * x_j[n, 0] + H[0, 1] * x_j[n, 1] + H[0, 2]
+        fy = H[1, 0] * x_j[n, 0] + H[1, 1] * x_j[n, 1] + H[1, 2]
+        fz = H[2, 0] * x_j[n, 0] + H[2, 1] * x_j[n, 1] + H[2, 2]
+        bx = H_inv[0, 0] * x_i[n, 0] + H_inv[0, 1] * x_i[n, 1] + H_inv[0, 2]
+        by = H_inv[1, 0] * x_i[n, 0] + H_inv[1, 1] * x_i[n, 1] + H_inv[1, 2]
+        bz = H_inv[2, 0] * x_i[n, 0] + H_inv[2, 1] * x_i[n, 1] + H_inv[2, 2]
+        if fz == 0.0 or bz == 0.0:
+            out[n] = np.inf
+            continue
+        value = (
+            (fx / fz - x_i[n, 0]) ** 2
+            + (fy / fz - x_i[n, 1]) ** 2
+            + (bx / bz - x_j[n, 0]) ** 2
+            + (by / bz - x_j[n, 1]) ** 2
+        )
+        out[n] = 0.25 * value if math.isfinite(value) else np.inf
+    return out
+
+
+def _solve8(A: FloatArray, b: FloatArray) -> tuple[FloatArray, bool]:
+    """Gaussian elimination with partial pivoting; ``False`` for a (near) singular system."""
+    n = b.shape[0]
+    M = A.copy()
+    x = b.copy()
+    for c in range(n):
+        pivot = c
+        for r in range(c + 1, n):
+            if abs(M[r, c]) > abs(M[pivot, c]):
+                pivot = r
+        if abs(M[pivot, c]) < 1e-12:
+            return x, False
+        if pivot != c:
+            for k in range(n):
+                M[c, k], M[pivot, k] = M[pivot, k], M[c, k]
+            x[c], x[pivot] = x[pivot], x[c]
+        for r in range(c + 1, n):
+            f = M[r, c] / M[c, c]
+            for k in range(c, n):
+                M[r, k] -= f * M[c, k]
+            x[r] -= f * x[c]
+    for c in range(n - 1, -1, -1):
+        acc = x[c]
+        for k in range(c + 1, n):
+            acc -= M[c, k] * x[k]
+        x[c] = acc / M[c, c]
+    return x, True
+
+
+def _homography_ransac(
+    x_i: FloatArray, x_j: FloatArray, limit: float, iterations: int, refits: int, seed: int
+) -> tuple[FloatArray, bool]:
+    """RANSAC over ``iterations`` four-point samples, then ``refits`` DLT re-fits on the inliers."""
+    count = x_i.shape[0]
+    T_i = _conditioning(x_i)
+    T_j = _conditioning(x_j)
+    T_i_inv = np.linalg.inv(T_i)
+    a = x_i @ T_i.T
+    b = x_j @ T_j.T
+    np.random.seed(seed)
+    limit2 = limit * limit
+    best = np.zeros((3, 3))
+    best_support = -1
+    A = np.zeros((8, 8))
+    rhs = np.zeros(8)
+    for _ in range(iterations):
+        picks = np.random.choice(count, 4, replace=False)
+        for k in range(4):
+            n = picks[k]
+            x, y = b[n, 0], b[n, 1]
+            u, v = a[n, 0], a[n, 1]
+            A[2 * k, 0] = x
+            A[2 * k, 1] = y
+            A[2 * k, 2] = 1.0
+            A[2 * k, 3] = 0.0
+            A[2 * k, 4] = 0.0
+            A[2 * k, 5] = 0.0
+            A[2 * k, 6] = -u * x
+            A[2 * k, 7] = -u * y
+            rhs[2 * k] = u
+            A[2 * k + 1, 0] = 0.0
+            A[2 * k + 1, 1] = 0.0
+            A[2 * k + 1, 2] = 0.0
+            A[2 * k + 1, 3] = x
+            A[2 * k + 1, 4] = y
+            A[2 * k + 1, 5] = 1.0
+            A[2 * k + 1, 6] = -v * x
+            A[2 * k + 1, 7] = -v * y
+            rhs[2 * k + 1] = v
+        h, ok = _solve8(A, rhs)
+        if not ok:
+            continue
+        Hn = np.ones((3, 3))
+        for k in range(8):
+            Hn[k // 3, k % 3] = h[k]
+        H = T_i_inv @ Hn @ T_j
+        det = np.linalg.det(H)
+        if not math.isfinite(det) or abs(det) < 1e-12:
+            continue
+        errors = _errors_squared(H, np.linalg.inv(H), x_i, x_j)
+        support = 0
+        for n in range(count):
+            if errors[n] < limit2:
+                support += 1
+        if support > best_support:
+            best_support = support
+            best = H
+    if best_support < 0:
+        return best, False
+    H = best
+    for _ in range(refits):
+        det = np.linalg.det(H)
+        if not math.isfinite(det) or abs(det) < 1e-12:
+            break
+        errors = _errors_squared(H, np.linalg.inv(H), x_i, x_j)
+        normal = np.zeros((9, 9))
+        row = np.zeros(9)
+        inliers = 0
+        for n in range(count):
+            if errors[n] >= limit2:
+                continue
+            inliers += 1
+            x, y = b[n, 0], b[n, 1]
+            u, v = a[n, 0], a[n, 1]
+            for which in range(2):
+                row[:] = 0.0
+                if which == 0:
+                    row[0], row[1], row[2] = -x, -y, -1.0
+                    row[6], row[7], row[8] = u * x, u * y, u
+                else:
+                    row[3], row[4], row[5] = -x, -y, -1.0
+                    row[6], row[7], row[8] = v * x, v * y, v
+                for r in range(9):
+                    for c in range(9):
+                        normal[r, c] += row[r] * row[c]
+        if inliers < 8:
+            break
+        _, vectors = np.linalg.eigh(normal)
+        Hn = vectors[:, 0].copy().reshape(3, 3)
+        H = T_i_inv @ Hn @ T_j
+    return H, True
+
+
+_COMPILED: dict[str, Callable[..., Any]] = {}
+
+
+def _compile() -> dict[str, Callable[..., Any]]:
+    """Compile the loops (or load them from numba's cache) once per process."""
+    if not _COMPILED:
+        import numba
+
+        jit = numba.njit(cache=True, nogil=True)
+        module = globals()
+        for name in ("_conditioning", "_errors_squared", "_solve8", "_homography_ransac"):
+            module[name] = _COMPILED[name] = jit(module[name])
+    return _COMPILED
+
+
+def homography_kernel() -> Callable[..., tuple[FloatArray, bool]]:
+    """The compiled :func:`_homography_ransac` (compiled, or loaded from numba's cache, first).
+
+    Call it as ``kernel(x_i, x_j, limit, iterations, refits, seed)`` with C-contiguous float64
+    homogeneous points; it returns ``(H, found)`` with ``x_i ~ H x_j``.
+    """
+    return _compile()["_homography_ransac"]

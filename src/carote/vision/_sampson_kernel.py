@@ -1,0 +1,227 @@
+"""Compiled Levenberg-Marquardt on the Sampson residuals (thesis section 5.2.4, eqs. 5.11-5.15).
+
+The same iteration as :func:`carote.vision.pair.refine_sampson` (unweighted), written as loops
+and compiled with numba on first use (cached on disk next to this file when the folder is
+writable): the robust pair estimator refines a dozen times per pair on about a hundred points,
+where numpy's per-call overhead costs more than the arithmetic. Everything here works on checked
+inputs: homogeneous points ``(N, 3)`` with ``z = 1`` and proper rotations ``U, V``.
+
+Per correspondence ``k`` with ``a = E x_j``, ``b = E^T x_i``, ``r = x_i^T a`` and
+``s = a_1^2 + a_2^2 + b_1^2 + b_2^2``, the residual is ``rho = r / sqrt(s)`` and its derivative
+along the chart coordinate ``l`` follows from ``dE/dx_l = U T_l V^T`` (the tangent basis of
+:data:`carote.vision.essential.TANGENT_BASIS`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from carote.validation import FloatArray
+
+__all__ = ["noise_scale_kernel", "sampson_lm_kernel"]
+
+_INV_SQRT2 = 1.0 / math.sqrt(2.0)
+
+
+def _so3_exp(x: float, y: float, z: float) -> FloatArray:
+    """Rodrigues' formula (series near zero), as :func:`carote.vision.essential.so3_exp`."""
+    theta2 = x * x + y * y + z * z
+    if theta2 < 1e-16:
+        a = 1.0 - theta2 / 6.0
+        b = 0.5 - theta2 / 24.0
+    else:
+        theta = math.sqrt(theta2)
+        a = math.sin(theta) / theta
+        b = (1.0 - math.cos(theta)) / theta2
+    out = np.empty((3, 3))
+    out[0, 0] = 1.0 - b * (y * y + z * z)
+    out[0, 1] = b * x * y - a * z
+    out[0, 2] = b * x * z + a * y
+    out[1, 0] = b * x * y + a * z
+    out[1, 1] = 1.0 - b * (x * x + z * z)
+    out[1, 2] = b * y * z - a * x
+    out[2, 0] = b * x * z - a * y
+    out[2, 1] = b * y * z + a * x
+    out[2, 2] = 1.0 - b * (x * x + y * y)
+    return out
+
+
+def _derivatives(
+    U: FloatArray,
+    V: FloatArray,
+    basis: FloatArray,
+    x_i: FloatArray,
+    x_j: FloatArray,
+    gradient: FloatArray,
+    normal: FloatArray,
+) -> float:
+    """Cost ``1/(2N) sum rho^2``; fills the gradient ``(5,)`` and Gauss-Newton matrix ``(5, 5)``."""
+    E = U @ np.diag(np.array([1.0, 1.0, 0.0])) @ V.T
+    tangents = np.empty((5, 3, 3))
+    for k in range(5):
+        tangents[k] = U @ basis[k] @ V.T
+    gradient[:] = 0.0
+    normal[:, :] = 0.0
+    count = x_i.shape[0]
+    cost = 0.0
+    jac = np.empty(5)
+    for n in range(count):
+        p0, p1, p2 = x_i[n, 0], x_i[n, 1], x_i[n, 2]
+        q0, q1, q2 = x_j[n, 0], x_j[n, 1], x_j[n, 2]
+        a0 = E[0, 0] * q0 + E[0, 1] * q1 + E[0, 2] * q2
+        a1 = E[1, 0] * q0 + E[1, 1] * q1 + E[1, 2] * q2
+        a2 = E[2, 0] * q0 + E[2, 1] * q1 + E[2, 2] * q2
+        b0 = E[0, 0] * p0 + E[1, 0] * p1 + E[2, 0] * p2
+        b1 = E[0, 1] * p0 + E[1, 1] * p1 + E[2, 1] * p2
+        r = p0 * a0 + p1 * a1 + p2 * a2
+        s = a0 * a0 + a1 * a1 + b0 * b0 + b1 * b1
+        root = math.sqrt(s)
+        rho = r / root
+        factor = 0.5 * r / (s * root)
+        for m in range(5):
+            T = tangents[m]
+            da0 = T[0, 0] * q0 + T[0, 1] * q1 + T[0, 2] * q2
+            da1 = T[1, 0] * q0 + T[1, 1] * q1 + T[1, 2] * q2
+            da2 = T[2, 0] * q0 + T[2, 1] * q1 + T[2, 2] * q2
+            db0 = T[0, 0] * p0 + T[1, 0] * p1 + T[2, 0] * p2
+            db1 = T[0, 1] * p0 + T[1, 1] * p1 + T[2, 1] * p2
+            dr = p0 * da0 + p1 * da1 + p2 * da2
+            ds = 2.0 * (a0 * da0 + a1 * da1 + b0 * db0 + b1 * db1)
+            jac[m] = dr / root - factor * ds
+        cost += rho * rho
+        for m in range(5):
+            gradient[m] += jac[m] * rho
+            for l in range(5):
+                normal[m, l] += jac[m] * jac[l]
+    inv = 1.0 / count
+    gradient *= inv
+    normal *= inv
+    return 0.5 * cost * inv
+
+
+def _solve(A: FloatArray, b: FloatArray) -> FloatArray:
+    """Gaussian elimination with partial pivoting for the small damped normal equations."""
+    n = b.shape[0]
+    M = A.copy()
+    x = b.copy()
+    for c in range(n):
+        pivot = c
+        for r in range(c + 1, n):
+            if abs(M[r, c]) > abs(M[pivot, c]):
+                pivot = r
+        if pivot != c:
+            for k in range(n):
+                M[c, k], M[pivot, k] = M[pivot, k], M[c, k]
+            x[c], x[pivot] = x[pivot], x[c]
+        d = M[c, c]
+        if d == 0.0:
+            d = 1e-300
+        for r in range(c + 1, n):
+            f = M[r, c] / d
+            for k in range(c, n):
+                M[r, k] -= f * M[c, k]
+            x[r] -= f * x[c]
+    for c in range(n - 1, -1, -1):
+        acc = x[c]
+        for k in range(c + 1, n):
+            acc -= M[c, k] * x[k]
+        d = M[c, c]
+        x[c] = acc / (d if d != 0.0 else 1e-300)
+    return x
+
+
+def _sampson_lm(
+    U: FloatArray,
+    V: FloatArray,
+    basis: FloatArray,
+    x_i: FloatArray,
+    x_j: FloatArray,
+    gradient_tolerance: float,
+    max_iterations: int,
+) -> tuple[FloatArray, FloatArray, int]:
+    """Levenberg-Marquardt from ``(U, V)``: the refined factors and the steps taken."""
+    gradient = np.empty(5)
+    normal = np.empty((5, 5))
+    trial_gradient = np.empty(5)
+    trial_normal = np.empty((5, 5))
+    U = U.copy()
+    V = V.copy()
+    damping = 1e-9
+    cost = _derivatives(U, V, basis, x_i, x_j, gradient, normal)
+    steps = 0
+    for _ in range(max_iterations):
+        if math.sqrt(np.sum(gradient * gradient)) <= gradient_tolerance:
+            break
+        accepted = False
+        for _attempt in range(30):
+            scale = 1e-300
+            for k in range(5):
+                scale = max(scale, normal[k, k])
+            damped = normal.copy()
+            for k in range(5):
+                damped[k, k] += damping * scale
+            step = _solve(damped, -gradient)
+            trial_U = U @ _so3_exp(step[0] * _INV_SQRT2, step[1] * _INV_SQRT2, 0.5 * step[2])
+            trial_V = V @ _so3_exp(step[3] * _INV_SQRT2, step[4] * _INV_SQRT2, -0.5 * step[2])
+            trial_cost = _derivatives(
+                trial_U, trial_V, basis, x_i, x_j, trial_gradient, trial_normal
+            )
+            if trial_cost <= cost * (1.0 + 1e-12):
+                damping = max(damping / 10.0, 1e-12)
+                accepted = True
+                break
+            damping *= 10.0
+        if not accepted:
+            break
+        U, V, cost = trial_U, trial_V, trial_cost
+        gradient[:] = trial_gradient
+        normal[:, :] = trial_normal
+        steps += 1
+    return U, V, steps
+
+
+def _noise_scale(distances: FloatArray, threshold: float, rounds: int) -> float:
+    """Truncated MAD of :func:`carote.vision.robust_pair.noise_scale`; ``-1`` when undefined."""
+    within = distances[distances < threshold]
+    if within.size < 6:
+        return -1.0
+    sigma = 1.4826 * np.median(within)
+    for _ in range(rounds):
+        within = distances[distances < 3.0 * sigma]
+        if within.size < 6:
+            break
+        sigma = 1.4826 * np.median(within)
+    return sigma if sigma > 0.0 else -1.0
+
+
+_COMPILED: dict[str, Callable[..., Any]] = {}
+
+
+def _compile() -> dict[str, Callable[..., Any]]:
+    """Compile the loops (or load them from numba's cache) once per process."""
+    if not _COMPILED:
+        import numba
+
+        jit = numba.njit(cache=True, nogil=True)
+        module = globals()
+        for name in ("_so3_exp", "_derivatives", "_solve", "_sampson_lm", "_noise_scale"):
+            module[name] = _COMPILED[name] = jit(module[name])
+    return _COMPILED
+
+
+def sampson_lm_kernel() -> Callable[..., tuple[FloatArray, FloatArray, int]]:
+    """The compiled :func:`_sampson_lm` (compiled, or loaded from numba's cache, on first call).
+
+    Call it as ``kernel(U, V, TANGENT_BASIS, x_i, x_j, gradient_tolerance, max_iterations)``
+    with C-contiguous float64 arrays; it returns ``(U, V, steps)``.
+    """
+    return _compile()["_sampson_lm"]
+
+
+def noise_scale_kernel() -> Callable[[FloatArray, float, int], float]:
+    """The compiled :func:`_noise_scale`: ``kernel(distances, threshold, rounds)``."""
+    return _compile()["_noise_scale"]
