@@ -246,7 +246,9 @@ def _poselib_best(row: dict[str, dict[str, dict[str, float]]]) -> dict[str, floa
         if key.endswith(" px")
     ]
     lowest = min(s["rotation_deg_median"] for _, s in candidates)
-    tied = [(n, s) for n, s in candidates if s["rotation_deg_median"] <= lowest * (1 + ACCURACY_TIE)]
+    tied = [
+        (n, s) for n, s in candidates if s["rotation_deg_median"] <= lowest * (1 + ACCURACY_TIE)
+    ]
     name, summary = min(tied, key=lambda c: c[1]["time_ms_median"])
     return {**summary, "setting": name}  # type: ignore[dict-item]
 

@@ -16,6 +16,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from carote.validation import FloatArray
 
@@ -46,7 +47,9 @@ def _conditioning(points: FloatArray) -> FloatArray:
     return T
 
 
-def _errors_squared(H: FloatArray, H_inv: FloatArray, x_i: FloatArray, x_j: FloatArray) -> FloatArray:
+def _errors_squared(
+    H: FloatArray, H_inv: FloatArray, x_i: FloatArray, x_j: FloatArray
+) -> FloatArray:
     """Squared approximate geometric distances: a quarter of the symmetric transfer error."""
     count = x_i.shape[0]
     out = np.empty(count)
@@ -100,23 +103,22 @@ def _solve8(A: FloatArray, b: FloatArray) -> tuple[FloatArray, bool]:
 
 
 def _homography_ransac(
-    x_i: FloatArray, x_j: FloatArray, limit: float, iterations: int, refits: int, seed: int
+    x_i: FloatArray, x_j: FloatArray, limit: float, samples: npt.NDArray[np.int64], refits: int
 ) -> tuple[FloatArray, bool]:
-    """RANSAC over ``iterations`` four-point samples, then ``refits`` DLT re-fits on the inliers."""
+    """RANSAC over the four-point ``samples`` ``(S, 4)``, then ``refits`` DLT re-fits on the inliers."""
     count = x_i.shape[0]
     T_i = _conditioning(x_i)
     T_j = _conditioning(x_j)
     T_i_inv = np.linalg.inv(T_i)
     a = x_i @ T_i.T
     b = x_j @ T_j.T
-    np.random.seed(seed)
     limit2 = limit * limit
     best = np.zeros((3, 3))
     best_support = -1
     A = np.zeros((8, 8))
     rhs = np.zeros(8)
-    for _ in range(iterations):
-        picks = np.random.choice(count, 4, replace=False)
+    for sample in range(samples.shape[0]):
+        picks = samples[sample]
         for k in range(4):
             n = picks[k]
             x, y = b[n, 0], b[n, 1]
@@ -211,7 +213,8 @@ def _compile() -> dict[str, Callable[..., Any]]:
 def homography_kernel() -> Callable[..., tuple[FloatArray, bool]]:
     """The compiled :func:`_homography_ransac` (compiled, or loaded from numba's cache, first).
 
-    Call it as ``kernel(x_i, x_j, limit, iterations, refits, seed)`` with C-contiguous float64
-    homogeneous points; it returns ``(H, found)`` with ``x_i ~ H x_j``.
+    Call it as ``kernel(x_i, x_j, limit, samples, refits)`` with C-contiguous float64
+    homogeneous points and distinct indices ``(S, 4)`` per sample; it returns ``(H, found)``
+    with ``x_i ~ H x_j``.
     """
     return _compile()["_homography_ransac"]

@@ -22,9 +22,18 @@ import numpy as np
 
 from carote.validation import FloatArray
 
-__all__ = ["noise_scale_kernel", "sampson_lm_kernel"]
+__all__ = ["local_optimization_kernel", "noise_scale_kernel", "sampson_lm_kernel"]
 
 _INV_SQRT2 = 1.0 / math.sqrt(2.0)
+
+
+def _essential(U: FloatArray, V: FloatArray) -> FloatArray:
+    """``E = U E0 V^T``: the first two columns of U times those of V."""
+    E = np.empty((3, 3))
+    for r in range(3):
+        for c in range(3):
+            E[r, c] = U[r, 0] * V[c, 0] + U[r, 1] * V[c, 1]
+    return E
 
 
 def _so3_exp(x: float, y: float, z: float) -> FloatArray:
@@ -60,10 +69,11 @@ def _derivatives(
     normal: FloatArray,
 ) -> float:
     """Cost ``1/(2N) sum rho^2``; fills the gradient ``(5,)`` and Gauss-Newton matrix ``(5, 5)``."""
-    E = U @ np.diag(np.array([1.0, 1.0, 0.0])) @ V.T
+    E = _essential(U, V)
+    Vt = np.ascontiguousarray(V.T)
     tangents = np.empty((5, 3, 3))
     for k in range(5):
-        tangents[k] = U @ basis[k] @ V.T
+        tangents[k] = U @ basis[k] @ Vt
     gradient[:] = 0.0
     normal[:, :] = 0.0
     count = x_i.shape[0]
@@ -95,8 +105,8 @@ def _derivatives(
         cost += rho * rho
         for m in range(5):
             gradient[m] += jac[m] * rho
-            for l in range(5):
-                normal[m, l] += jac[m] * jac[l]
+            for c in range(5):
+                normal[m, c] += jac[m] * jac[c]
     inv = 1.0 / count
     gradient *= inv
     normal *= inv
@@ -184,6 +194,55 @@ def _sampson_lm(
     return U, V, steps
 
 
+def _distances(U: FloatArray, V: FloatArray, x_i: FloatArray, x_j: FloatArray) -> FloatArray:
+    """Sampson distances ``|rho_k|`` (as :func:`carote.vision.pair.sampson_distances`)."""
+    E = _essential(U, V)
+    count = x_i.shape[0]
+    out = np.empty(count)
+    for n in range(count):
+        p0, p1, p2 = x_i[n, 0], x_i[n, 1], x_i[n, 2]
+        q0, q1, q2 = x_j[n, 0], x_j[n, 1], x_j[n, 2]
+        a0 = E[0, 0] * q0 + E[0, 1] * q1 + E[0, 2] * q2
+        a1 = E[1, 0] * q0 + E[1, 1] * q1 + E[1, 2] * q2
+        a2 = E[2, 0] * q0 + E[2, 1] * q1 + E[2, 2] * q2
+        b0 = E[0, 0] * p0 + E[1, 0] * p1 + E[2, 0] * p2
+        b1 = E[0, 1] * p0 + E[1, 1] * p1 + E[2, 1] * p2
+        r = p0 * a0 + p1 * a1 + p2 * a2
+        out[n] = abs(r) / math.sqrt(a0 * a0 + a1 * a1 + b0 * b0 + b1 * b1)
+    return out
+
+
+def _local_optimization(
+    U: FloatArray,
+    V: FloatArray,
+    basis: FloatArray,
+    x_i: FloatArray,
+    x_j: FloatArray,
+    threshold: float,
+    rounds: int,
+    iterations: int,
+) -> tuple[FloatArray, FloatArray, float]:
+    """Inlier selection (``d < tau``) alternating with :func:`_sampson_lm`; the MSAC score last.
+
+    As :func:`carote.vision.robust_pair.msac_score` of the result: ``sum_k min(d_k^2, tau^2)``.
+    """
+    inliers = _distances(U, V, x_i, x_j) < threshold
+    for _ in range(rounds):
+        index = np.nonzero(inliers)[0]
+        if index.size < 6:
+            break
+        U, V, _ = _sampson_lm(U, V, basis, x_i[index], x_j[index], 1e-12, iterations)
+        updated = _distances(U, V, x_i, x_j) < threshold
+        if np.all(updated == inliers):
+            break
+        inliers = updated
+    distances = _distances(U, V, x_i, x_j)
+    score = 0.0
+    for d in distances:
+        score += min(d * d, threshold * threshold)
+    return U, V, score
+
+
 def _noise_scale(distances: FloatArray, threshold: float, rounds: int) -> float:
     """Truncated MAD of :func:`carote.vision.robust_pair.noise_scale`; ``-1`` when undefined."""
     within = distances[distances < threshold]
@@ -208,7 +267,16 @@ def _compile() -> dict[str, Callable[..., Any]]:
 
         jit = numba.njit(cache=True, nogil=True)
         module = globals()
-        for name in ("_so3_exp", "_derivatives", "_solve", "_sampson_lm", "_noise_scale"):
+        for name in (
+            "_essential",
+            "_so3_exp",
+            "_derivatives",
+            "_solve",
+            "_sampson_lm",
+            "_noise_scale",
+            "_distances",
+            "_local_optimization",
+        ):
             module[name] = _COMPILED[name] = jit(module[name])
     return _COMPILED
 
@@ -225,3 +293,12 @@ def sampson_lm_kernel() -> Callable[..., tuple[FloatArray, FloatArray, int]]:
 def noise_scale_kernel() -> Callable[[FloatArray, float, int], float]:
     """The compiled :func:`_noise_scale`: ``kernel(distances, threshold, rounds)``."""
     return _compile()["_noise_scale"]
+
+
+def local_optimization_kernel() -> Callable[..., tuple[FloatArray, FloatArray, float]]:
+    """The compiled :func:`_local_optimization`.
+
+    ``kernel(U, V, TANGENT_BASIS, x_i, x_j, threshold, rounds, iterations)`` returns
+    ``(U, V, msac_score)``.
+    """
+    return _compile()["_local_optimization"]

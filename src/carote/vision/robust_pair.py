@@ -42,7 +42,11 @@ from carote.errors import ConfigurationError, DegenerateGeometryError
 from carote.validation import FloatArray
 from carote.vision import _points
 from carote.vision._homography_kernel import homography_kernel
-from carote.vision._sampson_kernel import noise_scale_kernel, sampson_lm_kernel
+from carote.vision._sampson_kernel import (
+    local_optimization_kernel,
+    noise_scale_kernel,
+    sampson_lm_kernel,
+)
 from carote.vision.essential import (
     TANGENT_BASIS,
     EssentialFactors,
@@ -76,7 +80,13 @@ LO_SIGMAS = 2.0
 CLEAN_DATA_SIGMAS = 5.0
 #: Independently seeded USAC runs whose essential matrices are the hypotheses: one run stops at
 #: the first model that meets the confidence, which may be a wrong local optimum.
-SAMPLER_RUNS = 1
+SAMPLER_RUNS = 2
+#: OpenCV's local optimization inside the USAC run (``cv2.LOCAL_OPTIM_*`` name): CAROTE's own
+#: local optimization follows on the hypotheses, so the sampler only has to land in the basin.
+SAMPLER_LOCAL_OPTIMIZATION = "LOCAL_OPTIM_INNER_AND_ITER_LO"
+#: Further USAC runs are skipped once a hypothesis has at least this fraction of inliers: with
+#: so few outliers nearly every sample is outlier-free, and another run finds the same basin.
+CLEAN_INLIER_FRACTION = 0.9
 #: Cap on the iterations of one USAC run.
 MAX_SAMPLER_ITERATIONS = 5000
 
@@ -123,10 +133,27 @@ def msac_score(distances: FloatArray, threshold: float) -> float:
     return float(np.minimum(distances * distances, threshold * threshold).sum())
 
 
+def _inlier_fraction(
+    stack: FloatArray, x_i: FloatArray, x_j: FloatArray, threshold: float
+) -> float:
+    """Largest fraction of Sampson distances below ``threshold`` over stacked 3 x 3 matrices."""
+    best = 0.0
+    for k in range(stack.shape[0] // 3):
+        try:
+            candidate = project_to_essential(stack[3 * k : 3 * k + 3])
+        except DegenerateGeometryError:
+            continue
+        best = max(best, float(np.mean(sampson_distances(candidate, x_i, x_j) < threshold)))
+    return best
+
+
 def _essential_hypotheses(
     x_i: FloatArray, x_j: FloatArray, threshold: float, confidence: float, seed: int, runs: int
 ) -> list[EssentialFactors]:
-    """Distinct essential matrices of ``runs`` independently seeded USAC runs (five-point, MSAC)."""
+    """Distinct essential matrices of up to ``runs`` independently seeded USAC runs (five-point, MSAC).
+
+    The runs stop early once a hypothesis explains :data:`CLEAN_INLIER_FRACTION` of the points.
+    """
     import cv2
 
     # OpenCV: p2^T E p1 = 0; ours: x_i^T E x_j = 0, so p1 = x_j and p2 = x_i.
@@ -136,7 +163,7 @@ def _essential_hypotheses(
     params.threshold = threshold
     params.confidence = confidence
     params.score = cv2.SCORE_METHOD_MSAC
-    params.loMethod = cv2.LOCAL_OPTIM_INNER_AND_ITER_LO
+    params.loMethod = getattr(cv2, SAMPLER_LOCAL_OPTIMIZATION)
     params.maxIterations = MAX_SAMPLER_ITERATIONS
     no_distortion = np.zeros((1, 5))
     stacks: list[FloatArray] = []
@@ -147,6 +174,10 @@ def _essential_hypotheses(
         )
         if found is not None:
             stacks.append(np.asarray(found, dtype=np.float64))
+            if run + 1 < runs and _inlier_fraction(stacks[-1], x_i, x_j, threshold) >= (
+                CLEAN_INLIER_FRACTION
+            ):
+                break
     hypotheses: list[EssentialFactors] = []
     if not stacks:
         return hypotheses
@@ -173,17 +204,37 @@ def _homography(
     (about 1e-5). The samples are solved by the normalized DLT and scored by their inliers
     (:func:`_homography_errors` below ``HOMOGRAPHY_THRESHOLD_RATIO tau``); the best is re-fitted
     by the normalized DLT on its inliers :data:`HOMOGRAPHY_REFITS` times (compiled loops,
-    :mod:`carote.vision._homography_kernel`). ``None`` when no sample is usable.
+    :mod:`carote.vision._homography_kernel`) and polished once by OpenCV's DLT + LM on the
+    final inliers. ``None`` when no sample is usable.
     """
+    import cv2
+
+    draws = np.random.default_rng(seed).random((HOMOGRAPHY_ITERATIONS, x_i.shape[0]))
+    samples = np.ascontiguousarray(np.argsort(draws, axis=1)[:, :4], dtype=np.int64)
     H, found = homography_kernel()(
         np.ascontiguousarray(x_i),
         np.ascontiguousarray(x_j),
         HOMOGRAPHY_THRESHOLD_RATIO * threshold,
-        HOMOGRAPHY_ITERATIONS,
+        samples,
         HOMOGRAPHY_REFITS,
-        seed,
     )
-    return np.asarray(H) if found else None
+    if not found:
+        return None
+    H = np.asarray(H)
+    # Polish: OpenCV's DLT + Levenberg-Marquardt on the transfer error of the final inliers (the
+    # decomposition's pose is only as good as H; the plain DLT is not the best fit).
+    inliers = _homography_errors(H, x_i, x_j) < HOMOGRAPHY_THRESHOLD_RATIO * threshold
+    if inliers.sum() >= 8:
+        scale = 1.0 / threshold  # pixel-like units for OpenCV
+        refit, _ = cv2.findHomography(
+            np.ascontiguousarray(x_j[inliers, :2] * scale),
+            np.ascontiguousarray(x_i[inliers, :2] * scale),
+            0,
+        )
+        if refit is not None:
+            unscale = np.diag([scale, scale, 1.0])
+            H = np.linalg.inv(unscale) @ np.asarray(refit, dtype=np.float64) @ unscale
+    return H
 
 
 def _homography_errors(H: FloatArray, x_i: FloatArray, x_j: FloatArray) -> FloatArray:
@@ -243,19 +294,22 @@ def _local_optimization(
     threshold: float,
     rounds: int,
     iterations: int,
-) -> EssentialFactors:
-    """Alternate inlier selection (``d < tau``) and least-squares Sampson refinement."""
-    factors = start
-    inliers = sampson_distances(factors, x_i, x_j) < threshold
-    for _ in range(rounds):
-        if inliers.sum() < 6:
-            break
-        factors = _refine(factors, x_i[inliers], x_j[inliers], iterations)
-        updated = sampson_distances(factors, x_i, x_j) < threshold
-        if np.array_equal(updated, inliers):
-            break
-        inliers = updated
-    return factors
+) -> tuple[float, EssentialFactors]:
+    """Alternate inlier selection (``d < tau``) and least-squares Sampson refinement (compiled).
+
+    Returns the MSAC score at ``tau`` of the result and the result.
+    """
+    U, V, score = local_optimization_kernel()(
+        start.U,
+        start.V,
+        TANGENT_BASIS,
+        np.ascontiguousarray(x_i),
+        np.ascontiguousarray(x_j),
+        threshold,
+        rounds,
+        iterations,
+    )
+    return float(score), EssentialFactors(U, V)
 
 
 def noise_scale(distances: FloatArray, threshold: float) -> float | None:
@@ -267,7 +321,9 @@ def noise_scale(distances: FloatArray, threshold: float) -> float | None:
     that bias and the dependence on ``tau``. ``None`` when fewer than 6 distances are in range.
     """
     sigma = float(
-        noise_scale_kernel()(np.ascontiguousarray(distances, dtype=np.float64), threshold, SCALE_ROUNDS)
+        noise_scale_kernel()(
+            np.ascontiguousarray(distances, dtype=np.float64), threshold, SCALE_ROUNDS
+        )
     )
     return sigma if sigma > 0.0 else None
 
@@ -305,8 +361,7 @@ def _best_locally_optimized(
     ranked = sorted(hypotheses, key=lambda h: msac_score(sampson_distances(h, x_i, x_j), tau))
     best: tuple[float, EssentialFactors] | None = None
     for start in ranked[:keep]:
-        refined = _local_optimization(start, x_i, x_j, tau, rounds=4, iterations=10)
-        score = msac_score(sampson_distances(refined, x_i, x_j), tau)
+        score, refined = _local_optimization(start, x_i, x_j, tau, rounds=4, iterations=10)
         if best is None or score < best[0]:
             best = (score, refined)
     assert best is not None
