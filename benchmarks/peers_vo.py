@@ -148,15 +148,31 @@ REFINE = "PoseLib refine (CAROTE start)"
 METHODS = (*ROBUST, "CAROTE", REFINE)
 POSELIB_SETTINGS = tuple(name for name in ROBUST if name.startswith("PoseLib"))
 
-Sample = tuple[float, float, float]  # rotation error [deg], translation error [deg], time [s]
+#: Rotation error [deg], translation error [deg], wall time [s], CPU time of the thread [s].
+Sample = tuple[float, float, float, float]
 
 
-def _errors(pose: Pose, truth: Pose, elapsed: float) -> Sample:
+class _Clock:
+    """Wall and thread CPU time since construction (CPU time is robust to a shared machine)."""
+
+    def __init__(self) -> None:
+        self.wall = time.perf_counter()
+        self.cpu = time.thread_time()
+
+    def elapsed(self) -> tuple[float, float]:
+        return time.perf_counter() - self.wall, time.thread_time() - self.cpu
+
+
+def _errors(pose: Pose, truth: Pose, elapsed: tuple[float, float]) -> Sample:
     return (
         rotation_error_deg(pose[0], truth[0]),
         translation_error_deg(pose[1], truth[1]),
-        elapsed,
+        *elapsed,
     )
+
+
+def _failed(elapsed: tuple[float, float]) -> Sample:
+    return (180.0, 180.0, *elapsed)
 
 
 def _scene(planar: bool, outliers: float, seed: int) -> dict[tuple[str, float], Sample]:
@@ -168,28 +184,26 @@ def _scene(planar: bool, outliers: float, seed: int) -> dict[tuple[str, float], 
     samples: dict[tuple[str, float], Sample] = {}
     for threshold in THRESHOLDS_PX:
         for name, method in ROBUST.items():
-            started = time.perf_counter()
+            started = _Clock()
             try:
                 pose = method(x_i, x_j, threshold)
-                samples[name, threshold] = _errors(pose, truth, time.perf_counter() - started)
+                samples[name, threshold] = _errors(pose, truth, started.elapsed())
             except Exception:
-                samples[name, threshold] = (180.0, 180.0, time.perf_counter() - started)
-        started = time.perf_counter()
+                samples[name, threshold] = _failed(started.elapsed())
+        started = _Clock()
         try:
             result = _carote(x_i, x_j, threshold)
         except Exception:
-            samples["CAROTE", threshold] = (180.0, 180.0, time.perf_counter() - started)
-            samples[REFINE, threshold] = (180.0, 180.0, 0.0)
+            samples["CAROTE", threshold] = _failed(started.elapsed())
+            samples[REFINE, threshold] = _failed((0.0, 0.0))
             continue
-        samples["CAROTE", threshold] = _errors(
-            (result.R, result.t), truth, time.perf_counter() - started
-        )
-        started = time.perf_counter()
+        samples["CAROTE", threshold] = _errors((result.R, result.t), truth, started.elapsed())
+        started = _Clock()
         try:
             pose = _poselib_refine(result, x_i, x_j)
-            samples[REFINE, threshold] = _errors(pose, truth, time.perf_counter() - started)
+            samples[REFINE, threshold] = _errors(pose, truth, started.elapsed())
         except Exception:
-            samples[REFINE, threshold] = (180.0, 180.0, time.perf_counter() - started)
+            samples[REFINE, threshold] = _failed(started.elapsed())
     return samples
 
 
@@ -201,6 +215,7 @@ def _summary(values: list[Sample], threshold: float) -> dict[str, float]:
         "translation_deg_median": float(np.median(array[:, 1])),
         "maa_10deg": maa(array[:, 0], array[:, 1]),
         "time_ms_median": float(np.median(array[:, 2]) * 1e3),
+        "cpu_ms_median": float(np.median(array[:, 3]) * 1e3),
     }
 
 
@@ -219,7 +234,7 @@ def pairwise(
         row: dict[str, dict[str, dict[str, float]]] = {}
         for name in (*ROBUST, "CAROTE", REFINE):
             per = {thr: _summary(collected[name, thr], thr) for thr in THRESHOLDS_PX}
-            best = min(per.values(), key=lambda s: (s["rotation_deg_median"], s["time_ms_median"]))
+            best = min(per.values(), key=lambda s: (s["rotation_deg_median"], s["cpu_ms_median"]))
             row[name] = {"best": best, "common": per[COMMON_PX]}
             row[name].update({f"{thr} px": s for thr, s in per.items()})
         best_poselib = _poselib_best(row)
@@ -249,7 +264,7 @@ def _poselib_best(row: dict[str, dict[str, dict[str, float]]]) -> dict[str, floa
     tied = [
         (n, s) for n, s in candidates if s["rotation_deg_median"] <= lowest * (1 + ACCURACY_TIE)
     ]
-    name, summary = min(tied, key=lambda c: c[1]["time_ms_median"])
+    name, summary = min(tied, key=lambda c: c[1]["cpu_ms_median"])
     return {**summary, "setting": name}  # type: ignore[dict-item]
 
 
@@ -362,7 +377,16 @@ def main() -> int:
         "(100 points, 1 px, f = 800); "
         f"best = lowest median rotation error over thresholds {THRESHOLDS_PX} px"
     )
-    for column in ("scene", "method", "thr. [px]", "rot. [deg]", "trans. [deg]", "mAA(10)", "ms"):
+    for column in (
+        "scene",
+        "method",
+        "thr. [px]",
+        "rot. [deg]",
+        "trans. [deg]",
+        "mAA(10)",
+        "ms",
+        "CPU ms",
+    ):
         table.add_column(column)
     for label, row in rows.items():
         for name, summaries in row.items():
@@ -379,6 +403,7 @@ def main() -> int:
                     f"{s['translation_deg_median']:.3f}",
                     f"{s['maa_10deg']:.3f}",
                     f"{s['time_ms_median']:.2f}",
+                    f"{s['cpu_ms_median']:.2f}",
                 )
         table.add_section()
     console = Console(width=150)

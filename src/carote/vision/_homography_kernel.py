@@ -151,7 +151,7 @@ def _homography_ransac(
         det = np.linalg.det(H)
         if not math.isfinite(det) or abs(det) < 1e-12:
             continue
-        errors = _errors_squared(H, np.linalg.inv(H), x_i, x_j)
+        errors = _errors_squared(H, np.linalg.inv(H), x_i, x_j)  # type: ignore[arg-type]
         support = 0
         for n in range(count):
             if errors[n] < limit2:
@@ -166,7 +166,7 @@ def _homography_ransac(
         det = np.linalg.det(H)
         if not math.isfinite(det) or abs(det) < 1e-12:
             break
-        errors = _errors_squared(H, np.linalg.inv(H), x_i, x_j)
+        errors = _errors_squared(H, np.linalg.inv(H), x_i, x_j)  # type: ignore[arg-type]
         normal = np.zeros((9, 9))
         row = np.zeros(9)
         inliers = 0

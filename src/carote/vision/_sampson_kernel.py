@@ -110,7 +110,7 @@ def _derivatives(
     inv = 1.0 / count
     gradient *= inv
     normal *= inv
-    return 0.5 * cost * inv
+    return float(0.5 * cost * inv)
 
 
 def _solve(A: FloatArray, b: FloatArray) -> FloatArray:
