@@ -1,7 +1,8 @@
 """Chapter 5: a Gauss-Newton iteration, pair refinements, the robust pair estimator, triplets.
 
-The robust pair estimator runs beside PoseLib on the same scene (100 points, 20 % outliers, 1 px
-noise, f = 800, both at 3 px); ``benchmarks/peers_vo.py`` compares their accuracy.
+The robust pair estimator runs beside PoseLib (its defaults and ``min_iterations = 20``) on the
+same scene (100 points, 20 % outliers, 1 px noise, f = 800, both at 3 px);
+``benchmarks/peers_vo.py`` compares their accuracy.
 """
 
 from __future__ import annotations
@@ -36,13 +37,16 @@ CAMERA = {"model": "PINHOLE", "width": 640, "height": 480, "params": [800.0, 800
 pixels_i, pixels_j = outlier_i * 800.0 + [320.0, 240.0], outlier_j * 800.0 + [320.0, 240.0]
 
 
-def poselib_pair() -> object:
-    """PoseLib's LO-RANSAC and refinement at 3 px (x2 = view i, x1 = view j)."""
+def poselib_pair(min_iterations: int = 1000) -> object:
+    """PoseLib's LO-RANSAC and refinement at 3 px (x2 = view i, x1 = view j).
+
+    ``min_iterations = 1000`` is PoseLib's default; ``20`` is as accurate on the benchmark
+    scenes of ``peers_vo.py`` and several times faster.
+    """
     import poselib
 
-    return poselib.estimate_relative_pose(
-        pixels_j, pixels_i, CAMERA, CAMERA, {"max_epipolar_error": 3.0}, {}
-    )
+    options = {"max_epipolar_error": 3.0, "min_iterations": min_iterations}
+    return poselib.estimate_relative_pose(pixels_j, pixels_i, CAMERA, CAMERA, options, {})
 
 
 views = chessboard_sequence(pixel_noise=0.5, seed=1)
@@ -66,8 +70,12 @@ CASES = [
     Case("vision: hard triplet incl. initialization", lambda: refine_triplet(matches, mode="hard")),
     Case("vision: PoseLib estimate_relative_pose, 20 % outliers, 3 px", poselib_pair),
     Case(
+        "vision: PoseLib estimate_relative_pose min_iterations 20, 20 % outliers, 3 px",
+        lambda: poselib_pair(20),
+    ),
+    Case(
         "vision: estimate_pair, 20 % outliers, 3 px",
         lambda: estimate_pair(outlier_i, outlier_j, threshold=3.0 / 800.0),
-        peer="vision: PoseLib estimate_relative_pose, 20 % outliers, 3 px",
+        peer="vision: PoseLib estimate_relative_pose min_iterations 20, 20 % outliers, 3 px",
     ),
 ]

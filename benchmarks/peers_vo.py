@@ -10,7 +10,12 @@ produces, goes to the threshold with the lower median time) and at the common th
 
 - CAROTE: :func:`carote.vision.robust_pair.estimate_pair` (OpenCV five-point hypotheses, MSAC
   score, local optimization, homography model selection, Sampson least squares on the manifold);
-- PoseLib: ``estimate_relative_pose`` (LO-RANSAC with its five-point solver and bundle refinement);
+- PoseLib: ``estimate_relative_pose`` (LO-RANSAC with its five-point solver and bundle refinement)
+  at each iteration setting of ``POSELIB_ITERATIONS`` (``min_iterations``, ``max_iterations``;
+  its defaults force 1000 samples); "PoseLib best setting" is, per row, the most accurate of all
+  settings and thresholds (median rotation error; settings within ``ACCURACY_TIE`` of it count
+  as tied and the one with the lowest median CPU time wins), chosen on the scenes being
+  reported, which favours the peer;
 - OpenCV: ``findEssentialMat`` with USAC_MAGSAC, USAC_ACCURATE and RANSAC, then ``recoverPose``;
 - refinement alone, from the same start: CAROTE's winning hypothesis after local optimization
   (``RobustPairResult.start``) refined on its inliers by PoseLib's ``refine_relative_pose``
@@ -18,7 +23,11 @@ produces, goes to the threshold with the lower median time) and at the common th
 
 All methods run interleaved on each scene so that their times per pair see the same machine load.
 Reported per row and method: median rotation and translation-direction errors [deg], mAA(10 deg)
-and the median time per pair [ms]. A failed estimate counts as a 180 deg error.
+and the median wall and thread CPU times per pair [ms] (on a shared machine the CPU time is the
+steadier of the two: a wall clock also counts the time other jobs hold the core, which grows
+faster than linearly with the length of the call). A failed estimate counts as a 180 deg error.
+``--skip NAME ...`` leaves methods out (OpenCV RANSAC costs 0.1-0.6 s per pair) and
+``--no-three-view`` the three-view row, for quick runs.
 
 The three-view row: rotation error against ground truth of the pair-wise (unconstrained) and the
 hard-constrained triplet refinement, on synthetic chessboard triplets and on the real chessboard
@@ -26,7 +35,7 @@ images of ``tests/fixtures/opencv_chessboard`` (truth: OpenCV's calibration extr
 
 The load average of the machine at the start and the end is printed and stored with the results.
 
-Usage: ``python benchmarks/peers_vo.py [--scenes N] [--first-seed S] [--json FILE]``.
+Usage: ``python benchmarks/peers_vo.py [--scenes N] [--first-seed S] [--json FILE] [--skip ...]``.
 """
 
 from __future__ import annotations

@@ -4,8 +4,10 @@ The pair refinement of :func:`carote.vision.refine_pair` needs a start close to 
 a set of correspondences free of gross outliers. :func:`estimate_pair` provides both:
 
 1. *Hypotheses.* OpenCV's five-point solver inside USAC (``findEssentialMat`` with MSAC scoring
-   and local optimization), run :data:`SAMPLER_RUNS` times with different seeds; one run stops at
-   the first model that meets its confidence, which may sit in a wrong basin.
+   and local optimization), run up to :data:`SAMPLER_RUNS` times with different seeds; one run
+   stops at the first model that meets its confidence, which may sit in a wrong basin. The
+   second run is skipped when the first model already explains :data:`CLEAN_INLIER_FRACTION`
+   of the correspondences (nearly outlier-free data: another run lands in the same basin).
 2. *Score and local optimization.* Every distinct hypothesis is scored by the truncated quadratic
    (MSAC) loss of its Sampson distances, ``sum_k min(d_k^2, tau^2)`` with ``tau`` the inlier
    threshold; the best few are refined by Levenberg-Marquardt on the Sampson residuals in the
@@ -27,6 +29,12 @@ a set of correspondences free of gross outliers. :func:`estimate_pair` provides 
    and ignores the planarity, so the pose comes from the homography's decomposition instead, the
    twin with the most points in front (then the lower MSAC score) being kept.
 6. The pose ``(R, t)`` is chosen by chirality on the final inliers.
+
+Speed: the Levenberg-Marquardt iterations, the local optimization loop, the noise scale and the
+homography search run as numba-compiled loops (:mod:`carote.vision._sampson_kernel`,
+:mod:`carote.vision._homography_kernel`; the same iterations as the numpy reference
+:func:`carote.vision.pair.refine_sampson`), so a pair costs about one or two USAC runs of
+OpenCV plus a fraction of a millisecond (see ``docs/vo_peers.md``).
 """
 
 from __future__ import annotations
