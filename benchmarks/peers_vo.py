@@ -10,7 +10,12 @@ produces, goes to the threshold with the lower median time) and at the common th
 
 - CAROTE: :func:`carote.vision.robust_pair.estimate_pair` (OpenCV five-point hypotheses, MSAC
   score, local optimization, homography model selection, Sampson least squares on the manifold);
-- PoseLib: ``estimate_relative_pose`` (LO-RANSAC with its five-point solver and bundle refinement);
+- PoseLib: ``estimate_relative_pose`` (LO-RANSAC with its five-point solver and bundle refinement)
+  at each iteration setting of ``POSELIB_ITERATIONS`` (``min_iterations``, ``max_iterations``;
+  its defaults force 1000 samples); "PoseLib best setting" is, per row, the most accurate of all
+  settings and thresholds (median rotation error; settings within ``ACCURACY_TIE`` of it count
+  as tied and the one with the lowest median CPU time wins), chosen on the scenes being
+  reported, which favours the peer;
 - OpenCV: ``findEssentialMat`` with USAC_MAGSAC, USAC_ACCURATE and RANSAC, then ``recoverPose``;
 - refinement alone, from the same start: CAROTE's winning hypothesis after local optimization
   (``RobustPairResult.start``) refined on its inliers by PoseLib's ``refine_relative_pose``
@@ -18,7 +23,11 @@ produces, goes to the threshold with the lower median time) and at the common th
 
 All methods run interleaved on each scene so that their times per pair see the same machine load.
 Reported per row and method: median rotation and translation-direction errors [deg], mAA(10 deg)
-and the median time per pair [ms]. A failed estimate counts as a 180 deg error.
+and the median wall and thread CPU times per pair [ms] (on a shared machine the CPU time is the
+steadier of the two: a wall clock also counts the time other jobs hold the core, which grows
+faster than linearly with the length of the call). A failed estimate counts as a 180 deg error.
+``--skip NAME ...`` leaves methods out (OpenCV RANSAC costs 0.1-0.6 s per pair) and
+``--no-three-view`` the three-view row, for quick runs.
 
 The three-view row: rotation error against ground truth of the pair-wise (unconstrained) and the
 hard-constrained triplet refinement, on synthetic chessboard triplets and on the real chessboard
@@ -26,7 +35,7 @@ images of ``tests/fixtures/opencv_chessboard`` (truth: OpenCV's calibration extr
 
 The load average of the machine at the start and the end is printed and stored with the results.
 
-Usage: ``python benchmarks/peers_vo.py [--scenes N] [--first-seed S] [--json FILE]``.
+Usage: ``python benchmarks/peers_vo.py [--scenes N] [--first-seed S] [--json FILE] [--skip ...]``.
 """
 
 from __future__ import annotations
@@ -70,14 +79,35 @@ def _pixels(x: np.ndarray) -> np.ndarray:
     return x[:, :2] * FOCAL + PRINCIPAL
 
 
-def _poselib(x_i: np.ndarray, x_j: np.ndarray, threshold_px: float) -> Pose:
-    import poselib
+def _poselib(
+    min_iterations: int, max_iterations: int
+) -> Callable[[np.ndarray, np.ndarray, float], Pose]:
+    def run(x_i: np.ndarray, x_j: np.ndarray, threshold_px: float) -> Pose:
+        import poselib
 
-    # PoseLib: x2 ~ R x1 + t with x1 = view j, x2 = view i, i.e. exactly X_i = R_ij X_j + t_ij.
-    pose, _ = poselib.estimate_relative_pose(
-        _pixels(x_j), _pixels(x_i), CAMERA, CAMERA, {"max_epipolar_error": threshold_px}, {}
-    )
-    return np.asarray(pose.R), np.asarray(pose.t)
+        options = {
+            "max_epipolar_error": threshold_px,
+            "min_iterations": min_iterations,
+            "max_iterations": max_iterations,
+        }
+        # PoseLib: x2 ~ R x1 + t with x1 = view j, x2 = view i, i.e. X_i = R_ij X_j + t_ij.
+        pose, _ = poselib.estimate_relative_pose(
+            _pixels(x_j), _pixels(x_i), CAMERA, CAMERA, options, {}
+        )
+        return np.asarray(pose.R), np.asarray(pose.t)
+
+    return run
+
+
+#: PoseLib's ``RansacOptions`` iteration settings swept: ``(min_iterations, max_iterations)``.
+#: ``(1000, 100000)`` are its defaults; its adaptive stopping (success probability 0.9999,
+#: ``dyn_num_trials_mult = 3``) ends a run between the two.
+POSELIB_ITERATIONS = ((1000, 100000), (100, 100000), (50, 100000), (20, 100000), (50, 200))
+POSELIB_DEFAULT = "PoseLib min 1000 max 100000"
+POSELIB_BEST = "PoseLib best setting"
+#: Two PoseLib settings whose median rotation errors differ by less than this fraction count as
+#: equally accurate; the faster one is then its best.
+ACCURACY_TIE = 0.01
 
 
 def _opencv(method: str) -> Callable[[np.ndarray, np.ndarray, float], Pose]:
@@ -118,23 +148,40 @@ def _poselib_refine(result: RobustPairResult, x_i: np.ndarray, x_j: np.ndarray) 
 
 
 ROBUST: dict[str, Callable[[np.ndarray, np.ndarray, float], Pose]] = {
-    "PoseLib": _poselib,
+    **{f"PoseLib min {lo} max {hi}": _poselib(lo, hi) for lo, hi in POSELIB_ITERATIONS},
     "OpenCV USAC_MAGSAC": _opencv("USAC_MAGSAC"),
     "OpenCV USAC_ACCURATE": _opencv("USAC_ACCURATE"),
     "OpenCV RANSAC": _opencv("RANSAC"),
 }
 REFINE = "PoseLib refine (CAROTE start)"
 METHODS = (*ROBUST, "CAROTE", REFINE)
+POSELIB_SETTINGS = tuple(name for name in ROBUST if name.startswith("PoseLib"))
 
-Sample = tuple[float, float, float]  # rotation error [deg], translation error [deg], time [s]
+#: Rotation error [deg], translation error [deg], wall time [s], CPU time of the thread [s].
+Sample = tuple[float, float, float, float]
 
 
-def _errors(pose: Pose, truth: Pose, elapsed: float) -> Sample:
+class _Clock:
+    """Wall and thread CPU time since construction (CPU time is robust to a shared machine)."""
+
+    def __init__(self) -> None:
+        self.wall = time.perf_counter()
+        self.cpu = time.thread_time()
+
+    def elapsed(self) -> tuple[float, float]:
+        return time.perf_counter() - self.wall, time.thread_time() - self.cpu
+
+
+def _errors(pose: Pose, truth: Pose, elapsed: tuple[float, float]) -> Sample:
     return (
         rotation_error_deg(pose[0], truth[0]),
         translation_error_deg(pose[1], truth[1]),
-        elapsed,
+        *elapsed,
     )
+
+
+def _failed(elapsed: tuple[float, float]) -> Sample:
+    return (180.0, 180.0, *elapsed)
 
 
 def _scene(planar: bool, outliers: float, seed: int) -> dict[tuple[str, float], Sample]:
@@ -146,28 +193,26 @@ def _scene(planar: bool, outliers: float, seed: int) -> dict[tuple[str, float], 
     samples: dict[tuple[str, float], Sample] = {}
     for threshold in THRESHOLDS_PX:
         for name, method in ROBUST.items():
-            started = time.perf_counter()
+            started = _Clock()
             try:
                 pose = method(x_i, x_j, threshold)
-                samples[name, threshold] = _errors(pose, truth, time.perf_counter() - started)
+                samples[name, threshold] = _errors(pose, truth, started.elapsed())
             except Exception:
-                samples[name, threshold] = (180.0, 180.0, time.perf_counter() - started)
-        started = time.perf_counter()
+                samples[name, threshold] = _failed(started.elapsed())
+        started = _Clock()
         try:
             result = _carote(x_i, x_j, threshold)
         except Exception:
-            samples["CAROTE", threshold] = (180.0, 180.0, time.perf_counter() - started)
-            samples[REFINE, threshold] = (180.0, 180.0, 0.0)
+            samples["CAROTE", threshold] = _failed(started.elapsed())
+            samples[REFINE, threshold] = _failed((0.0, 0.0))
             continue
-        samples["CAROTE", threshold] = _errors(
-            (result.R, result.t), truth, time.perf_counter() - started
-        )
-        started = time.perf_counter()
+        samples["CAROTE", threshold] = _errors((result.R, result.t), truth, started.elapsed())
+        started = _Clock()
         try:
             pose = _poselib_refine(result, x_i, x_j)
-            samples[REFINE, threshold] = _errors(pose, truth, time.perf_counter() - started)
+            samples[REFINE, threshold] = _errors(pose, truth, started.elapsed())
         except Exception:
-            samples[REFINE, threshold] = (180.0, 180.0, time.perf_counter() - started)
+            samples[REFINE, threshold] = _failed(started.elapsed())
     return samples
 
 
@@ -179,6 +224,7 @@ def _summary(values: list[Sample], threshold: float) -> dict[str, float]:
         "translation_deg_median": float(np.median(array[:, 1])),
         "maa_10deg": maa(array[:, 0], array[:, 1]),
         "time_ms_median": float(np.median(array[:, 2]) * 1e3),
+        "cpu_ms_median": float(np.median(array[:, 3]) * 1e3),
     }
 
 
@@ -195,13 +241,40 @@ def pairwise(
             for key, sample in _scene(planar, outliers, first_seed + seed).items():
                 collected.setdefault(key, []).append(sample)
         row: dict[str, dict[str, dict[str, float]]] = {}
-        for name in METHODS:
+        for name in (*ROBUST, "CAROTE", REFINE):
             per = {thr: _summary(collected[name, thr], thr) for thr in THRESHOLDS_PX}
-            best = min(per.values(), key=lambda s: (s["rotation_deg_median"], s["time_ms_median"]))
+            best = min(per.values(), key=lambda s: (s["rotation_deg_median"], s["cpu_ms_median"]))
             row[name] = {"best": best, "common": per[COMMON_PX]}
             row[name].update({f"{thr} px": s for thr, s in per.items()})
+        best_poselib = _poselib_best(row)
+        row[POSELIB_BEST] = {
+            "best": best_poselib,
+            "common": row[str(best_poselib["setting"])]["common"],
+        }
         rows[label] = row
     return rows
+
+
+def _poselib_best(row: dict[str, dict[str, dict[str, float]]]) -> dict[str, float]:
+    """PoseLib over every iteration setting and threshold: the most accurate, ties to the faster.
+
+    Accuracy is the median rotation error; settings within :data:`ACCURACY_TIE` of the lowest
+    count as tied and the one with the lowest median time among them is returned (with its
+    setting under ``"setting"``).
+    """
+    candidates = [
+        (name, summary)
+        for name in POSELIB_SETTINGS
+        if name in row
+        for key, summary in row[name].items()
+        if key.endswith(" px")
+    ]
+    lowest = min(s["rotation_deg_median"] for _, s in candidates)
+    tied = [
+        (n, s) for n, s in candidates if s["rotation_deg_median"] <= lowest * (1 + ACCURACY_TIE)
+    ]
+    name, summary = min(tied, key=lambda c: c[1]["cpu_ms_median"])
+    return {**summary, "setting": name}  # type: ignore[dict-item]
 
 
 def _triplet_rotations(
@@ -296,7 +369,16 @@ def main() -> int:
     parser.add_argument("--scenes", type=int, default=200)
     parser.add_argument("--first-seed", type=int, default=1000)
     parser.add_argument("--json", type=Path)
+    parser.add_argument(
+        "--skip",
+        nargs="*",
+        default=[],
+        help="method names to leave out (quick tuning runs), e.g. 'OpenCV RANSAC'",
+    )
+    parser.add_argument("--no-three-view", action="store_true", help="skip the three-view row")
     args = parser.parse_args()
+    for name in args.skip:
+        ROBUST.pop(name)
     load_start = os.getloadavg()
     rows = pairwise(args.scenes, args.first_seed)
     table = Table(
@@ -304,25 +386,38 @@ def main() -> int:
         "(100 points, 1 px, f = 800); "
         f"best = lowest median rotation error over thresholds {THRESHOLDS_PX} px"
     )
-    for column in ("scene", "method", "thr. [px]", "rot. [deg]", "trans. [deg]", "mAA(10)", "ms"):
+    for column in (
+        "scene",
+        "method",
+        "thr. [px]",
+        "rot. [deg]",
+        "trans. [deg]",
+        "mAA(10)",
+        "ms",
+        "CPU ms",
+    ):
         table.add_column(column)
     for label, row in rows.items():
         for name, summaries in row.items():
             for which in ("best", "common"):
                 s = summaries[which]
+                if name == POSELIB_BEST and which == "common":
+                    continue
+                shown = name if name != POSELIB_BEST else f"{name}: {s['setting']}"
                 table.add_row(
                     label,
-                    f"{name} ({which})",
+                    f"{shown} ({which})",
                     f"{s['threshold_px']:g}",
                     f"{s['rotation_deg_median']:.3f}",
                     f"{s['translation_deg_median']:.3f}",
                     f"{s['maa_10deg']:.3f}",
                     f"{s['time_ms_median']:.2f}",
+                    f"{s['cpu_ms_median']:.2f}",
                 )
         table.add_section()
     console = Console(width=150)
     console.print(table)
-    triplet = three_view()
+    triplet = {} if args.no_three_view else three_view()
     console.print("Three views, rotation error vs ground truth [deg]:", triplet)
     load = {"start": list(load_start), "end": list(os.getloadavg())}
     console.print("Load average (1, 5, 15 min) at start and end:", load)

@@ -4,8 +4,10 @@ The pair refinement of :func:`carote.vision.refine_pair` needs a start close to 
 a set of correspondences free of gross outliers. :func:`estimate_pair` provides both:
 
 1. *Hypotheses.* OpenCV's five-point solver inside USAC (``findEssentialMat`` with MSAC scoring
-   and local optimization), run :data:`SAMPLER_RUNS` times with different seeds; one run stops at
-   the first model that meets its confidence, which may sit in a wrong basin.
+   and local optimization), run up to :data:`SAMPLER_RUNS` times with different seeds; one run
+   stops at the first model that meets its confidence, which may sit in a wrong basin. The
+   second run is skipped when the first model already explains :data:`CLEAN_INLIER_FRACTION`
+   of the correspondences (nearly outlier-free data: another run lands in the same basin).
 2. *Score and local optimization.* Every distinct hypothesis is scored by the truncated quadratic
    (MSAC) loss of its Sampson distances, ``sum_k min(d_k^2, tau^2)`` with ``tau`` the inlier
    threshold; the best few are refined by Levenberg-Marquardt on the Sampson residuals in the
@@ -27,6 +29,12 @@ a set of correspondences free of gross outliers. :func:`estimate_pair` provides 
    and ignores the planarity, so the pose comes from the homography's decomposition instead, the
    twin with the most points in front (then the lower MSAC score) being kept.
 6. The pose ``(R, t)`` is chosen by chirality on the final inliers.
+
+Speed: the Levenberg-Marquardt iterations, the local optimization loop, the noise scale and the
+homography search run as numba-compiled loops (:mod:`carote.vision._sampson_kernel`,
+:mod:`carote.vision._homography_kernel`; the same iterations as the numpy reference
+:func:`carote.vision.pair.refine_sampson`), so a pair costs about one or two USAC runs of
+OpenCV plus a fraction of a millisecond (see ``docs/vo_peers.md``).
 """
 
 from __future__ import annotations
@@ -41,13 +49,20 @@ from carote import validation as check
 from carote.errors import ConfigurationError, DegenerateGeometryError
 from carote.validation import FloatArray
 from carote.vision import _points
+from carote.vision._homography_kernel import homography_kernel
+from carote.vision._sampson_kernel import (
+    local_optimization_kernel,
+    noise_scale_kernel,
+    sampson_lm_kernel,
+)
 from carote.vision.essential import (
+    TANGENT_BASIS,
     EssentialFactors,
     essential_from_pose,
     project_to_essential,
     triangulate_depths,
 )
-from carote.vision.pair import choose_pose, refine_sampson, sampson_distances
+from carote.vision.pair import choose_pose, sampson_distances
 
 __all__ = ["RobustPairResult", "estimate_pair", "msac_score", "noise_scale"]
 
@@ -61,6 +76,8 @@ HOMOGRAPHY_THRESHOLD_RATIO = 1.25
 PARALLAX_SUPPORT = 0.25
 #: Cap on the four-point samples of the homography search (see :func:`_homography`).
 HOMOGRAPHY_ITERATIONS = 30
+#: Inlier re-selections and re-fits (DLT + LM) after the homography's RANSAC.
+HOMOGRAPHY_REFITS = 2
 #: Rounds of inlier re-selection and least squares in the final refinement.
 FINAL_ROUNDS = 3
 #: Repeats of the truncated MAD in :func:`noise_scale`.
@@ -71,7 +88,13 @@ LO_SIGMAS = 2.0
 CLEAN_DATA_SIGMAS = 5.0
 #: Independently seeded USAC runs whose essential matrices are the hypotheses: one run stops at
 #: the first model that meets the confidence, which may be a wrong local optimum.
-SAMPLER_RUNS = 4
+SAMPLER_RUNS = 2
+#: OpenCV's local optimization inside the USAC run (``cv2.LOCAL_OPTIM_*`` name): CAROTE's own
+#: local optimization follows on the hypotheses, so the sampler only has to land in the basin.
+SAMPLER_LOCAL_OPTIMIZATION = "LOCAL_OPTIM_INNER_AND_ITER_LO"
+#: Further USAC runs are skipped once a hypothesis has at least this fraction of inliers: with
+#: so few outliers nearly every sample is outlier-free, and another run finds the same basin.
+CLEAN_INLIER_FRACTION = 0.9
 #: Cap on the iterations of one USAC run.
 MAX_SAMPLER_ITERATIONS = 5000
 
@@ -118,10 +141,27 @@ def msac_score(distances: FloatArray, threshold: float) -> float:
     return float(np.minimum(distances * distances, threshold * threshold).sum())
 
 
+def _inlier_fraction(
+    stack: FloatArray, x_i: FloatArray, x_j: FloatArray, threshold: float
+) -> float:
+    """Largest fraction of Sampson distances below ``threshold`` over stacked 3 x 3 matrices."""
+    best = 0.0
+    for k in range(stack.shape[0] // 3):
+        try:
+            candidate = project_to_essential(stack[3 * k : 3 * k + 3])
+        except DegenerateGeometryError:
+            continue
+        best = max(best, float(np.mean(sampson_distances(candidate, x_i, x_j) < threshold)))
+    return best
+
+
 def _essential_hypotheses(
     x_i: FloatArray, x_j: FloatArray, threshold: float, confidence: float, seed: int, runs: int
 ) -> list[EssentialFactors]:
-    """Distinct essential matrices of ``runs`` independently seeded USAC runs (five-point, MSAC)."""
+    """Distinct essential matrices of up to ``runs`` independently seeded USAC runs (five-point, MSAC).
+
+    The runs stop early once a hypothesis explains :data:`CLEAN_INLIER_FRACTION` of the points.
+    """
     import cv2
 
     # OpenCV: p2^T E p1 = 0; ours: x_i^T E x_j = 0, so p1 = x_j and p2 = x_i.
@@ -131,7 +171,7 @@ def _essential_hypotheses(
     params.threshold = threshold
     params.confidence = confidence
     params.score = cv2.SCORE_METHOD_MSAC
-    params.loMethod = cv2.LOCAL_OPTIM_INNER_AND_ITER_LO
+    params.loMethod = getattr(cv2, SAMPLER_LOCAL_OPTIMIZATION)
     params.maxIterations = MAX_SAMPLER_ITERATIONS
     no_distortion = np.zeros((1, 5))
     stacks: list[FloatArray] = []
@@ -142,6 +182,10 @@ def _essential_hypotheses(
         )
         if found is not None:
             stacks.append(np.asarray(found, dtype=np.float64))
+            if run + 1 < runs and _inlier_fraction(stacks[-1], x_i, x_j, threshold) >= (
+                CLEAN_INLIER_FRACTION
+            ):
+                break
     hypotheses: list[EssentialFactors] = []
     if not stacks:
         return hypotheses
@@ -158,42 +202,46 @@ def _essential_hypotheses(
 
 
 def _homography(
-    x_i: FloatArray, x_j: FloatArray, threshold: float, confidence: float
+    x_i: FloatArray, x_j: FloatArray, threshold: float, seed: int = 0
 ) -> FloatArray | None:
-    """Robust homography ``x_i ~ H x_j``: RANSAC (:data:`HOMOGRAPHY_ITERATIONS`), then re-fits (LM).
+    """Robust homography ``x_i ~ H x_j``: RANSAC (:data:`HOMOGRAPHY_ITERATIONS`), then re-fits.
 
     The points given are the essential matrix's inliers, and a plane only matters when it holds
     most of them (:data:`PARALLAX_SUPPORT`), so a short search suffices: with three quarters of
     the points on the plane, 30 four-point samples miss it with probability ``(1 - 0.75^4)^30``
-    (about 1e-5).
+    (about 1e-5). The samples are solved by the normalized DLT and scored by their inliers
+    (:func:`_homography_errors` below ``HOMOGRAPHY_THRESHOLD_RATIO tau``); the best is re-fitted
+    by the normalized DLT on its inliers :data:`HOMOGRAPHY_REFITS` times (compiled loops,
+    :mod:`carote.vision._homography_kernel`) and polished once by OpenCV's DLT + LM on the
+    final inliers. ``None`` when no sample is usable.
     """
     import cv2
 
-    # Scale the normalized coordinates so that tau becomes one (pixel-like units for OpenCV).
-    scale = 1.0 / threshold
-    source = np.ascontiguousarray(x_j[:, :2] * scale)
-    target = np.ascontiguousarray(x_i[:, :2] * scale)
-    # OpenCV scores the one-sided transfer error, about twice the geometric distance.
-    found, mask = cv2.findHomography(
-        source,
-        target,
-        cv2.RANSAC,
-        2.0 * HOMOGRAPHY_THRESHOLD_RATIO,
-        maxIters=HOMOGRAPHY_ITERATIONS,
-        confidence=confidence,
+    draws = np.random.default_rng(seed).random((HOMOGRAPHY_ITERATIONS, x_i.shape[0]))
+    samples = np.ascontiguousarray(np.argsort(draws, axis=1)[:, :4], dtype=np.int64)
+    H, found = homography_kernel()(
+        np.ascontiguousarray(x_i),
+        np.ascontiguousarray(x_j),
+        HOMOGRAPHY_THRESHOLD_RATIO * threshold,
+        samples,
+        HOMOGRAPHY_REFITS,
     )
-    if found is None or mask is None:
+    if not found:
         return None
-    unscale = np.diag([scale, scale, 1.0])
-    H: FloatArray = np.linalg.inv(unscale) @ np.asarray(found, dtype=np.float64) @ unscale
-    for _ in range(2):  # local optimization: re-select the inliers, re-fit (DLT + LM)
-        inliers = _homography_errors(H, x_i, x_j) < HOMOGRAPHY_THRESHOLD_RATIO * threshold
-        if inliers.sum() < 8:
-            break
-        refit, _ = cv2.findHomography(source[inliers], target[inliers], 0)
-        if refit is None:
-            break
-        H = np.linalg.inv(unscale) @ np.asarray(refit, dtype=np.float64) @ unscale
+    H = np.asarray(H)
+    # Polish: OpenCV's DLT + Levenberg-Marquardt on the transfer error of the final inliers (the
+    # decomposition's pose is only as good as H; the plain DLT is not the best fit).
+    inliers = _homography_errors(H, x_i, x_j) < HOMOGRAPHY_THRESHOLD_RATIO * threshold
+    if inliers.sum() >= 8:
+        scale = 1.0 / threshold  # pixel-like units for OpenCV
+        refit, _ = cv2.findHomography(
+            np.ascontiguousarray(x_j[inliers, :2] * scale),
+            np.ascontiguousarray(x_i[inliers, :2] * scale),
+            0,
+        )
+        if refit is not None:
+            unscale = np.diag([scale, scale, 1.0])
+            H = np.linalg.inv(unscale) @ np.asarray(refit, dtype=np.float64) @ unscale
     return H
 
 
@@ -228,6 +276,25 @@ def _homography_poses(
     return poses
 
 
+def _refine(
+    factors: EssentialFactors, x_i: FloatArray, x_j: FloatArray, iterations: int
+) -> EssentialFactors:
+    """Least squares on the Sampson residuals of the given correspondences (compiled LM).
+
+    The iteration of :func:`carote.vision.pair.refine_sampson` (gradient tolerance 1e-12).
+    """
+    U, V, _ = sampson_lm_kernel()(
+        factors.U,
+        factors.V,
+        TANGENT_BASIS,
+        np.ascontiguousarray(x_i),
+        np.ascontiguousarray(x_j),
+        1e-12,
+        iterations,
+    )
+    return EssentialFactors(U, V)
+
+
 def _local_optimization(
     start: EssentialFactors,
     x_i: FloatArray,
@@ -235,19 +302,22 @@ def _local_optimization(
     threshold: float,
     rounds: int,
     iterations: int,
-) -> EssentialFactors:
-    """Alternate inlier selection (``d < tau``) and least-squares Sampson refinement."""
-    factors = start
-    inliers = sampson_distances(factors, x_i, x_j) < threshold
-    for _ in range(rounds):
-        if inliers.sum() < 6:
-            break
-        factors, _, _ = refine_sampson(factors, x_i[inliers], x_j[inliers], None, 1e-12, iterations)
-        updated = sampson_distances(factors, x_i, x_j) < threshold
-        if np.array_equal(updated, inliers):
-            break
-        inliers = updated
-    return factors
+) -> tuple[float, EssentialFactors]:
+    """Alternate inlier selection (``d < tau``) and least-squares Sampson refinement (compiled).
+
+    Returns the MSAC score at ``tau`` of the result and the result.
+    """
+    U, V, score = local_optimization_kernel()(
+        start.U,
+        start.V,
+        TANGENT_BASIS,
+        np.ascontiguousarray(x_i),
+        np.ascontiguousarray(x_j),
+        threshold,
+        rounds,
+        iterations,
+    )
+    return float(score), EssentialFactors(U, V)
 
 
 def noise_scale(distances: FloatArray, threshold: float) -> float | None:
@@ -258,15 +328,11 @@ def noise_scale(distances: FloatArray, threshold: float) -> float | None:
     distances' half-normal distribution short and biases the first value low; the repeats remove
     that bias and the dependence on ``tau``. ``None`` when fewer than 6 distances are in range.
     """
-    within = distances[distances < threshold]
-    if within.size < 6:
-        return None
-    sigma = 1.4826 * float(np.median(within))
-    for _ in range(SCALE_ROUNDS):
-        within = distances[distances < 3.0 * sigma]
-        if within.size < 6:
-            break
-        sigma = 1.4826 * float(np.median(within))
+    sigma = float(
+        noise_scale_kernel()(
+            np.ascontiguousarray(distances, dtype=np.float64), threshold, SCALE_ROUNDS
+        )
+    )
     return sigma if sigma > 0.0 else None
 
 
@@ -292,7 +358,7 @@ def _final_refinement(
             inliers = distances < 3.0 * sigma
         if inliers.sum() < 6:
             break
-        factors, _, _ = refine_sampson(factors, x_i[inliers], x_j[inliers], None, 1e-12, 10)
+        factors = _refine(factors, x_i[inliers], x_j[inliers], 10)
     return factors
 
 
@@ -303,8 +369,7 @@ def _best_locally_optimized(
     ranked = sorted(hypotheses, key=lambda h: msac_score(sampson_distances(h, x_i, x_j), tau))
     best: tuple[float, EssentialFactors] | None = None
     for start in ranked[:keep]:
-        refined = _local_optimization(start, x_i, x_j, tau, rounds=4, iterations=10)
-        score = msac_score(sampson_distances(refined, x_i, x_j), tau)
+        score, refined = _local_optimization(start, x_i, x_j, tau, rounds=4, iterations=10)
         if best is None or score < best[0]:
             best = (score, refined)
     assert best is not None
@@ -318,6 +383,7 @@ def estimate_pair(
     confidence: float = 0.9999,
     seed: int = 0,
     keep: int = 3,
+    runs: int | None = None,
 ) -> RobustPairResult:
     """Robust relative pose from normalized correspondences with outliers (module docstring).
 
@@ -331,6 +397,7 @@ def estimate_pair(
         confidence: Success probability asked of the samplers, in ``(0, 1)``.
         seed: Seed of the samplers (run ``k`` of :data:`SAMPLER_RUNS` uses ``seed * runs + k``).
         keep: How many of the best-scored hypotheses are locally optimized.
+        runs: Seeded USAC runs that supply the hypotheses (default :data:`SAMPLER_RUNS`).
 
     Raises:
         DegenerateGeometryError: Fewer than 8 correspondences, collinear points, or no hypothesis.
@@ -341,7 +408,8 @@ def estimate_pair(
         raise ConfigurationError(f"confidence must lie in (0, 1), got {prob}")
     count = int(check.scalar("keep", keep, minimum=1))
     a, b = _points.pair(x_i, x_j, 8)
-    hypotheses = _essential_hypotheses(a, b, tau, prob, int(seed), SAMPLER_RUNS)
+    sampler_runs = SAMPLER_RUNS if runs is None else int(check.scalar("runs", runs, minimum=1))
+    hypotheses = _essential_hypotheses(a, b, tau, prob, int(seed), sampler_runs)
     if not hypotheses:
         raise DegenerateGeometryError("no essential matrix explains the correspondences x_i, x_j")
     score, factors = _best_locally_optimized(hypotheses, a, b, tau, count)
@@ -359,7 +427,7 @@ def estimate_pair(
     distances = sampson_distances(factors, a, b)
     inliers = distances < tau
     model: Model = "essential"
-    homography = _homography(a[inliers], b[inliers], tau, prob) if inliers.sum() >= 8 else None
+    homography = _homography(a[inliers], b[inliers], tau, int(seed)) if inliers.sum() >= 8 else None
     R, t = (
         choose_pose(factors, a[inliers], b[inliers])
         if inliers.sum()
