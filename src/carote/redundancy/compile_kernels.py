@@ -3,7 +3,8 @@
 The SNS loops (:mod:`carote.redundancy._sns_kernel`: the stack, and its levels on the normal
 equations and by SVD; the smallest singular value of a task), the manipulability gradient
 (:mod:`carote.kinematics._manipulability_kernel`) and the link-obstacle distance bounds
-(:mod:`carote.control._clearance_kernel`) are compiled by numba on their first
+(:mod:`carote.control._clearance_kernel`) and the robust pair estimator's loops
+(:mod:`carote.vision.robust_pair`) are compiled by numba on their first
 call, which takes seconds, and the machine code is cached on disk (``cache=True``). Running
 ``python -m carote.redundancy.compile_kernels`` once after installing, as ``make run`` and
 ``make test`` do, moves that cost out of the first controller step: later processes load the
@@ -52,7 +53,33 @@ def compile_kernels() -> float:
 
     links = [LinkShape(robot.ee_frame, Sphere(0.05))]
     clearances(robot, robot.home(), links, [Obstacle(Sphere(0.1), np.ones(3))], within_m=0.5)
+    _compile_vision_kernels()
     return time.perf_counter() - started
+
+
+def _compile_vision_kernels() -> None:
+    """Warm the robust pair estimator's Sampson and homography loops.
+
+    One estimate on a small noisy scene, general and then planar; skipped without the
+    ``vision`` extra (OpenCV).
+    """
+    try:
+        from carote.vision.robust_pair import estimate_pair
+    except ImportError:  # pragma: no cover - the vision extra is not installed
+        return
+    rng = np.random.default_rng(0)
+    for depth_spread in (1.0, 0.0):  # a general scene, then a plane (the homography search)
+        points = np.column_stack(
+            [
+                rng.uniform(-1, 1, 40),
+                rng.uniform(-1, 1, 40),
+                4.0 + depth_spread * rng.uniform(0, 1, 40),
+            ]
+        )
+        moved = points + np.array([0.3, 0.0, 0.05])
+        x_i = points[:, :2] / points[:, 2:]
+        x_j = moved[:, :2] / moved[:, 2:] + rng.normal(0.0, 1e-3, (40, 2))
+        estimate_pair(x_i, x_j)
 
 
 def main() -> int:
