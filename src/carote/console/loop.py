@@ -2,9 +2,9 @@
 
 One :meth:`ConsoleLoop.step` is one control period (100 Hz by default): ask the
 :class:`~carote.console.safety.CommandGate` for the command, run
-:class:`carote.teleop.OrbitController` when the gate allows motion (``u = 0`` otherwise), clip
-the command with the robot-side guard (:func:`carote.teleop.limit_command`) and step
-:class:`carote.sim.YoubotPlant`. :meth:`ConsoleLoop.run` paces the steps to absolute deadlines
+:class:`carote.teleop.OrbitController` when the gate allows motion (``u = 0`` otherwise), pass
+the command through the robot-side guard (:class:`carote.teleop.ServoGuard`, as the orbit
+experiment does) and step :class:`carote.sim.YoubotPlant`. :meth:`ConsoleLoop.run` paces the steps to absolute deadlines
 ``t_0 + k dt`` (a late step does not shift the ones after it) and measures the periods.
 
 The page and the camera read the newest :class:`LoopSnapshot` (:attr:`ConsoleLoop.snapshot`);
@@ -103,7 +103,12 @@ class ConsoleLoop:
         from carote.experiments.scenario_schema import control_obstacles
         from carote.robots.youbot_description import LINK_SHAPES
         from carote.sim import YoubotPlant, build_youbot_scene
-        from carote.teleop import OrbitCommand, OrbitController, orbit_params_from_mapping
+        from carote.teleop import (
+            OrbitCommand,
+            OrbitController,
+            ServoGuard,
+            orbit_params_from_mapping,
+        )
 
         self.scenario = scenario
         self.control_dt = control_dt
@@ -113,6 +118,15 @@ class ConsoleLoop:
         )
         self.robot = self.plant.robot
         self.params = orbit_params_from_mapping(scenario.controller, experiment_params())
+        #: The robot-side guard (the orbit experiment's): the plant itself keeps its limits.
+        self.guard = ServoGuard(
+            self.robot,
+            control_dt,
+            self.plant.physics_dt,
+            self.plant.servo_bandwidth,
+            self.params.acceleration_limits,
+            effort_limits=self.plant.effort_limits,
+        )
         self.obstacles = control_obstacles(scenario.obstacles)
         links = link_shapes(LINK_SHAPES)
         self.controller = OrbitController(
@@ -218,8 +232,6 @@ class ConsoleLoop:
         Returns:
             The state after the period.
         """
-        from carote.teleop import limit_command
-
         robot, dt = self.robot, self.control_dt
         with self._lock:
             decision = self.gate.decide(self.clock(), dt)
@@ -231,15 +243,7 @@ class ConsoleLoop:
                     state.q, decision.command, state.target, dt, obstacles=self.obstacles
                 )
                 u, diagnostics = out.u, out.diagnostics
-            u, clipped = limit_command(
-                robot,
-                state.q,
-                u,
-                dt,
-                state.dq,
-                self.plant.servo_bandwidth,
-                self.params.acceleration_limits,
-            )
+            u, clipped = self.guard.limit(state.q, state.dq, u)
             state = self.plant.step(u)
             self._step += 1
             snapshot = self._take(state, u, decision, clipped, diagnostics)

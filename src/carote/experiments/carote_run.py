@@ -133,7 +133,7 @@ def simulate(
     from carote.sim import ExternalTorqueProbe, YoubotPlant, build_youbot_scene
     from carote.teleop import (
         OrbitController,
-        limit_command,
+        ServoGuard,
         orbit_params_from_mapping,
         orbit_position,
     )
@@ -182,6 +182,14 @@ def simulate(
     )
     probe = ExternalTorqueProbe(plant)
     limits = LimitMonitor(robot)
+    guard = ServoGuard(  # the robot-side guard of every run (carote.experiments.orbit's)
+        robot,
+        CONTROL_DT,
+        plant.physics_dt,
+        plant.servo_bandwidth,
+        params.acceleration_limits,
+        effort_limits=plant.effort_limits,
+    )
     bodies = joint_child_links(robot)
     log = RunLog(mode)
     target = np.asarray(scenario.target, dtype=np.float64)
@@ -199,15 +207,7 @@ def simulate(
         t = k * CONTROL_DT
         command = scripted_command(scenario, t)
         out = aware.step(state.q, command, target, CONTROL_DT, t, given, in_contact)
-        u, _ = limit_command(
-            robot,
-            state.q,
-            out.u,
-            CONTROL_DT,
-            state.dq,
-            plant.servo_bandwidth,
-            params.acceleration_limits,
-        )
+        u, _ = guard.limit(state.q, state.dq, out.u)
         state = plant.step(u, after_physics_step=after)
         trace = plant.last_period
         r: FloatArray | None

@@ -43,9 +43,9 @@ import math
 
 import numpy as np
 import numpy.typing as npt
+import pinocchio as pin
 
 from carote import validation as check
-from carote.dynamics import mass_matrix, nonlinear_effects
 from carote.errors import ConfigurationError
 from carote.robots.mobile_manipulator import MobileManipulator
 from carote.teleop.command_box import RobotLimits
@@ -127,6 +127,13 @@ class ServoGuard:
         self._lag = math.exp(-self.bandwidth * self.control_dt)
         self._identity = np.eye(robot.n)
         self._limits = RobotLimits(robot)
+        self._columns = robot.velocity_columns
+        self._columns_grid = np.ix_(self._columns, self._columns)
+        self._diagonal = np.diag_indices(robot.n)
+        self._damping_step = self.physics_dt * np.diag(self._viscous)
+        self._no_braking = np.zeros(robot.n, dtype=bool)
+        self._upper_rate = self._limit[:, None]
+        self._lower_rate = -self._upper_rate
         #: Smallest fraction ``s`` of the last period's change of velocity that was allowed.
         self.last_fraction = 1.0
 
@@ -134,6 +141,9 @@ class ServoGuard:
         self, q: npt.ArrayLike, dq: npt.ArrayLike, u: npt.ArrayLike
     ) -> tuple[FloatArray, bool]:
         """The servo reference to apply for the next period, and whether it differs from ``u``.
+
+        One inertia ``B(q)`` (CRBA) and one ``n(q, dq)`` (RNEA) per call; everything else is
+        a handful of ``(n, n)`` products and one ``(n, n)`` solve and inverse.
 
         Args:
             q: Measured configuration ``(n,)`` [rad, m].
@@ -144,49 +154,72 @@ class ServoGuard:
             ``(u_safe, clipped)``: the reference in command space (within the velocity limits).
         """
         robot = self.robot
+        n_a = robot.n_a
         q = robot.check_configuration(q)
         rates = check.vector("dq", dq, robot.n)
         received = robot.check_command(u)
-        rest = q.copy()
-        rest[: robot.n_a] += rates[: robot.n_a] / self.bandwidth  # the decoupled lag's rest
-        inertia = mass_matrix(robot, q)
-        bias = nonlinear_effects(robot, q, rates) if self._effort is not None else None
-        lower, upper = self._box(rest, inertia, rates, bias)
-        boxed = np.clip(received, np.maximum(lower, -self._speed), np.minimum(upper, self._speed))
+        inertia, bias = self._dynamics(q, rates)
+        lower, upper = self._box(q, rates, inertia, bias)
+        speed = self._speed
+        boxed = np.minimum(
+            np.maximum(received, np.maximum(lower, -speed)), np.minimum(upper, speed)
+        )
         mapping = robot.command_map(q)  # dq = G(q) u
         target = mapping @ boxed
         wanted = target + self._lag * (rates - target)  # the decoupled lag after one period
         steps = self._steps(inertia)  # D^1 .. D^N
-        final = steps[-1]
         # (I - D^N) r = y(s) - D^N dq0 with y(s) = y_0 + s (y - y_0), y_0 the present rates
         # within the speed limits; the joints that brake for a position limit (their box
         # tighter than the speed) come first.
-        square = mapping.shape[0] == mapping.shape[1]
-        inverse = np.asarray(np.linalg.inv(mapping) if square else np.linalg.pinv(mapping))  # G^+
-        present = mapping @ np.clip(inverse @ rates, -self._speed, self._speed)
-        solve = np.linalg.inv(self._identity - final)  # (I - D^N)^-1
+        inverse = self._command_inverse(mapping)  # G^+
+        present = mapping @ np.minimum(np.maximum(inverse @ rates, -speed), speed)
+        solve = np.linalg.inv(self._identity - steps[-1])  # (I - D^N)^-1
         reference = rates + solve @ (present - rates)
         change = wanted - present
-        braking = np.zeros(robot.n, dtype=bool)
-        braking[: robot.n_a] = (upper < self._speed)[: robot.n_a] | (lower > -self._speed)[
-            : robot.n_a
-        ]
+        braking = self._no_braking.copy()
+        braking[:n_a] = (upper[:n_a] < speed[:n_a]) | (lower[:n_a] > -speed[:n_a])
+        # The predicted rates dq_k = r + D^k (dq0 - r) are affine in the step's fraction s.
         fractions = []
         for group in (braking, ~braking):
             step = solve @ np.where(group, change, 0.0)
-            fraction = self._fraction(rates, reference, inverse, steps, step)
+            fraction = 1.0
+            if step.any():
+                rate_base = inverse @ (reference[None] - steps @ (reference - rates)).T  # (n_u, N)
+                rate_step = inverse @ (step[None] - steps @ step).T
+                fraction = _largest_fraction(
+                    rate_base, rate_step, self._lower_rate, self._upper_rate
+                )
             reference = reference + fraction * step
             fractions.append(fraction)
-        safe = inverse @ reference
-        safe = np.clip(safe, -self._limit, self._limit)
+        safe = np.minimum(np.maximum(inverse @ reference, -self._limit), self._limit)
         self.last_fraction = min(fractions)
         return safe, bool(np.any(boxed != received))
+
+    def _dynamics(self, q: FloatArray, dq: FloatArray) -> tuple[FloatArray, FloatArray | None]:
+        """``B(q)`` ``(n, n)`` and, with effort limits, ``n(q, dq)`` ``(n,)`` (eq. 2.37)."""
+        robot = self.robot
+        q_pin = robot.to_pinocchio(q)
+        upper = np.triu(pin.crba(robot.pinocchio_model, robot.pinocchio_data, q_pin))
+        full = upper + np.triu(upper, 1).T
+        inertia: FloatArray = full[self._columns_grid]
+        if self._effort is None:
+            return inertia, None
+        v = np.empty(robot.n)
+        v[self._columns] = dq
+        effects = pin.nonLinearEffects(robot.pinocchio_model, robot.pinocchio_data, q_pin, v)
+        return inertia, np.asarray(effects)[self._columns]
+
+    def _command_inverse(self, mapping: FloatArray) -> FloatArray:
+        """``G(q)^+`` ``(n_u, n)``: the inverse when ``G`` is square."""
+        if mapping.shape[0] == mapping.shape[1]:
+            return np.asarray(np.linalg.inv(mapping))
+        return np.asarray(np.linalg.pinv(mapping))
 
     def _steps(self, inertia: FloatArray) -> FloatArray:
         """``D^k`` for ``k = 1..N`` ``(N, n, n)`` for the inertia ``B(q)``."""
         h = self.physics_dt
-        gain = self.bandwidth * np.diag(inertia) + self._viscous  # K
-        damped = inertia + h * np.diag(self._viscous)
+        gain = self.bandwidth * inertia[self._diagonal] + self._viscous  # K
+        damped = inertia + self._damping_step  # B + h F_v
         one = self._identity - h * np.linalg.solve(damped, np.diag(gain))
         powers = np.empty((self.substeps, *one.shape))
         powers[0] = one
@@ -195,48 +228,45 @@ class ServoGuard:
         return powers
 
     def _box(
-        self, rest: FloatArray, inertia: FloatArray, dq: FloatArray, bias: FloatArray | None
+        self, q: FloatArray, dq: FloatArray, inertia: FloatArray, bias: FloatArray | None
     ) -> tuple[FloatArray, FloatArray]:
-        """The command box at the rest configuration, braking as hard as the motors can.
+        """The command box at the decoupled lag's rest, braking as hard as the motors can.
 
-        Without effort limits the box brakes at ``ddq_max``. With them, a joint moving up
-        brakes with the effort left below the one that holds its present rate,
-        ``(E + n + F_v dq) / B_ii``, and one moving down with ``(E - n - F_v dq) / B_ii``; half of
-        it is kept for the coupling, and ``ddq_max`` caps it.
+        The rest configuration is ``q + dq / omega`` on the arm. Without effort limits the box
+        brakes at ``ddq_max``. With them, a joint moving up brakes with the effort left below
+        the one that holds its present rate, ``(E + n + F_v dq) / B_ii``, and one moving down
+        with ``(E - n - F_v dq) / B_ii``; :data:`BRAKING_SHARE` of it, at least
+        :data:`_MIN_BRAKING` and at most ``ddq_max``.
         """
         robot, period = self.robot, self.control_dt
+        n_a = robot.n_a
+        rest = q.copy()
+        rest[:n_a] += dq[:n_a] / self.bandwidth  # the decoupled lag's rest
         if bias is None or self.ddq_max is None or self._effort is None:
             return self._limits.box(rest, period, self.ddq_max, None)
-        n_a = robot.n_a
         hold = (bias + self._viscous * dq)[:n_a]
         effort = self._effort[:n_a]
-        inertia_diagonal = np.diag(inertia)[:n_a]
+        inertia_diagonal = inertia[self._diagonal][:n_a]
         ceiling = self.ddq_max
-        up = np.clip(BRAKING_SHARE * (effort + hold) / inertia_diagonal, _MIN_BRAKING, ceiling)
-        down = np.clip(BRAKING_SHARE * (effort - hold) / inertia_diagonal, _MIN_BRAKING, ceiling)
-        _, upper = self._limits.box(rest, period, up, None)
-        lower, _ = self._limits.box(rest, period, down, None)
+        up = np.minimum(
+            np.maximum(BRAKING_SHARE * (effort + hold) / inertia_diagonal, _MIN_BRAKING), ceiling
+        )
+        down = np.minimum(
+            np.maximum(BRAKING_SHARE * (effort - hold) / inertia_diagonal, _MIN_BRAKING), ceiling
+        )
+        # command_box's velocity_box, its upper side braking at ``up``, its lower at ``down``
+        limits = self._limits
+        inside = np.minimum(np.maximum(rest[:n_a], limits.q_min), limits.q_max)
+        room_up, room_down = limits.q_max - inside, inside - limits.q_min
+        arm_upper = np.minimum(room_up / period, limits.finite_speed)
+        arm_lower = np.maximum(-room_down / period, -limits.finite_speed)
+        upper = self._limit.copy()
+        lower = -upper
+        upper[:n_a] = np.maximum(
+            np.minimum(arm_upper, np.sqrt(2.0 * up * room_up)), np.maximum(arm_lower, 0.0)
+        )
+        lower[:n_a] = np.minimum(np.maximum(arm_lower, -np.sqrt(2.0 * down * room_down)), 0.0)
         return lower, upper
-
-    def _fraction(
-        self,
-        dq: FloatArray,
-        reference: FloatArray,
-        inverse: FloatArray,
-        steps: FloatArray,
-        step: FloatArray,
-    ) -> float:
-        """The largest ``s in [0, 1]`` for which ``reference + s step`` keeps the rates in limits.
-
-        The predicted rates ``dq_k = r + D^k (dq0 - r)`` (``k = 1..N``) are affine in ``s``.
-        """
-        if not np.any(step):
-            return 1.0
-        offset = reference - dq
-        rate_base = inverse @ (reference[None] - steps @ offset).T  # (n_u, N)
-        rate_step = inverse @ (step[None] - steps @ step).T
-        limit = self._limit[:, None]
-        return _largest_fraction(rate_base, rate_step, -limit, limit)
 
 
 def _largest_fraction(
