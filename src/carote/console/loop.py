@@ -47,7 +47,8 @@ class LoopSnapshot:
         q: Configuration (CAROTE order).
         qpos: MuJoCo's full ``qpos`` (for a renderer's own ``MjData``).
         target: Target position in the world [m].
-        u: Command applied during the step (arm rates [rad/s], base twist).
+        u: Command applied during the step (arm rates [rad/s], base twist), as the robot-side
+            guard's box holds it (the servos get the guard's reference for it).
         decision: The gate's decision of the step.
         diagnostics: The controller's diagnostics (``None`` when the robot was held).
         clipped: Whether the robot-side guard clipped the command.
@@ -243,8 +244,9 @@ class ConsoleLoop:
                     state.q, decision.command, state.target, dt, obstacles=self.obstacles
                 )
                 u, diagnostics = out.u, out.diagnostics
-            u, clipped = self.guard.limit(state.q, state.dq, u)
-            state = self.plant.step(u)
+            reference, clipped = self.guard.limit(state.q, state.dq, u)
+            u = self.guard.last_command
+            state = self.plant.step(reference)
             self._step += 1
             snapshot = self._take(state, u, decision, clipped, diagnostics)
             self._snapshot = snapshot
