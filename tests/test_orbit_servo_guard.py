@@ -110,3 +110,18 @@ def test_bad_parameters(plant: YoubotPlant) -> None:
         ServoGuard(robot, 0.01, 0.002, 60.0, effort_limits=np.zeros(robot.n))
     with pytest.raises(ConfigurationError, match="ddq_max must be positive"):
         ServoGuard(robot, 0.01, 0.002, 60.0, ddq_max=(0.0,) * 5)
+
+
+def test_a_zero_command_is_held_while_the_reference_brakes_the_coupled_servos(
+    plant: YoubotPlant,
+) -> None:
+    """A stop (``u = 0``) stays a stop in the box; the servos' reference is what brakes."""
+    robot = plant.robot
+    guard = _guard(plant)
+    rates = np.zeros(robot.n)
+    rates[1:4] = (-1.0, 0.8, 1.0)
+    reference, clipped = guard.limit(robot.home(), rates, np.zeros(robot.n_u))
+    assert not clipped
+    assert not guard.last_command.any()
+    assert reference.any()  # the coupling is compensated, not a plain zero reference
+    assert np.all(np.abs(reference) <= robot.velocity_limit + 1e-12)
