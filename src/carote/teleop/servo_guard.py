@@ -58,6 +58,10 @@ _MIN_BRAKING = 0.5
 #: Share of the motor's spare effort that the box counts on for braking; the rest is left to the
 #: coupling of the joints that keep moving.
 BRAKING_SHARE = 0.8
+#: Predicted velocity excess [rad/s, m/s] below which cutting the free joints back is not worth it.
+_SHORTFALL_TOLERANCE = 1e-4
+#: The shares of the free joints' fraction tried, in turn, when a motor saturates.
+_SHARES = (0.75, 0.5, 0.25, 0.0)
 
 
 class ServoGuard:
@@ -193,10 +197,92 @@ class ServoGuard:
                 )
             reference = reference + fraction * step
             fractions.append(fraction)
+        if bias is not None:  # where a motor saturates, the free joints give way
+            free_step = solve @ np.where(braking, 0.0, change)
+            reference, fractions[1] = self._within_effort(
+                rates, inertia, bias, steps, inverse, (reference, free_step, fractions[1])
+            )
         safe = np.minimum(np.maximum(inverse @ reference, -self._limit), self._limit)
         self.last_fraction = min(fractions)
         self.last_command = boxed
         return safe, bool(np.any(boxed != received))
+
+    def _within_effort(
+        self,
+        rates: FloatArray,
+        inertia: FloatArray,
+        bias: FloatArray,
+        steps: FloatArray,
+        inverse: FloatArray,
+        planned: tuple[FloatArray, FloatArray, float],
+    ) -> tuple[FloatArray, float]:
+        """The reference with the free joints' share cut back until the motors can serve it.
+
+        The unsaturated prediction's net drive efforts ``a_k = F_v r + K (r - dq_k)`` are
+        checked against what each motor has beyond ``n(q, dq)``, ``[-E - n, E - n]`` (``E``
+        less the Coulomb share). Where one saturates, the period is predicted step by step
+        with the efforts clipped, ``(B + h F_v) dq_{k+1} = B dq_k + h sat(a_k)`` (``B`` and
+        ``n`` frozen over the period), and the free joints' fraction ``s`` of their change is
+        cut back where that helps: the predicted worst velocity excess is compared with the
+        free joints held at their present rates, and the largest of :data:`_SHARES` that does
+        (nearly) as well is taken, so that a joint whose motor saturates is not dragged past
+        its velocity limit by the others' coupling. Where holding them would not help (a
+        motor saturated by its own load), the plan stands. Braking for a position limit is
+        not checked here (cutting the free joints for it cost the ``delay`` scenario its
+        convergence).
+
+        Args:
+            rates: Measured rates ``dq_0`` ``(n,)``.
+            inertia: ``B(q)`` ``(n, n)``.
+            bias: ``n(q, dq)`` ``(n,)``.
+            steps: ``D^1 .. D^N`` ``(N, n, n)``.
+            inverse: ``G(q)^+`` ``(n_u, n)``.
+            planned: The reference ``r`` ``(n,)``, the free joints' full step ``(n,)`` and the
+                fraction ``s`` of it that ``r`` holds.
+
+        Returns:
+            ``(reference, s)``.
+        """
+        reference, step, fraction = planned
+        effort = self._effort
+        assert effort is not None  # the caller has effort limits (bias is computed then)
+        gain = self.bandwidth * inertia[self._diagonal]  # K less F_v
+        drive_gain = self._viscous + gain
+        high, low = effort - bias, -effort - bias
+        # The unsaturated prediction: dq_k = r + D^k (dq_0 - r), k = 0 .. N-1.
+        offsets = np.empty((self.substeps, rates.size))
+        offsets[0] = rates - reference
+        offsets[1:] = steps[:-1] @ offsets[0]
+        efforts = self._viscous * reference - gain * offsets
+        if np.all(efforts <= high) and np.all(efforts >= low):
+            return reference, fraction
+        damped = np.linalg.inv(inertia + self._damping_step)
+        carry = damped @ inertia  # (B + h F_v)^-1 B
+        push = self.physics_dt * damped  # h (B + h F_v)^-1
+        limit = self._limit
+
+        def shortfall(candidate: FloatArray) -> float:
+            """The predicted worst velocity excess [rad/s, m/s]."""
+            dq = rates
+            worst = 0.0
+            for _ in range(self.substeps):
+                drive = drive_gain * candidate - gain * dq
+                dq = carry @ dq + push @ np.minimum(np.maximum(drive, low), high)
+                worst = max(worst, float(np.max(np.abs(inverse @ dq) - limit)))
+            return worst
+
+        planned_shortfall = shortfall(reference)
+        if planned_shortfall <= 0.0:
+            return reference, fraction
+        base = reference - fraction * step
+        least = shortfall(base)  # the free joints held at their present rates
+        if least >= planned_shortfall - _SHORTFALL_TOLERANCE:
+            return reference, fraction  # what the plan misses is not the free joints' doing
+        for share in _SHARES:
+            candidate = base + share * fraction * step
+            if share == 0.0 or shortfall(candidate) <= max(least, 0.0) + _SHORTFALL_TOLERANCE:
+                return candidate, share * fraction
+        return base, 0.0
 
     def _dynamics(self, q: FloatArray, dq: FloatArray) -> tuple[FloatArray, FloatArray | None]:
         """``B(q)`` ``(n, n)`` and, with effort limits, ``n(q, dq)`` ``(n,)`` (eq. 2.37)."""
