@@ -82,8 +82,17 @@ guard_rates = np.array([0.1, -0.5, 0.4, 0.6, 0.0, 0.05, 0.0, 0.02])
 guard_command = np.array([0.0, -1.5, 1.2, 1.5, 0.0, 0.1, 0.0, 0.1])
 CASES.append(
     Case(
-        "teleop: robot-side servo guard (ServoGuard.limit), one period",
+        "teleop: robot-side servo guard (ServoGuard.limit), one period, motors 2 and 4 saturating",
         lambda: guard.limit(q, guard_rates, guard_command),
+    )
+)
+# A period of an orbit run without a saturated motor (most of them): the linear path alone.
+guard_rates_free = np.array([0.05, -0.2, 0.2, 0.2, 0.0, 0.02, 0.0, 0.01])
+guard_command_free = np.array([0.06, -0.25, 0.25, 0.25, 0.0, 0.03, 0.0, 0.01])
+CASES.append(
+    Case(
+        "teleop: robot-side servo guard (ServoGuard.limit), one period, no motor saturating",
+        lambda: guard.limit(q, guard_rates_free, guard_command_free),
     )
 )
 

@@ -4,8 +4,9 @@ One :meth:`ConsoleLoop.step` is one control period (100 Hz by default): ask the
 :class:`~carote.console.safety.CommandGate` for the command, run
 :class:`carote.teleop.OrbitController` when the gate allows motion (``u = 0`` otherwise), pass
 the command through the robot-side guard (:class:`carote.teleop.ServoGuard`, as the orbit
-experiment does) and step :class:`carote.sim.YoubotPlant`. :meth:`ConsoleLoop.run` paces the steps to absolute deadlines
-``t_0 + k dt`` (a late step does not shift the ones after it) and measures the periods.
+experiment does) and step :class:`carote.sim.YoubotPlant`. :meth:`ConsoleLoop.run` paces the
+steps to absolute deadlines ``t_0 + k dt`` (a late step does not shift the ones after it) and
+measures the periods.
 
 The page and the camera read the newest :class:`LoopSnapshot` (:attr:`ConsoleLoop.snapshot`);
 they never touch the plant, so rendering and serving cannot stall the loop for longer than

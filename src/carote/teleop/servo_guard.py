@@ -31,7 +31,12 @@ a joint that brakes for its position limit is pushed on by the others.
 3. where the predicted rates ``dq_k = r + D^k (dq_0 - r)`` (``k = 1..N``) would pass a velocity
    limit, scales the period's change of velocity, ``y(s) = y_0 + s (y - y_0)`` from the present
    rates ``y_0`` (clipped to the box's speeds), by the largest ``s in [0, 1]`` that keeps them
-   (affine in ``s``); the joints that brake for a position limit are served first.
+   (affine in ``s``); the joints that brake for a position limit are served first;
+4. where the linear prediction needs more effort than a motor has (``|n + a_k| > E``), predicts
+   the period step by step with that motor's effort clipped and cuts the free joints' change
+   back (:meth:`ServoGuard._within_effort`) where that keeps a joint dragged by the others'
+   coupling within its velocity limit. The braking plans of step 1 are not re-checked under
+   saturation: cutting the free joints for them cost the ``delay`` scenario its convergence.
 
 The reference is what the robot's drives receive (within the velocity limits); the box is what
 the controller's command is held to.
