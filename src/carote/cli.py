@@ -189,8 +189,15 @@ def _cmd_experiment_orbit(args: argparse.Namespace) -> int:
     from carote.experiments.orbit import builtin_scenario, run_orbit, scenario_from_file
     from carote.experiments.outputs import prepare_output_folder
 
-    if (args.scenario is None) == (args.scenario_file is None):
-        raise CaroteError("give exactly one of --scenario NAME or --scenario-file FILE.toml")
+    given = [args.scenario, args.scenario_file, args.random]
+    if sum(g is not None for g in given) != 1:
+        raise CaroteError(
+            "give exactly one of --scenario NAME, --scenario-file FILE.toml or --random N"
+        )
+    if args.random is not None:
+        from carote.experiments.orbit_battery import run_orbit_battery_cli
+
+        return run_orbit_battery_cli(args.random, args.seed, args.out, args.json)
     prepare_output_folder(args.out)
     if args.scenario is not None:
         scenario = builtin_scenario(args.scenario)
@@ -557,6 +564,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="controller parameters (TOML, or YAML by suffix) that the scenario's "
         "[controller] table starts from",
     )
+    orbit.add_argument(
+        "--random",
+        type=int,
+        metavar="N",
+        help="a battery of N random scenarios (docs/orbit_battery.md), resumable in --out",
+    )
+    orbit.add_argument("--seed", type=int, default=0, help="seed of the --random battery")
     orbit.add_argument("--out", required=True, help="output folder")
     orbit.add_argument(
         "--record",

@@ -298,6 +298,7 @@ def run_orbit(
     robot_side_limits: bool = True,
     params: OrbitParams | None = None,
     record: str | Path | None = None,
+    plot: bool = True,
 ) -> dict[str, Any]:
     """Run ``scenario`` and write its outputs under ``out/orbit_<name>/``; returns the summary.
 
@@ -325,6 +326,8 @@ def run_orbit(
             (default: :func:`experiment_params`).
         record: A folder to create with a rosbag2 (MCAP) recording of every step
             (:class:`carote.recording.RosbagRecorder`, extra ``record``); ``None``: none.
+        plot: Draw ``orbit.png`` (a battery of runs leaves it out: it costs more than a short
+            run).
 
     Returns:
         The summary (also written to ``summary.json``).
@@ -348,7 +351,7 @@ def run_orbit(
         rig.camera.close()
         summary["localization"] = rig.camera.summary()
         summary["camera_timing"] = rig.camera.timing()
-    _write_outputs(folder, rig, scenario, arrays, summary, frame_size)
+    _write_outputs(folder, rig, scenario, arrays, summary, frame_size, plot)
     return summary
 
 
@@ -817,8 +820,9 @@ def _write_outputs(
     arrays: dict[str, FloatArray],
     summary: dict[str, Any],
     frame_size: tuple[int, int],
+    plot: bool = True,
 ) -> None:
-    """Write the series, the plot, the image strip (whose times go into ``summary``) and JSONs.
+    """Write the series, the plot (unless ``plot`` is false), the image strip (whose times go into ``summary``) and JSONs.
 
     A run stopped before its first step writes only the JSONs.
     """
@@ -827,7 +831,8 @@ def _write_outputs(
         write_json(folder / "controller_params.json", asdict(rig.params))
         return
     save_npz(folder / "timeseries.npz", arrays)
-    _plot(arrays, rig.plant.robot, folder / "orbit.png", scenario.name)
+    if plot:
+        _plot(arrays, rig.plant.robot, folder / "orbit.png", scenario.name)
     if scenario.frames:
         summary["frame_times_s"] = _image_strip(
             rig.plant, arrays, scenario, folder / "frames.png", frame_size
