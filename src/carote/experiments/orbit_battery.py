@@ -12,7 +12,7 @@ many the battery holds), as the TOML data of a scenario file (docs/scenarios.md)
   140-220 deg, latitude -20-15 deg, radius 0.4-0.75 m);
 - **target**: x 0.9-1.3 m, y -0.2-0.2 m, z 0.15-0.45 m;
 - **obstacles**: 0-3, each a sphere (radius 3-8 cm), a box (half-extents 3-8 cm) or a vertical
-  cylinder (radius 3-6 cm, half-height 5-30 cm) centred 8-25 cm off a point of the straight
+  cylinder (radius 3-6 cm, half-height 5-30 cm) centred 12-35 cm off a point of the straight
   line from the arm's shoulder to one of the commanded orbit points; a draw that overlaps the
   robot's start pose (the scenario checks refuse it) is drawn again;
 - **disturbances**: localization noise 0-5 mm with an outlier rate 0-2 %, one-way delay
@@ -76,6 +76,8 @@ WORKING_LATITUDE_DEG = (-20.0, 15.0)
 WORKING_RADIUS_M = (0.4, 0.75)
 WIDE_ODDS = 0.25
 MOVE_S = (1.5, 3.0)
+#: Distance of an obstacle's centre from the line shoulder - orbit point [m].
+OBSTACLE_OFFSET_M = (0.12, 0.35)
 START_S = 1.5
 HOLD_S = 2.0
 NOISE_M = (0.0, 0.005)
@@ -110,7 +112,7 @@ def _obstacle(
     on_line = shoulder + s * (point - shoulder)
     side = rng.normal(size=3)
     side /= float(np.linalg.norm(side))
-    centre = on_line + float(rng.uniform(0.08, 0.25)) * side
+    centre = on_line + float(rng.uniform(*OBSTACLE_OFFSET_M)) * side
     centre[2] = max(float(centre[2]), 0.03)
     kind = ("sphere", "box", "cylinder")[int(rng.integers(3))]
     if kind == "sphere":
