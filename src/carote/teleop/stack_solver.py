@@ -1,11 +1,21 @@
 """The orbit controller's solve: the prioritized SNS with the collision rows as an active set.
 
 The equality levels (the orbit task and the secondary levels) are solved first by
-:func:`carote.redundancy.sns_stack` within the command box; every inequality row (a collision
-lower bound of eq. 3.5) the solution violates then joins one level at the top of the stack, and
-SNS runs again, for at most :data:`ACTIVE_SET_ROUNDS` rounds. The solve happens in the metric of
-``command_weights``: with ``u = S y``, ``S = W^-1/2``, the weighted least-norm problem becomes
-the plain one in ``y`` (eq. 2.20).
+:func:`carote.redundancy.sns_stack` within the command box; then, one round at a time, the
+inequality row (a collision lower bound of eq. 3.5) the solution violates most, measured as a
+distance rate (its gap divided by the row's norm), joins one level at the top of the stack and
+SNS runs again, until no row is violated or after :data:`ACTIVE_SET_ROUNDS` rounds.
+
+One row per round, not every violated row at once: the pairs of one obstacle with neighbouring
+links (forearm, wrist, end effector) give nearly parallel rows with different rates, and made
+equalities together they ask for a large velocity along their small difference. SNS then
+saturated the arm and scaled the collision level below 1 and the orbit levels to 0, the next
+period's solution no longer violated them, and the arm alternated between the two solutions at
+full rate (issue 13's box beside the path: ``chatter_fraction`` 0.27 on a kinematic plant). The
+row the most violated one does not already satisfy joins in a later round.
+
+The solve happens in the metric of ``command_weights``: with ``u = S y``, ``S = W^-1/2``, the
+weighted least-norm problem becomes the plain one in ``y`` (eq. 2.20).
 """
 
 from __future__ import annotations
@@ -21,8 +31,8 @@ from carote.validation import FloatArray
 
 __all__ = ["ACTIVE_SET_ROUNDS", "StackSolver"]
 
-#: Rounds of the collision active set: rows the solution violates join, and SNS runs again.
-ACTIVE_SET_ROUNDS = 3
+#: Rounds of the collision active set: the most violated row joins, and SNS runs again.
+ACTIVE_SET_ROUNDS = 6
 
 
 class StackSolver:
@@ -44,7 +54,7 @@ class StackSolver:
         upper: FloatArray,
         dq_null: FloatArray,
     ) -> tuple[SNSStackResult, list[TaskLevel]]:
-        """SNS on the equality levels, then with the inequality rows the solution violates.
+        """SNS on the equality levels, then with the inequality rows it violates, one a round.
 
         Args:
             inequalities: Levels of lower bounds ``J (u, d alpha/dt) >= rate``.
@@ -64,12 +74,14 @@ class StackSolver:
         if inequalities:
             J_c = np.vstack([level.jacobian for level in inequalities])
             rates_c = np.concatenate([level.rate for level in inequalities])
+            norms = np.maximum(np.linalg.norm(J_c, axis=1), 1e-12)
             active = np.zeros(rates_c.size, dtype=bool)
             for _ in range(ACTIVE_SET_ROUNDS):
-                violated = (J_c @ solution.dq < rates_c - 1e-9) & ~active
-                if not violated.any():
+                gaps = np.where(active, -np.inf, (rates_c - J_c @ solution.dq) / norms)
+                worst = int(np.argmax(gaps))
+                if not gaps[worst] > 1e-9:
                     break
-                active |= violated
+                active[worst] = True
                 top = TaskLevel("collision", J_c[active], rates_c[active])
                 levels = [top, *equalities]
                 solution = self._sns(levels, lower, upper, dq_null)
