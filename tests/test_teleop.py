@@ -598,3 +598,41 @@ def test_diagnostics_name_the_levels_solved_and_how() -> None:
     stopped = controller.step(q, command, target, 0.01, command_age_s=10.0).diagnostics
     assert stopped.stopped
     assert stopped.levels == ()
+
+
+def test_box_beside_the_path_does_not_chatter_when_the_damper_band_switches_on() -> None:
+    """Issue 13, section 3: a box (half-extents 4 x 7 x 5 cm) beside the path brings several
+    links into the damper band together. Their nearly parallel rows, made equalities all at
+    once, saturated the arm and scaled both orbit levels to 0, and the arm then alternated
+    between that solution and the free one (chatter 0.27 here before the active set took one
+    row per round). Closed loop on the kinematic plant."""
+    from carote.control import Box
+    from carote.control.link_shapes import link_shapes
+    from carote.experiments.orbit import experiment_params
+    from carote.experiments.orbit_measures import chatter_measure
+    from carote.robots.youbot_description import LINK_SHAPES
+
+    robot = youbot()
+    box = Obstacle(Box((0.04, 0.07, 0.05)), np.array([0.6, 0.45, 0.3]), "box")
+    commands = [OrbitCommand(180.0, 0.0, 0.5)] * 300 + [
+        OrbitCommand(180.0 - 20.0 * (1.0 - math.cos(math.pi * k / 600)), 0.0, 0.5)
+        for k in range(600)
+    ]
+    controller = OrbitController(robot, experiment_params(), links=link_shapes(LINK_SHAPES))
+    q = robot.home()
+    rates, log = [], []
+    for command in commands:
+        out = controller.step(q, command, TARGET, DT, obstacles=[box])
+        q = robot.integrate(q, out.u, DT)
+        rates.append(out.u)
+        log.append(out.diagnostics)
+    collision = [k for k, d in enumerate(log) if d.levels and d.levels[0] == "collision"]
+    assert len(collision) > 100  # the band is reached and stays reached for a while
+    assert min(d.min_clearance_m for d in log) > 0.14  # type: ignore[type-var]
+    orbit_scales = np.array([log[k].orbit_scale for k in collision])
+    assert orbit_scales.min() > 0.5, orbit_scales.min()  # no orbit level scaled to 0
+    chatter = chatter_measure(
+        np.array(rates[300:]), robot.velocity_limit, robot.command_names, 6.0
+    ).chatter_fraction
+    assert chatter <= 0.02, chatter
+    assert max(d.rcm_error_m for d in log[300:]) < 0.03

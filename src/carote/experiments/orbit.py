@@ -822,7 +822,9 @@ def _write_outputs(
     frame_size: tuple[int, int],
     plot: bool = True,
 ) -> None:
-    """Write the series, the plot (unless ``plot`` is false), the image strip (whose times go into ``summary``) and JSONs.
+    """Write the series, the plot (unless ``plot`` is false), the image strip and the JSONs.
+
+    The image strip's times go into ``summary``.
 
     A run stopped before its first step writes only the JSONs.
     """

@@ -105,7 +105,10 @@ MAX_RUNS = 100000
 
 
 def _obstacle(
-    rng: np.random.Generator, shoulder: np.ndarray[Any, Any], point: np.ndarray[Any, Any], index: int
+    rng: np.random.Generator,
+    shoulder: np.ndarray[Any, Any],
+    point: np.ndarray[Any, Any],
+    index: int,
 ) -> dict[str, Any]:
     """One obstacle beside the line from ``shoulder`` to the orbit ``point``."""
     s = float(rng.uniform(0.3, 1.0))

@@ -29,6 +29,7 @@ from carote.experiments.orbit_scenarios import natural_key
 __all__ = [
     "STATISTICS",
     "Verdict",
+    "battery_section",
     "orbit_checks",
     "orbit_verdicts",
     "read_orbit_summary",
@@ -244,7 +245,11 @@ def read_orbit_summary(path: Path) -> dict[str, Any]:
 
 
 def render_orbit_report(out: str | Path) -> Path:
-    """Write ``out/report_orbit.html`` from the ``orbit_*`` folders under ``out``."""
+    """Write ``out/report_orbit.html`` from the ``orbit_*`` folders under ``out``.
+
+    A battery's folder (``carote experiment orbit --random N --out out``) gets the battery's
+    table first (:func:`battery_section`).
+    """
     folder = Path(out)
     sections = []
     paths = sorted(folder.glob("orbit_*/summary.json"), key=lambda p: natural_key(p.parent.name))
@@ -280,9 +285,12 @@ def render_orbit_report(out: str | Path) -> Path:
             )
             + f"<table>{rows}</table>"
         )
+    if (folder / "aggregate.json").exists():  # a battery folder (carote experiment orbit --random)
+        sections.insert(0, battery_section(folder / "aggregate.json"))
     if not sections:
         raise CaroteError(
-            f"no orbit summaries under {str(folder)!r}; run 'carote experiment orbit' first"
+            f"no orbit summaries or battery (aggregate.json) under {str(folder)!r}; run "
+            "'carote experiment orbit' first"
         )
     page = (
         "<!doctype html><html><head><meta charset='utf-8'><title>CAROTE: chapter 3</title><style>"
@@ -294,6 +302,60 @@ def render_orbit_report(out: str | Path) -> Path:
     path = folder / "report_orbit.html"
     write_atomic(path, page.encode())
     return path
+
+
+def battery_section(path: Path) -> str:
+    """The HTML table of a battery's ``aggregate.json``: counts, the bar, medians, worst runs.
+
+    Raises:
+        ResultFileError: The file cannot be read, or lacks ``finished``, ``failures``,
+            ``medians`` or ``worst``, or holds them with the wrong type.
+    """
+    aggregate = read_result(path, ("finished", "failures", "medians", "worst"))
+    for key in ("failures", "medians", "worst"):
+        if not isinstance(aggregate[key], dict):
+            raise ResultFileError(f"{path}: {key} must be an object, got {aggregate[key]!r}")
+    finished = aggregate["finished"]
+    counts = "".join(
+        f"<tr><td>{html.escape(label)}</td><td>{html.escape(_format(aggregate.get(key)))}</td></tr>"
+        for key, label in (
+            ("seed", "seed"),
+            ("planned", "planned runs"),
+            ("finished", "finished runs"),
+            ("reachable", "reachable courses (nominal probe)"),
+            ("converged", "converged runs"),
+            ("passed", "runs within the whole bar"),
+        )
+    )
+    bar = aggregate.get("bar", {})
+    failures = "".join(
+        f"<tr><td>{html.escape(str(key))}</td><td>{html.escape(_format(bar.get(key)))}</td>"
+        f"<td>{html.escape(_format(count))} of {html.escape(_format(finished))}</td></tr>"
+        for key, count in aggregate["failures"].items()
+    )
+    medians = "".join(
+        f"<tr><td>{html.escape(str(key))}</td><td>{html.escape(_format(value))}</td></tr>"
+        for key, value in aggregate["medians"].items()
+    )
+    worst = "".join(
+        f"<tr><td>{html.escape(str(key))}</td>"
+        f"<td>{html.escape(_format(entry.get('value')))}</td>"
+        f"<td>{html.escape(str(entry.get('run', '')))}</td>"
+        f"<td>{html.escape(str(entry.get('file', '')))}</td></tr>"
+        for key, entry in aggregate["worst"].items()
+        if isinstance(entry, dict)
+    )
+    interrupted = (
+        "<p><b>Interrupted</b>: run again to resume.</p>" if aggregate.get("interrupted") else ""
+    )
+    return (
+        "<h2>Random scenario battery (issue 13)</h2>" + interrupted + f"<table>{counts}</table>"
+        "<h3>Bar: runs that miss each measure</h3><table><tr><th>measure</th><th>bar</th>"
+        f"<th>runs missing it</th></tr>{failures}</table>"
+        f"<h3>Medians</h3><table>{medians}</table>"
+        "<h3>Worst run of each measure</h3><table><tr><th>measure</th><th>value</th>"
+        f"<th>run</th><th>scenario file</th></tr>{worst}</table>"
+    )
 
 
 def _format(value: object) -> str:
