@@ -111,7 +111,12 @@ def test_battery_end_to_end_and_resume(tmp_path: Path) -> None:
     (folder / "runs.jsonl").write_text("\n".join(text[:2]) + "\n" + text[2][:20])
     third = run_orbit_battery(3, 3, folder, options)
     assert third["finished"] == 3
-    assert [r["scenario"] for r in _lines(folder)[-1:]] == ["random-3-0002"]
+    kept = [
+        json.loads(line)
+        for line in (folder / "runs.jsonl").read_text().splitlines()
+        if line.endswith("}")
+    ]
+    assert [r["scenario"] for r in kept] == ["random-3-0000", "random-3-0001", "random-3-0002"]
 
 
 def test_interrupted_battery_keeps_finished_runs(

@@ -451,8 +451,10 @@ def _read_records(path: Path) -> list[dict[str, Any]]:
 
 
 def _append_line(path: Path, record: dict[str, Any]) -> None:
+    """Append ``record`` as one line (after a line a crash cut short, on a line of its own)."""
+    cut = path.exists() and path.stat().st_size > 0 and path.read_bytes()[-1:] != b"\n"
     with path.open("a", encoding="utf-8") as handle:
-        handle.write(json.dumps(record) + "\n")
+        handle.write(("\n" if cut else "") + json.dumps(record) + "\n")
         handle.flush()
         os.fsync(handle.fileno())
 
