@@ -161,3 +161,37 @@ def test_a_bad_summary_is_named(tmp_path, text: str, message: str) -> None:  # t
     path.write_text(text)
     with pytest.raises(ResultFileError, match=f"^{path}: {message}"):
         render_orbit_report(tmp_path)
+
+
+def _record(name: str, reachable: bool, chatter: float) -> dict[str, Any]:
+    return {
+        "scenario": name,
+        "file": f"scenarios/{name}.toml",
+        "reachable": reachable,
+        "converged": reachable,
+        "rcm_error_rms_m": 0.001 if reachable else 0.2,
+        "chatter_fraction": chatter,
+        "joint_limit_violations": 0,
+        "hold_rate_fraction": 0.01,
+        "bar": {"chatter_fraction": chatter <= 0.02, "nan": True},
+    }
+
+
+def test_battery_folder_gets_the_battery_table(tmp_path: Path) -> None:
+    from carote.experiments.orbit_battery import aggregate
+
+    records = [_record("random-1-0000", True, 0.01), _record("random-1-0001", False, 0.3)]
+    write_json(tmp_path / "aggregate.json", aggregate(records, 1, 5))
+    page = render_orbit_report(tmp_path).read_text()
+    assert "Random scenario battery" in page
+    assert "<td>finished runs</td><td>2</td>" in page
+    assert "<td>chatter_fraction</td><td>0.02</td><td>1 of 2</td>" in page
+    assert "scenarios/random-1-0001.toml" in page  # the worst chatter, with its file
+
+
+def test_a_bad_battery_aggregate_is_refused(tmp_path: Path) -> None:
+    write_json(
+        tmp_path / "aggregate.json", {"finished": 1, "failures": [], "medians": {}, "worst": {}}
+    )
+    with pytest.raises(ResultFileError, match="failures must be an object"):
+        render_orbit_report(tmp_path)
