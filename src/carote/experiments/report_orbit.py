@@ -289,7 +289,7 @@ def render_orbit_report(out: str | Path) -> Path:
         sections.insert(0, battery_section(folder / "aggregate.json"))
     if not sections:
         raise CaroteError(
-            f"no orbit summaries or battery (aggregate.json) under {str(folder)!r}; run "
+            f"no orbit summaries under {str(folder)!r} and no battery (aggregate.json); run "
             "'carote experiment orbit' first"
         )
     page = (
