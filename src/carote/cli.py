@@ -8,6 +8,7 @@ Commands:
     carote vo triplet I1 I2 I3 --camera C    relative poses of three images
     carote vo sequence DIR --camera C        the same for consecutive triplets of a folder
     carote experiment orbit --scenario S     a chapter-3 scenario in MuJoCo
+    carote experiment orbit --random N       a battery of N random scenarios (issue 13)
     carote experiment observer --scenario S  contact detection by the momentum observer
     carote report orbit --out D              HTML page of the orbit scenarios
     carote report carote --out D             HTML page: unaware / aware / oracle side by side
