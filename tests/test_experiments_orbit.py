@@ -406,8 +406,8 @@ def test_combined_course_robot_side_control_recovers_what_the_delay_costs(
 @pytest.mark.xfail(
     strict=True,
     reason="issue 13: on the combined course, operator-side as shipped, the run converges only "
-    "at 19.9 s (RCM RMS 1.3 mm from then on) with 41 joint-limit and 116 velocity-limit steps on "
-    "the plant (up to 1.19 rad/s over, in the collision-avoidance transients) and 22 % chatter.",
+    "at 19.9 s (RCM RMS 1.4 mm from then on) with 16 joint-limit and 25 velocity-limit steps on "
+    "the plant (up to 1.9 mrad and 4.8e-3 rad/s over) and 11 % chatter.",
 )
 def test_combined_course_meets_the_issue_13_bar(tmp_path_factory: pytest.TempPathFactory) -> None:
     summary = _combined({}, tmp_path_factory)
