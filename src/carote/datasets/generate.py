@@ -26,15 +26,15 @@ from __future__ import annotations
 
 import hashlib
 import math
-import os
 import time
 from collections.abc import Callable, Iterator
-from contextlib import ExitStack, contextmanager
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 from carote.atomic_files import write_atomic
+from carote.dask_cluster import dask_client
 from carote.datasets.episode_task import (
     EpisodeOutcome,
     EpisodeTask,
@@ -222,32 +222,9 @@ def _engine(workers: int | None, scheduler: str | None) -> Iterator[tuple[Submit
     if scheduler is None and workers == 0:
         yield _serial, "serial"
         return
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import as_completed
 
-    with ExitStack() as stack:
-        if scheduler is not None:
-            try:
-                client = stack.enter_context(Client(scheduler, timeout="10s"))  # type: ignore[no-untyped-call]
-            except (OSError, TimeoutError, ValueError) as exc:
-                raise ConfigurationError(
-                    f"--scheduler {scheduler!r}: cannot reach a Dask scheduler there ({exc})"
-                ) from exc
-            name = scheduler
-        else:
-            count = workers or os.cpu_count() or 1
-            cluster = stack.enter_context(
-                LocalCluster(  # type: ignore[no-untyped-call]
-                    n_workers=count,
-                    threads_per_worker=1,
-                    processes=True,
-                    host="127.0.0.1",
-                    # a free port for the scheduler's HTTP server (None still takes 8787,
-                    # and a second dataset run on the machine then warns of the clash)
-                    dashboard_address=":0",
-                )
-            )
-            client = stack.enter_context(Client(cluster))  # type: ignore[no-untyped-call]
-            name = f"local:{count}"
+    with dask_client(workers, scheduler) as (client, name):
 
         def submit_all(simulate: Simulate, tasks: list[EpisodeTask]) -> Iterator[EpisodeOutcome]:
             task_of = {

@@ -21,10 +21,9 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import time
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import ExitStack, contextmanager
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -32,6 +31,7 @@ from typing import Any
 from carote.contact.dataset_windows import WindowSet, concatenate_window_sets, episode_window_set
 from carote.contact.protocols import ProtocolSplit, choose_test_courses
 from carote.contact.sweep import SweepBudget, SweepGrid, cell_splits, restrict, run_cell
+from carote.dask_cluster import dask_client
 from carote.datasets.episodes import DatasetEpisode, dataset_episodes
 from carote.errors import ConfigurationError
 from carote.experiments._io import read_json, write_json
@@ -217,30 +217,9 @@ def _engine(
 
         yield serial, "serial"
         return
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import as_completed
 
-    with ExitStack() as stack:
-        if scheduler is not None:
-            try:
-                client = stack.enter_context(Client(scheduler, timeout="10s"))  # type: ignore[no-untyped-call]
-            except (OSError, TimeoutError, ValueError) as exc:
-                raise ConfigurationError(
-                    f"--scheduler {scheduler!r}: cannot reach a Dask scheduler there ({exc})"
-                ) from exc
-            name = scheduler
-        else:
-            count = workers or os.cpu_count() or 1
-            cluster = stack.enter_context(
-                LocalCluster(  # type: ignore[no-untyped-call]
-                    n_workers=count,
-                    threads_per_worker=1,
-                    processes=True,
-                    host="127.0.0.1",
-                    dashboard_address=None,
-                )
-            )
-            client = stack.enter_context(Client(cluster))  # type: ignore[no-untyped-call]
-            name = f"local:{count}"
+    with dask_client(workers, scheduler) as (client, name):
 
         def submit(data: SweepData, cells: list[tuple[int, int]]) -> Iterator[dict[str, Any]]:
             shared = {
