@@ -7,6 +7,12 @@ the command with the robot-side guard (:func:`carote.teleop.limit_command`) and 
 :class:`carote.sim.YoubotPlant`. :meth:`ConsoleLoop.run` paces the steps to absolute deadlines
 ``t_0 + k dt`` (a late step does not shift the ones after it) and measures the periods.
 
+After the plant's step, the contact alarm (:class:`~carote.console.contact_alarm.ContactAlarm`:
+the momentum observer and the calibrated detector) observes the period's physics steps, as
+``carote experiment carote`` does, and only reports: the console does not react to a contact.
+The plant holds the scenario's unseen obstacles too (the controller is not told of them) and its
+arm links collide with the obstacles, as in ``carote experiment carote``.
+
 The page and the camera read the newest :class:`LoopSnapshot` (:attr:`ConsoleLoop.snapshot`);
 they never touch the plant, so rendering and serving cannot stall the loop for longer than
 copying a few arrays.
@@ -22,11 +28,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from carote.console.contact_alarm import ContactAlarm
 from carote.console.safety import CommandGate, GateDecision
 from carote.console.timing import PeriodMeter
 
 if TYPE_CHECKING:
     from carote.experiments.orbit import Scenario
+    from carote.observers import ContactDetector
     from carote.recording.sample import CameraFrame
     from carote.teleop import OrbitCommand, OrbitDiagnostics
     from carote.validation import FloatArray
@@ -74,6 +82,7 @@ class ConsoleLoop:
         recorder: A :class:`carote.recording.RosbagRecorder`, or ``None``.
         meter: Periods measured by :meth:`run`.
         scheduling: The scheduling :meth:`run` got (``"SCHED_FIFO 50"``, ``"normal ..."``).
+        contact_alarm: The contact alarm, or ``None``.
         contact_status: The contact monitor's state for the status line, or ``None``.
     """
 
@@ -85,6 +94,8 @@ class ConsoleLoop:
         clock: Callable[[], float] = time.perf_counter,
         meter_window: int | None = None,
         realtime: bool = False,
+        monitor_contacts: bool = True,
+        contact_detector: ContactDetector | None = None,
     ) -> None:
         """Build the scene of ``scenario`` and start disabled at its first waypoint.
 
@@ -97,6 +108,11 @@ class ConsoleLoop:
                 latest).
             realtime: Ask for real-time scheduling of the thread that calls :meth:`run`
                 (:func:`carote.console.realtime.request_realtime`).
+            monitor_contacts: Run the contact alarm (off: :attr:`contact_status` is ``None``).
+            contact_detector: The alarm's detector (``None``: the detector of
+                ``carote experiment carote``,
+                :func:`carote.experiments.carote_calibration.calibrated_detector`, computed
+                once per process from contact-free runs, about 25 s).
         """
         from carote.control.link_shapes import link_shapes
         from carote.experiments.orbit import experiment_params
@@ -108,9 +124,13 @@ class ConsoleLoop:
         self.scenario = scenario
         self.control_dt = control_dt
         self.clock = clock
-        self.plant = YoubotPlant(
-            build_youbot_scene(scenario.obstacles, scenario.target, physics_dt), control_dt
+        scene = build_youbot_scene(
+            scenario.obstacles + scenario.unseen_obstacles,
+            scenario.target,
+            physics_dt,
+            arm_collisions=True,
         )
+        self.plant = YoubotPlant(scene, control_dt)
         self.robot = self.plant.robot
         self.params = orbit_params_from_mapping(scenario.controller, experiment_params())
         self.obstacles = control_obstacles(scenario.obstacles)
@@ -123,16 +143,29 @@ class ConsoleLoop:
             OrbitCommand(*first[:3]), self.params.limits, self.params.command_timeout_s, clock()
         )
         self.recorder: Any = None
-        #: The contact monitor's state for the status line (``None``: no monitor runs). A hook:
-        #: the contact-aware monitor (:mod:`carote.aware`) runs at the physics rate with a
-        #: calibrated detector, which this loop does not do yet.
+        #: The contact alarm (``None``: contacts are not monitored).
+        self.contact_alarm: ContactAlarm | None = None
+        #: The contact monitor's state for the status line (``None``: no monitor runs).
         self.contact_status: Callable[[], str] | None = None
+        if monitor_contacts:
+            if contact_detector is None:
+                from carote.experiments.carote_calibration import calibrated_detector
+
+                contact_detector = calibrated_detector()
+            self.contact_alarm = ContactAlarm(self.robot, contact_detector, physics_dt)
+            self.contact_status = self.contact_alarm.status
         self.meter = PeriodMeter(control_dt, window=meter_window)
         self.realtime = realtime
         self.scheduling = "not started"
         self._lock = threading.Lock()
         self._step = 0
-        self._snapshot = self._take(self.plant.reset(self._initial_q()), None, None, False)
+        self._snapshot = self._take(self._reset_plant(), None, None, False)
+
+    def _reset_plant(self) -> Any:
+        state = self.plant.reset(self._initial_q())
+        if self.contact_alarm is not None:
+            self.contact_alarm.reset(state.q, state.dq, state.time)
+        return state
 
     def _initial_q(self) -> FloatArray:
         q0 = self.scenario.initial_q
@@ -145,7 +178,7 @@ class ConsoleLoop:
         with self._lock:
             self.gate.press_stop()
             self.gate.set_command(OrbitCommand(*self.scenario.waypoints[0][:3]), self.clock())
-            state = self.plant.reset(self._initial_q())
+            state = self._reset_plant()
             self._snapshot = self._take(state, None, None, False)
 
     def show(self, q: FloatArray, time_s: float, command: OrbitCommand) -> LoopSnapshot:
@@ -244,6 +277,8 @@ class ConsoleLoop:
             self._step += 1
             snapshot = self._take(state, u, decision, clipped, diagnostics)
             self._snapshot = snapshot
+            if self.contact_alarm is not None:  # detection only: the console does not react
+                self.contact_alarm.update(self.plant.last_period)
             recorder = self.recorder
             if recorder is not None:
                 recorder.write_plant_step(

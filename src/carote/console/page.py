@@ -309,15 +309,16 @@ class ConsolePage:
                 self.view.update(snapshot)
 
     def contact_text(self) -> str:
-        """The contact alarms: the loop's contact monitor, or what stands in for it."""
+        """The contact alarms: the loop's contact alarm, or a warning where it is off.
+
+        ``contact: <link> (<force> N)`` or ``contacts: none``; with the alarm off, a scenario with
+        unseen obstacles says so.
+        """
         status = self.loop.contact_status
         if status is not None:
             return status()
         if self.loop.scenario.unseen_obstacles:
-            return (
-                "contact alarms: not monitored here (the contact-aware monitor does not run in "
-                "the console; hook: ConsoleLoop.contact_status)"
-            )
+            return "contact alarms: off (ConsoleLoop(monitor_contacts=False))"
         return ""
 
     def status_line(self, snapshot: LoopSnapshot, connected: bool) -> str:

@@ -92,7 +92,7 @@ def serve_replay(
     if recording.target.size:
         x, y, z = (float(v) for v in recording.target[0])
         scenario = replace(scenario, target=(x, y, z))
-    loop = ConsoleLoop(scenario)
+    loop = ConsoleLoop(scenario, monitor_contacts=False)
     camera = CameraProcess(loop)
     server = viser.ViserServer(host=host, port=port, verbose=False)
     page = ConsolePage(server, loop, camera)
