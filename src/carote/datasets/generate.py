@@ -51,6 +51,7 @@ from carote.datasets.manifest import (
     write_manifest,
 )
 from carote.errors import ConfigurationError
+from carote.job_progress import job_progress
 from carote.terrain.course import Course
 
 __all__ = ["DatasetSummary", "generate_dataset"]
@@ -253,33 +254,12 @@ def _progress(
     show: bool, skipped: int, total: int, course: str
 ) -> Iterator[Callable[[EpisodeOutcome], None]]:
     """A rich progress bar over the episodes (on stderr); ``advance(outcome)`` counts one."""
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
-    bar = Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[faults]} faulted"),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        console=Console(stderr=True),
-        disable=not show,
-    )
     faults = 0
-    with bar:
-        task = bar.add_task(f"episodes of {course}", total=total, completed=skipped, faults=0)
+    with job_progress(f"episodes of {course}", total, skipped, show, status="0 faulted") as step:
 
         def advance(outcome: EpisodeOutcome) -> None:
             nonlocal faults
             faults += outcome.status != "ok"
-            bar.update(task, advance=1, faults=faults)
+            step(f"{faults} faulted")
 
         yield advance

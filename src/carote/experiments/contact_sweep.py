@@ -35,6 +35,7 @@ from carote.dask_cluster import dask_client
 from carote.datasets.episodes import DatasetEpisode, dataset_episodes
 from carote.errors import ConfigurationError
 from carote.experiments._io import read_json, write_json
+from carote.job_progress import job_progress
 
 __all__ = [
     "EXPONENTS",
@@ -249,37 +250,6 @@ def _engine(
         yield submit, name
 
 
-@contextmanager
-def _progress(show: bool, done: int, total: int) -> Iterator[Callable[[str], None]]:
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
-    bar = Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[last]}"),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        console=Console(stderr=True),
-        disable=not show,
-    )
-    with bar:
-        task = bar.add_task("contact sweep (N, h) cells", total=total, completed=done, last="")
-
-        def advance(label: str) -> None:
-            bar.update(task, advance=1, last=label)
-
-        yield advance
-
-
 def sweep_key(
     data: SweepData, settings: WindowSettings, grid: SweepGrid, budget: SweepBudget
 ) -> str:
@@ -336,7 +306,9 @@ def run_sweep(
         try:
             with (
                 _engine(workers, scheduler, grid, budget) as (submit, engine),
-                _progress(progress, kept_count, kept_count + len(todo)) as advance,
+                job_progress(
+                    "contact sweep (N, h) cells", kept_count + len(todo), kept_count, progress
+                ) as advance,
             ):
                 for result in submit(sweep, todo):
                     n, h = int(result["N"]), int(result["h"])
