@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
+from carote.contact.errors import ContactInputError
 from carote.contact.sweep import SweepBudget, SweepGrid, coarse_grid, full_grid, selected_leaves
 from carote.contact.thesis_tables import (
     TABLE_4_1,
@@ -16,6 +18,8 @@ from carote.contact.thesis_tables import (
     thesis_b_multiples,
     thesis_best_cell,
 )
+from carote.errors import ConfigurationError
+from carote.experiments.contact import ContactRun
 from carote.experiments.contact_sweep import WindowSettings, load_sweep_data, run_sweep
 from tests.test_contact_sweep_fixtures import write_collection
 
@@ -196,3 +200,32 @@ def test_experiment_writes_tables_baselines_figures_and_the_report(tmp_path: Pat
     page = render_contact_report(out).read_text()
     assert "35 of 35 rows match" in page
     assert "84.31 %" in page
+
+
+@pytest.mark.parametrize(
+    ("fields", "message"),
+    [
+        ({"max_train": -5}, r"max_train \(--max-train\) must be an integer >= 2"),
+        ({"max_test": 0}, r"max_test \(--max-test\) must be an integer >= 2"),
+        ({"fgm_max_iterations": 0}, r"fgm_max_iterations \(--fgm-iterations\)"),
+        ({"fgm_subproblem_tol": 0.0}, r"fgm_subproblem_tol must be in \(0, 1\)"),
+        ({"seed": -1}, r"seed \(--seed\) must be an integer >= 0"),
+    ],
+)
+def test_a_budget_no_cell_could_run_with_is_refused(fields: dict[str, Any], message: str) -> None:
+    with pytest.raises(ContactInputError, match=message):
+        SweepBudget(**fields)
+
+
+@pytest.mark.parametrize(
+    ("fields", "message"),
+    [
+        ({"exponents": (3,)}, r"--exponents: each value must be in 5\.\.9"),
+        ({"heights": ()}, r"--heights: each value must be in 3\.\.9"),
+        ({"baseline_cell": (4, 3)}, r"--baseline-cell: N must be in 5\.\.9"),
+        ({"workers": -2}, r"--workers must be >= 0"),
+    ],
+)
+def test_a_run_outside_table_4_1_is_refused(fields: dict[str, Any], message: str) -> None:
+    with pytest.raises(ConfigurationError, match=message):
+        ContactRun(data=("unused",), **fields)

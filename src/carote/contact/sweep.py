@@ -24,6 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from carote.contact.dataset_windows import WindowSet
+from carote.contact.errors import ContactInputError
 from carote.contact.fgm_selector import FGMSelector
 from carote.contact.protocols import ProtocolSplit, honest_split, thesis_split
 from carote.contact.rbf_grid import Scoring, rbf_grid_search
@@ -134,6 +135,32 @@ class SweepBudget:
     fgm_max_iterations: int = 6
     fgm_subproblem_tol: float = 1e-3
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        """Refuse a budget that no cell could run with (before any data is read).
+
+        Raises:
+            ContactInputError: Naming the field (and its command-line option) and the valid range.
+        """
+        for name, option, value in (
+            ("max_train", "--max-train", self.max_train),
+            ("max_test", "--max-test", self.max_test),
+        ):
+            if value is not None and not (isinstance(value, int) and value >= 2):
+                raise ContactInputError(
+                    f"{name} ({option}) must be an integer >= 2 windows or None, got {value!r}"
+                )
+        if not (isinstance(self.fgm_max_iterations, int) and self.fgm_max_iterations >= 1):
+            raise ContactInputError(
+                "fgm_max_iterations (--fgm-iterations) must be an integer >= 1, got "
+                f"{self.fgm_max_iterations!r}"
+            )
+        if not 0.0 < self.fgm_subproblem_tol < 1.0:
+            raise ContactInputError(
+                f"fgm_subproblem_tol must be in (0, 1), got {self.fgm_subproblem_tol!r}"
+            )
+        if not (isinstance(self.seed, int) and self.seed >= 0):
+            raise ContactInputError(f"seed (--seed) must be an integer >= 0, got {self.seed!r}")
 
 
 def cell_splits(

@@ -171,6 +171,30 @@ class ContactRun:
     progress: bool = True
     grid: SweepGrid | None = None
 
+    def __post_init__(self) -> None:
+        """Refuse cells outside the thesis's Table 4.1 and a bad worker count (before any work).
+
+        Raises:
+            ConfigurationError: Naming the option and the valid range.
+        """
+        for option, values, valid in (
+            ("--exponents", self.exponents, EXPONENTS),
+            ("--heights", self.heights, HEIGHTS),
+        ):
+            if not values or any(v not in valid for v in values):
+                raise ConfigurationError(
+                    f"{option}: each value must be in {valid[0]}..{valid[-1]} (the rows of "
+                    f"Table 4.1), got {list(values)}"
+                )
+        n, h = self.baseline_cell
+        if n not in EXPONENTS or h not in HEIGHTS:
+            raise ConfigurationError(
+                f"--baseline-cell: N must be in {EXPONENTS[0]}..{EXPONENTS[-1]} and h in "
+                f"{HEIGHTS[0]}..{HEIGHTS[-1]}, got {n},{h}"
+            )
+        if self.workers is not None and self.workers < 0:
+            raise ConfigurationError(f"--workers must be >= 0, got {self.workers}")
+
 
 TABLE_4_2_COLUMNS = (
     "N", "h", "windows", "prior",
