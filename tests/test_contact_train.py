@@ -10,6 +10,7 @@ import pytest
 
 from carote.cli import main
 from carote.contact import synthetic_residual
+from carote.contact.errors import ContactInputError
 from carote.contact.evaluation import detect_episode
 from carote.contact.model_file import load_model
 from carote.contact.training import (
@@ -283,3 +284,8 @@ def test_extra_without_its_module_is_refused(
     assert main(args) == 2
     assert "carote.contact.extra_features" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_a_negative_seed_is_refused_before_any_episode_is_read() -> None:
+    with pytest.raises(ContactInputError, match=r"seed \(--seed\) must be an integer >= 0"):
+        train_contact_model([], seed=-1)

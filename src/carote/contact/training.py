@@ -302,9 +302,12 @@ def train_contact_model(
         The model and its held-out figures.
 
     Raises:
-        ContactInputError: Too few episodes, an episode without residual, or one class only.
+        ContactInputError: A negative seed, too few episodes, an episode without residual, or
+            one class only.
     """
     settings = TrainingSettings() if settings is None else settings
+    if not (isinstance(seed, int) and seed >= 0):
+        raise ContactInputError(f"seed (--seed) must be an integer >= 0, got {seed!r}")
     if len(episodes) < 2:
         raise ContactInputError(
             f"training needs at least 2 finished episodes (one to hold out), got {len(episodes)}"
