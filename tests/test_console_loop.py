@@ -199,3 +199,12 @@ def test_a_late_loop_still_pauses_between_steps() -> None:
     assert pauses
     assert min(pauses) >= MIN_SLEEP_S
     assert len(pauses) == loop.meter.stats().count + 1  # a pause after every step
+
+
+def test_a_camera_process_that_never_started_stops_cleanly(loop: ConsoleLoop) -> None:
+    # a session whose start failed part-way still closes its camera (it raised AssertionError)
+    from carote.console.camera_process import CameraProcess
+
+    camera = CameraProcess(loop)
+    camera.stop()
+    assert camera.error == ""

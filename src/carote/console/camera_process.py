@@ -170,10 +170,11 @@ class CameraProcess:
         self._child_stop.set()
         if self._pump.is_alive():
             self._pump.join(timeout=5.0)
-        self._process.join(timeout=5.0)
-        if self._process.is_alive():
-            self._process.terminate()
-            self._process.join(timeout=2.0)
+        if self._process.pid is not None:  # started: a failed start leaves nothing to join
+            self._process.join(timeout=5.0)
+            if self._process.is_alive():
+                self._process.terminate()
+                self._process.join(timeout=2.0)
         self._queue.close()
         self._queue.join_thread()
 
