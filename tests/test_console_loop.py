@@ -148,6 +148,7 @@ def test_benchmark_prints_the_figures_and_refuses_a_bad_duration(
     assert "p99" in out
     assert "longest period" in out
     assert "frames/s" in out
+    assert "stall probe" in out
     assert main(["console", "--benchmark", "-1"]) == 2
     assert capsys.readouterr().err.startswith("carote: error: --benchmark")
 

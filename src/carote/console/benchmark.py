@@ -7,6 +7,11 @@ times a second: the ``D`` key held, so the longitude turns at the key rate and t
 works every period. After ``SECONDS`` of wall-clock time the result says how well the 100 Hz
 period was held, how many camera frames per second reached the server, the scheduling the
 control thread got and the machine's load average (1 min) at the start and at the end.
+
+Beside the console runs a :class:`~carote.console.stall_probe.StallProbe`, a process that only
+sleeps 1 ms at a time: each control period over :data:`LONG_PERIOD_S` is set against the probe's
+own late wake-ups, so that a stall of the machine (both held up at once) is told apart from a
+period the console itself lost.
 """
 
 from __future__ import annotations
@@ -18,15 +23,61 @@ import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from carote.console.stall_probe import ProbeGap, StallProbe, overlap_s
 from carote.console.timing import PeriodStats
 
 if TYPE_CHECKING:
     from carote.experiments.orbit import Scenario
 
-__all__ = ["BenchmarkResult", "run_benchmark"]
+__all__ = [
+    "LONG_PERIOD_S",
+    "BenchmarkResult",
+    "LongPeriod",
+    "classify_long_periods",
+    "run_benchmark",
+]
 
 #: The stand-in operator's message period [s] (the page's input script: 50 ms).
 OPERATOR_PERIOD_S = 0.05
+#: The issue's bound on any one control period [s].
+LONG_PERIOD_S = 0.020
+
+
+@dataclass(frozen=True)
+class LongPeriod:
+    """A control period longer than :data:`LONG_PERIOD_S`.
+
+    Attributes:
+        start_s: Start of the period (``time.perf_counter``) [s].
+        length_s: Its length [s].
+        probe_held_s: How much of it the stall probe was held up too [s].
+        machine_stall: The probe was held up for at least half of the period's delay (its length
+            beyond the nominal period): the machine stalled, not the console.
+    """
+
+    start_s: float
+    length_s: float
+    probe_held_s: float
+    machine_stall: bool
+
+
+def classify_long_periods(
+    late: tuple[tuple[float, float], ...], gaps: tuple[ProbeGap, ...], nominal_s: float
+) -> tuple[LongPeriod, ...]:
+    """The periods over :data:`LONG_PERIOD_S`, each set against the probe's gaps.
+
+    Args:
+        late: ``(start_s, end_s)`` of the late control periods.
+        gaps: The probe's gaps.
+        nominal_s: The control period [s].
+    """
+    found = []
+    for start, end in late:
+        if end - start <= LONG_PERIOD_S:
+            continue
+        held = overlap_s(start, end, gaps)
+        found.append(LongPeriod(start, end - start, held, held >= 0.5 * (end - start - nominal_s)))
+    return tuple(found)
 
 
 @dataclass(frozen=True)
@@ -42,6 +93,9 @@ class BenchmarkResult:
         load_start: The 1-minute load average when the run started.
         load_end: The 1-minute load average when it ended.
         cpus: Processors of the machine.
+        long_periods: The control periods over :data:`LONG_PERIOD_S`.
+        probe_gaps: The stall probe's gaps (wake-ups later than its threshold).
+        probe_scheduling: The stall probe's scheduling ("" when it did not run).
     """
 
     duration_s: float
@@ -52,6 +106,14 @@ class BenchmarkResult:
     load_start: float = float("nan")
     load_end: float = float("nan")
     cpus: int = 0
+    long_periods: tuple[LongPeriod, ...] = ()
+    probe_gaps: tuple[ProbeGap, ...] = ()
+    probe_scheduling: str = ""
+
+    @property
+    def own_long_periods(self) -> tuple[LongPeriod, ...]:
+        """The periods over :data:`LONG_PERIOD_S` that no machine stall explains."""
+        return tuple(p for p in self.long_periods if not p.machine_stall)
 
     def lines(self) -> list[str]:
         """The figures, one per line, in milliseconds and frames/s."""
@@ -66,7 +128,36 @@ class BenchmarkResult:
             + (f" ({self.camera_error})" if self.camera_error else ""),
             f"load average (1 min): {self.load_start:.2f} at the start, {self.load_end:.2f} at "
             f"the end, on {self.cpus} CPUs",
+            *self._stall_lines(),
         ]
+
+    def _stall_lines(self) -> list[str]:
+        limit = f"{LONG_PERIOD_S * 1e3:.0f} ms"
+        own = self.own_long_periods
+        lines = [
+            f"periods over {limit}: {len(self.long_periods)}"
+            + (
+                f" ({len(self.long_periods) - len(own)} during machine stalls, {len(own)} the "
+                "console's own)"
+                if self.probe_scheduling
+                else " (no stall probe ran)"
+            )
+        ]
+        for p in self.long_periods:
+            lines.append(
+                f"  {p.length_s * 1e3:.1f} ms period; the stall probe was held up "
+                f"{p.probe_held_s * 1e3:.1f} ms of it"
+                + (": machine stall" if p.machine_stall else "")
+            )
+        if self.probe_scheduling:
+            longest = max((g.length_s for g in self.probe_gaps), default=0.0)
+            over = sum(g.length_s > LONG_PERIOD_S for g in self.probe_gaps)
+            lines.append(
+                f"stall probe (a process sleeping 1 ms at a time, {self.probe_scheduling}): "
+                f"longest wake-up gap "
+                f"{longest * 1e3:.1f} ms, {over} over {limit}"
+            )
+        return lines
 
 
 def _load() -> float:
@@ -101,6 +192,9 @@ def run_benchmark(
             session.bridge.handle(held)
 
     pinger = threading.Thread(target=operator, name="carote-operator", daemon=True)
+    probe = StallProbe(priority=51 if realtime else 0)
+    gaps: tuple[ProbeGap, ...] = ()
+    probe.start()
     started = time.perf_counter()
     try:
         session.start()
@@ -116,9 +210,21 @@ def run_benchmark(
         fps = cam.meter.rate_hz if cam is not None else 0.0  # from the first frame on
         error = cam.error if cam is not None else "off"
         scheduling = loop.scheduling
+        late = loop.meter.late_periods()
     finally:
         stop.set()
+        gaps = probe.stop()
         session.close()
     return BenchmarkResult(
-        elapsed, control, fps, error, scheduling, load_start, _load(), os.cpu_count() or 0
+        elapsed,
+        control,
+        fps,
+        error,
+        scheduling,
+        load_start,
+        _load(),
+        os.cpu_count() or 0,
+        classify_long_periods(late, gaps, control.nominal_s),
+        gaps,
+        probe.scheduling,
     )

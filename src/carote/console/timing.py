@@ -8,7 +8,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PeriodMeter", "PeriodStats"]
+__all__ = ["LATE_FACTOR", "PeriodMeter", "PeriodStats"]
+
+#: A period longer than this many nominal periods is a missed one.
+LATE_FACTOR = 1.5
 
 
 @dataclass(frozen=True)
@@ -48,13 +51,22 @@ class PeriodMeter:
         self._lock = threading.Lock()
         self._last: float | None = None
         self._periods: deque[float] = deque(maxlen=window)
+        self._late: deque[tuple[float, float]] = deque(maxlen=window)
 
     def tick(self, now_s: float) -> None:
         """An iteration started at ``now_s`` [s]."""
         with self._lock:
             if self._last is not None:
-                self._periods.append(now_s - self._last)
+                period = now_s - self._last
+                self._periods.append(period)
+                if period > LATE_FACTOR * self.nominal_s:
+                    self._late.append((self._last, now_s))
             self._last = now_s
+
+    def late_periods(self) -> tuple[tuple[float, float], ...]:
+        """``(start_s, end_s)`` of each period longer than ``LATE_FACTOR`` nominal periods."""
+        with self._lock:
+            return tuple(self._late)
 
     @property
     def rate_hz(self) -> float:
@@ -75,6 +87,6 @@ class PeriodMeter:
             float(np.median(periods)),
             float(np.percentile(periods, 99)),
             float(periods.max()),
-            int(np.count_nonzero(periods > 1.5 * self.nominal_s)),
+            int(np.count_nonzero(periods > LATE_FACTOR * self.nominal_s)),
             float(periods.sum()),
         )
