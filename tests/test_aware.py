@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 import pytest
@@ -176,3 +177,41 @@ def test_with_the_observer_disabled_the_run_equals_todays_controller(
     np.testing.assert_array_equal(np.asarray(off.q), np.asarray(today.q))
     assert off.events == []
     assert off.mapped == []
+
+
+def test_a_recorded_aware_run_carries_its_contact_states_and_is_unchanged(
+    pillar_runs: dict[str, RunLog], tmp_path: Any
+) -> None:
+    pytest.importorskip("rosbags")
+    from rosbags.rosbag2 import Reader
+
+    from carote.recording import RosbagRecorder
+    from carote.recording.messages import carote_typestore
+
+    with RosbagRecorder(tmp_path / "aware", youbot()) as recorder:
+        log = simulate(load_scenario(PILLAR, "pillar"), "aware", _detector(), recorder=recorder)
+    assert np.array_equal(np.asarray(log.q), np.asarray(pillar_runs["aware"].q))  # no effect
+    store = carote_typestore()
+    with Reader(tmp_path / "aware") as reader:
+        wanted = [c for c in reader.connections if c.topic == "/contact/state"]
+        states = [
+            store.deserialize_cdr(raw, c.msgtype)
+            for c, _, raw in reader.messages(connections=wanted)
+        ]
+    assert recorder.counts["/joint_states"] == len(log.t) == len(states)
+    phases = {"free": 0, "reflex": 1, "recovering": 2}
+    assert [phases[m.phase] for m in states] == log.phase
+    fired = [m for m in states if m.in_contact]
+    assert fired, "the pillar was hit but no recorded step says so"
+    assert {m.link for m in fired} == {e["link"] for e in log.events}
+    assert max(m.mapped_obstacles for m in states) == len(log.mapped)
+
+
+def test_record_is_refused_with_a_battery(
+    tmp_path: Any, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from carote.cli import main
+
+    args = ["experiment", "carote", "--random", "2", "--out", str(tmp_path / "o")]
+    assert main([*args, "--record", str(tmp_path / "bag")]) == 2
+    assert "--record" in capsys.readouterr().err

@@ -8,7 +8,10 @@ on the arm bodies (:class:`carote.sim.ExternalTorqueProbe`).
 from __future__ import annotations
 
 from collections import Counter
+from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pytest
 
 pytest.importorskip("mujoco")
@@ -26,7 +29,9 @@ class FakeClock:
         return self.now
 
 
-def _drive(name: str) -> tuple[ConsoleLoop, list[str], Counter[str], list[str]]:
+def _drive(
+    name: str, record: Path | None = None
+) -> tuple[ConsoleLoop, list[str], Counter[str], list[str]]:
     """Run scenario ``name`` enabled along its waypoints; statuses, links per period, truth."""
     from carote.observers import joint_child_links
     from carote.sim import ExternalTorqueProbe
@@ -36,6 +41,10 @@ def _drive(name: str) -> tuple[ConsoleLoop, list[str], Counter[str], list[str]]:
     loop = ConsoleLoop(scenario, clock=clock)
     probe = ExternalTorqueProbe(loop.plant)
     bodies = joint_child_links(loop.robot)
+    if record is not None:
+        from carote.recording import RosbagRecorder
+
+        loop.set_recorder(RosbagRecorder(record, loop.robot))
     loop.gate.set_enabled(True, clock())
     statuses: list[str] = []
     detected: Counter[str] = Counter()
@@ -54,11 +63,28 @@ def _drive(name: str) -> tuple[ConsoleLoop, list[str], Counter[str], list[str]]:
         body = probe.contact_reading(bodies).body
         if body is not None:
             touched.append(body)
+    recorder = loop.set_recorder(None)
+    if recorder is not None:
+        recorder.close()
     return loop, statuses, detected, touched
 
 
-def test_an_unseen_pillar_raises_a_contact_alarm_on_the_forearm() -> None:
-    loop, statuses, detected, touched = _drive("unseen-pillar")
+def _contact_states(path: Path) -> list[Any]:
+    from rosbags.rosbag2 import Reader
+
+    from carote.recording.messages import carote_typestore
+
+    store = carote_typestore()
+    with Reader(path) as reader:
+        connections = [c for c in reader.connections if c.topic == "/contact/state"]
+        return [
+            store.deserialize_cdr(raw, c.msgtype)
+            for c, _, raw in reader.messages(connections=connections)
+        ]
+
+
+def test_an_unseen_pillar_raises_a_contact_alarm_on_the_forearm(tmp_path: Path) -> None:
+    loop, statuses, detected, touched = _drive("unseen-pillar", tmp_path / "bag")
     assert set(touched) == {"arm_link_3"}  # the scenario's ground truth: the forearm hits it
     assert statuses[0] == NO_CONTACT_TEXT
     alarms = [s for s in statuses if s != NO_CONTACT_TEXT]
@@ -67,6 +93,13 @@ def test_an_unseen_pillar_raises_a_contact_alarm_on_the_forearm() -> None:
     link, periods = detected.most_common(1)[0]
     assert link == "arm_link_3"
     assert periods > sum(detected.values()) / 2  # most detections are isolated to the forearm
+    # the recording carries the alarm of every period, as the loop saw it
+    states = _contact_states(tmp_path / "bag")
+    assert len(states) == len(statuses)
+    fired = [m for m in states if m.in_contact]
+    assert Counter(m.link for m in fired) == detected
+    assert all(m.phase == "alarm" and m.force_n > 0.0 for m in fired)
+    assert np.isnan(states[0].force_n)  # before the first contact
     loop.reset()
     assert loop.contact_status is not None
     assert loop.contact_status() == NO_CONTACT_TEXT

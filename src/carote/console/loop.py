@@ -284,13 +284,16 @@ class ConsoleLoop:
             self._step += 1
             snapshot = self._take(state, u, decision, clipped, diagnostics)
             self._snapshot = snapshot
+            alarm = None
             if self.contact_alarm is not None:  # detection only: the console does not react
-                self.contact_alarm.update(self.plant.last_period)
+                alarm = self.contact_alarm.update(self.plant.last_period)
             recorder = self.recorder
             if recorder is not None:
                 recorder.write_plant_step(
                     state.time, state, u, decision.command, diagnostics, decision.moving
                 )
+                if alarm is not None:
+                    recorder.write_contact_state(state.time, alarm.in_contact, alarm.event)
         return snapshot
 
     def run(

@@ -26,6 +26,8 @@ def _run(args: argparse.Namespace) -> int:
         raise CaroteError(f"--random must lie in [1, 10000], got {args.random}")
     if args.seed < 0:
         raise CaroteError(f"--seed must be >= 0, got {args.seed}")
+    if args.record is not None and args.random is not None:
+        raise CaroteError("--record records one scenario's runs; it cannot be given with --random")
     prepare_output_folder(args.out)
     summary: dict[str, Any]
     if args.random is not None:
@@ -38,7 +40,7 @@ def _run(args: argparse.Namespace) -> int:
             if args.scenario is not None
             else scenario_from_file(args.scenario_file)
         )
-        summary = run_carote(scenario, args.out)
+        summary = run_carote(scenario, args.out, record=args.record)
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -63,4 +65,10 @@ def add_carote_experiment(experiments: argparse._SubParsersAction[Any]) -> None:
     parser.add_argument("--seed", type=int, default=0, help="first seed of the battery")
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+    parser.add_argument(
+        "--record",
+        metavar="DIR",
+        help="also write a rosbag2 recording (MCAP) of each run to DIR/unaware, DIR/aware and "
+        "DIR/oracle, with /contact/state in the aware one (extra 'record'; docs/console.md)",
+    )
     parser.set_defaults(func=_run)

@@ -43,12 +43,23 @@ TARGETS = {
 }
 
 
-def _scenario_result(scenario: Scenario) -> tuple[dict[str, Any], dict[str, RunLog]]:
-    """Run the three modes; the per-mode metrics and logs."""
+def _scenario_result(
+    scenario: Scenario, record: Path | None = None
+) -> tuple[dict[str, Any], dict[str, RunLog]]:
+    """Run the three modes; the per-mode metrics and logs (and ``record/<mode>`` bags)."""
     from carote.experiments.carote_calibration import calibrated_detector
 
     detector = calibrated_detector()
-    logs = {mode: simulate(scenario, mode, detector) for mode in MODES}
+    logs = {}
+    for mode in MODES:
+        if record is None:
+            logs[mode] = simulate(scenario, mode, detector)
+            continue
+        from carote.recording import RosbagRecorder
+        from carote.robots import youbot
+
+        with RosbagRecorder(record / mode, youbot()) as recorder:
+            logs[mode] = simulate(scenario, mode, detector, recorder=recorder)
     metrics = {mode: run_metrics(log) for mode, log in logs.items()}
     unaware, aware = metrics["unaware"], metrics["aware"]
     peak = aware["peak_contact_force_n"]
@@ -100,10 +111,33 @@ def _series(logs: dict[str, RunLog]) -> dict[str, Any]:
     return arrays
 
 
-def run_carote(scenario: Scenario, out: str | Path) -> dict[str, Any]:
-    """Run ``scenario`` three ways; write ``out/carote_<name>/``; returns the summary."""
+def run_carote(
+    scenario: Scenario, out: str | Path, record: str | Path | None = None
+) -> dict[str, Any]:
+    """Run ``scenario`` three ways; write ``out/carote_<name>/``; returns the summary.
+
+    Args:
+        scenario: The scenario (with its unseen obstacles).
+        out: The output folder.
+        record: A folder to create with one rosbag2 (MCAP) recording per run,
+            ``record/unaware``, ``record/aware`` and ``record/oracle`` (extra ``record``);
+            ``None``: none.
+
+    Raises:
+        RecordingError: ``record`` exists already.
+    """
+    from carote.recording import RecordingError
+
     folder = prepare_output_folder(Path(out) / f"carote_{scenario.name}")
-    result, logs = _scenario_result(scenario)
+    if record is not None:
+        record = Path(record)
+        if record.exists():
+            raise RecordingError(
+                f"--record: {str(record)!r} exists already; name a new folder (a recording "
+                "is never written over another)"
+            )
+        record.mkdir(parents=True)
+    result, logs = _scenario_result(scenario, None if record is None else Path(record))
     result["targets"] = TARGETS
     result["targets_met"] = targets_met([result])
     save_npz(folder / "timeseries.npz", _series(logs))

@@ -113,6 +113,7 @@ def simulate(
     detector: ContactDetector | None,
     aware_params: ContactAwareParams | None = None,
     free_residuals: list[FloatArray] | None = None,
+    recorder: Any = None,
 ) -> RunLog:
     """Run ``scenario`` in ``mode``; returns its log.
 
@@ -123,6 +124,9 @@ def simulate(
         aware_params: The reaction's parameters (default :class:`ContactAwareParams`).
         free_residuals: If given, every period's residuals ``(K, n_a)`` are appended to it (a
             calibration run; an observer runs in every mode then).
+        recorder: A :class:`carote.recording.RosbagRecorder` given every step's state,
+            commands and diagnostics, and in ``aware`` mode the contact state
+            (``/contact/state``); ``None``: nothing is recorded.
     """
     from carote.aware import ContactAwareController, ContactAwareParams, ContactMonitor
     from carote.control import clearances
@@ -221,6 +225,17 @@ def simulate(
                 detected = list(monitor.last_detected)
         if free_residuals is not None and r is not None:
             free_residuals.append(r)
+        if recorder is not None:
+            recorder.write_plant_step(t + CONTROL_DT, state, u, command, out.control.diagnostics)
+            if mode == "aware":
+                recorder.write_contact_state(
+                    t + CONTROL_DT,
+                    in_contact,
+                    aware.event,
+                    out.reaction.phase,
+                    out.reaction.mapped,
+                    out.reaction.removed_speed_m_s,
+                )
         log.residual_nm.extend(
             [float("nan")] * len(trace.time) if r is None else np.linalg.norm(r, axis=1).tolist()
         )

@@ -12,7 +12,7 @@ from functools import cache
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-__all__ = ["CAROTE_MSGS", "ORBIT_COMMAND", "ORBIT_DIAGNOSTICS", "carote_typestore"]
+__all__ = ["CAROTE_MSGS", "CONTACT_STATE", "ORBIT_COMMAND", "ORBIT_DIAGNOSTICS", "carote_typestore"]
 
 #: The operator's orbit command of one control step (eq. 3.6).
 ORBIT_COMMAND = """\
@@ -43,10 +43,27 @@ bool command_clamped      # the operator command was clamped into the limits
 bool target_lost          # the target was not localized
 """
 
+#: What the contact monitor (eqs. 2.29-2.31) saw in one control step, and the reaction's state.
+CONTACT_STATE = """\
+# Contact monitoring of one control step: detection, isolation and the reaction.
+std_msgs/Header header
+bool in_contact           # the detector fired during the step
+string phase              # reaction: free, reflex, recovering; "alarm" where nothing reacts
+string joint              # isolated joint of the last contact ("" before the first)
+string link               # the link that joint moves (the contact link)
+float64 detected_s        # time the last contact was detected [s] (NaN before the first)
+geometry_msgs/Point point           # its estimated contact point, world [m]
+geometry_msgs/Vector3 force         # its estimated force on the robot, world axes [N]
+float64 force_n           # the norm of that force [N] (NaN before the first contact)
+uint32 mapped_obstacles   # obstacles the reaction has mapped from contacts
+float64 removed_speed_mps # speed into the contact the reflex removed from the command [m/s]
+"""
+
 #: ``{ROS 2 type name: .msg text}`` of the ``carote_msgs`` package.
 CAROTE_MSGS = {
     "carote_msgs/msg/OrbitCommand": ORBIT_COMMAND,
     "carote_msgs/msg/OrbitDiagnostics": ORBIT_DIAGNOSTICS,
+    "carote_msgs/msg/ContactState": CONTACT_STATE,
 }
 
 

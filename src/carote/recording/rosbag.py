@@ -15,14 +15,16 @@ topic                       type                              content
 ``/arm/command``            ``sensor_msgs/msg/JointState``    arm joint rate commands (``velocity``)
 ``/orbit/command``          ``carote_msgs/msg/OrbitCommand``  the operator's orbit command
 ``/orbit/diagnostics``      ``carote_msgs/msg/OrbitDiagnostics``  the controller's diagnostics
+``/contact/state``          ``carote_msgs/msg/ContactState``  contact detection and the reaction
 ``/camera/image/compressed``  ``sensor_msgs/msg/CompressedImage``  eye-in-hand JPEG images
 ``/camera/camera_info``     ``sensor_msgs/msg/CameraInfo``    its pinhole intrinsics
 ==========================  ================================  ========================================
 
 Every message is stamped with the simulated time [s] (as nanoseconds from 0, the epoch): the log
 time of each record equals its header stamp. ``/orbit/diagnostics`` has one message per step
-at which the controller ran (a delayed feedback channel may skip some); the camera topics
-one per frame given.
+at which the controller ran (a delayed feedback channel may skip some); ``/contact/state`` one
+per step where a contact monitor runs (the console's alarm, ``carote experiment carote``); the
+camera topics one per frame given.
 
 The bag is written into ``.<name>.partial/<name>`` beside ``DIR`` and moved to ``DIR`` when
 the recorder closes, so a folder named ``DIR`` is always a complete recording.
@@ -50,6 +52,7 @@ from carote.recording.messages import carote_typestore
 if TYPE_CHECKING:
     from rosbags.interfaces import Connection
 
+    from carote.aware import ContactEvent
     from carote.recording.sample import CameraFrame, StepSample
     from carote.robots import MobileManipulator
     from carote.sim import PlantState
@@ -67,6 +70,7 @@ TOPICS = {
     "/arm/command": "sensor_msgs/msg/JointState",
     "/orbit/command": "carote_msgs/msg/OrbitCommand",
     "/orbit/diagnostics": "carote_msgs/msg/OrbitDiagnostics",
+    "/contact/state": "carote_msgs/msg/ContactState",
     "/camera/image/compressed": "sensor_msgs/msg/CompressedImage",
     "/camera/camera_info": "sensor_msgs/msg/CameraInfo",
 }
@@ -275,6 +279,49 @@ class RosbagRecorder:
 
         self.write_step(
             StepSample(time_s, state.q, state.dq, state.target, u, command, enabled, diagnostics)
+        )
+
+    def write_contact_state(
+        self,
+        time_s: float,
+        in_contact: bool,
+        event: ContactEvent | None,
+        phase: str = "alarm",
+        mapped_obstacles: int = 0,
+        removed_speed_mps: float = 0.0,
+    ) -> None:
+        """Write ``/contact/state``: what the contact monitor saw in the step ending at ``time_s``.
+
+        Args:
+            time_s: Simulated time at the end of the step [s].
+            in_contact: Whether the detector fired during the step.
+            event: The last detected contact (``None`` before the first).
+            phase: The reaction's phase (``free``, ``reflex``, ``recovering``), or ``alarm``
+                where the contact is only reported.
+            mapped_obstacles: Obstacles the reaction has mapped.
+            removed_speed_mps: Speed into the contact the reflex removed [m/s].
+        """
+        types = self._types
+        stamp = _nanoseconds(time_s)
+        nan = math.nan
+        point = (nan, nan, nan) if event is None else tuple(map(float, event.point_world_m))
+        force = (nan, nan, nan) if event is None else tuple(map(float, event.force_world_n))
+        self._write(
+            "/contact/state",
+            stamp,
+            types["carote_msgs/msg/ContactState"](
+                header=self._header(stamp, "world"),
+                in_contact=bool(in_contact),
+                phase=phase,
+                joint="" if event is None else event.joint,
+                link="" if event is None else event.link,
+                detected_s=nan if event is None else float(event.time_s),
+                point=types["geometry_msgs/msg/Point"](*point),
+                force=types["geometry_msgs/msg/Vector3"](*force),
+                force_n=nan if event is None else float(np.linalg.norm(event.force_world_n)),
+                mapped_obstacles=int(mapped_obstacles),
+                removed_speed_mps=float(removed_speed_mps),
+            ),
         )
 
     def _diagnostics(self, stamp: int, sample: StepSample) -> Any:
