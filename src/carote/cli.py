@@ -211,6 +211,8 @@ def _cmd_experiment_orbit(args: argparse.Namespace) -> int:
         from carote.teleop import load_orbit_params
 
         params = load_orbit_params(args.params, experiment_params())
+    if args.record is not None:
+        _require_extra("rosbags", "record", "experiment orbit --record")
     summary = run_orbit(
         scenario, args.out, progress=not args.json, params=params, record=args.record
     )

@@ -28,6 +28,14 @@ def _run(args: argparse.Namespace) -> int:
         raise CaroteError(f"--seed must be >= 0, got {args.seed}")
     if args.record is not None and args.random is not None:
         raise CaroteError("--record records one scenario's runs; it cannot be given with --random")
+    if args.record is not None:
+        import importlib.util
+
+        if importlib.util.find_spec("rosbags") is None:
+            raise CaroteError(
+                "carote experiment carote --record needs the optional extra 'record' (module "
+                "'rosbags' is missing): pip install 'carote[record]'"
+            )
     prepare_output_folder(args.out)
     summary: dict[str, Any]
     if args.random is not None:
