@@ -4,6 +4,8 @@ Commands:
     carote contact dataset --course C --episodes N --seed S --out D [--workers K] [--scheduler A]
     carote contact dataset --preset default --out D [--workers K]    one folder per course
     carote contact show EPISODE --out D       residuals with contact shaded, and an image strip
+    carote contact identify --out D [--duration S] [--seed N] [--noise none|default|high]
+                                              the flipper dynamics from a simulated experiment
 
 :func:`add_contact_commands` adds the group to the ``carote`` parser; heavy imports (Dask, MuJoCo,
 matplotlib) wait until a command runs. Bad input raises :class:`~carote.errors.CaroteError`, which
@@ -51,7 +53,7 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
     from carote.errors import ConfigurationError
     from carote.terrain.course import load_course
 
-    observer = ObserverSettings(args.gain, args.observer)
+    observer = ObserverSettings.with_model(args.gain, args.observer, args.observer_model)
     if args.preset is not None:
         given = [flag for flag, value in (("--course", args.course), ("--episodes",
                  args.episodes), ("--duration", args.duration)) if value is not None]  # fmt: skip
@@ -95,6 +97,47 @@ def _cmd_dataset(args: argparse.Namespace) -> int:
         for summary in summaries:
             Console().print(_summary_line(summary))
     return 1 if any(summary.counts.get("error") for summary in summaries) else 0
+
+
+def _cmd_identify(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from rich.console import Console
+
+    from carote.atomic_files import write_atomic
+    from carote.errors import ConfigurationError, OutputError
+    from carote.vehicles.identification import identify_flipper_dynamics
+
+    duration = args.duration
+    if not (isinstance(duration, float) and 5.0 <= duration <= 600.0):
+        raise ConfigurationError(f"--duration must lie in [5, 600] s, got {duration!r}")
+    if args.seed < 0:
+        raise ConfigurationError(f"--seed must be an integer >= 0, got {args.seed}")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"--out {str(out)!r} exists and is not a folder")
+    identification = identify_flipper_dynamics(
+        duration_s=duration,
+        seed=args.seed,
+        noise=args.noise,
+        prior=args.prior,
+        completion=args.completion,
+    )
+    out.mkdir(parents=True, exist_ok=True)
+    model_path = out / "vehicle_model.json"
+    identification.model.save(model_path)
+    summary = {"model_file": str(model_path), **identification.summary()}
+    write_atomic(out / "identification.json", json.dumps(summary, indent=2).encode())
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        rms = ", ".join(f"{value:.3f}" for value in summary["validation_rms_nm"])
+        Console().print(
+            f"{model_path}: {summary['base_parameter_count']} base parameters, cond "
+            f"{summary['condition_number']:.3g}, held-out torque RMS per flipper [N m] {rms} "
+            f"(prior: {', '.join(f'{v:.3f}' for v in summary['prior_validation_rms_nm'])})"
+        )
+    return 0
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
@@ -154,9 +197,48 @@ def add_contact_commands(sub: Any) -> Any:
         help="observer reading: measured base twist, or the thesis's fixed base (ablation)",
     )
     dataset.add_argument("--gain", type=float, default=50.0, help="observer gain K [1/s]")
+    dataset.add_argument(
+        "--observer-model",
+        default="nominal",
+        metavar="MODEL",
+        help="the observer's model: nominal (default), cad_error (flipper links +30 %% mass, "
+        "CoM 2 cm out; docs/vehicle_identification.md) or the vehicle_model.json of "
+        "'carote contact identify'; the manifest records which",
+    )
     dataset.add_argument("--quiet", action="store_true", help="no progress bar")
     dataset.add_argument("--json", action="store_true", help="print the summary as JSON")
     dataset.set_defaults(func=_cmd_dataset)
+    identify = commands.add_parser(
+        "identify",
+        help="identify the flipper dynamics from a simulated experiment; write the model file",
+        description="The vehicle stands on its tracks on flat ground while the four flippers "
+        "follow Fourier trajectories clear of the terrain (docs/vehicle_identification.md). "
+        "Writes OUT/vehicle_model.json (for 'carote contact dataset --observer-model') and "
+        "OUT/identification.json (condition number, parameter errors against the MJCF truth, "
+        "held-out torque RMS per flipper).",
+    )
+    identify.add_argument("--out", required=True, help="output folder")
+    identify.add_argument(
+        "--duration", type=float, default=40.0, help="simulated experiment time [s] (40)"
+    )
+    identify.add_argument("--seed", type=int, default=0, help="excitation and noise seed (0)")
+    identify.add_argument(
+        "--noise", default="default", help="sensor quality: none, default or high (default)"
+    )
+    identify.add_argument(
+        "--prior",
+        default="nominal",
+        help="the model the identification completes, the user's CAD model: nominal (default) "
+        "or cad_error",
+    )
+    identify.add_argument(
+        "--completion",
+        default="consistent",
+        help="consistent: the nearest physically consistent parameters (SDP, default); "
+        "nearest: the nearest at all",
+    )
+    identify.add_argument("--json", action="store_true", help="print the summary as JSON")
+    identify.set_defaults(func=_cmd_identify)
     show = commands.add_parser(
         "show",
         help="plot an episode's residuals with contact shaded, and an image strip of the drive",

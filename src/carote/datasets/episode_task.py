@@ -19,8 +19,10 @@ from typing import Any
 import numpy as np
 
 from carote.datasets.manifest import code_versions
+from carote.dynamics import FloatingBaseDynamics, RigidBodyModel
 from carote.errors import ConfigurationError
 from carote.terrain.course import Course
+from carote.vehicles.body_tree import flipper_names
 from carote.vehicles.episode import run_episode
 from carote.vehicles.episode_file import episode_bytes
 from carote.vehicles.flipper_observer import (
@@ -29,7 +31,19 @@ from carote.vehicles.flipper_observer import (
     flipper_observer,
 )
 
-__all__ = ["EpisodeOutcome", "EpisodeTask", "ObserverSettings", "episode_seed", "simulate_episode"]
+__all__ = [
+    "OBSERVER_MODELS",
+    "EpisodeOutcome",
+    "EpisodeTask",
+    "ObserverSettings",
+    "episode_seed",
+    "simulate_episode",
+]
+
+
+#: The observer's models: the nominal one, the CAD-error one (:mod:`carote.vehicles.cad_error`), or
+#: an identified one read from a file (:mod:`carote.vehicles.identified_vehicle_model`).
+OBSERVER_MODELS = ("nominal", "cad_error", "identified")
 
 
 @dataclass(frozen=True)
@@ -39,13 +53,78 @@ class ObserverSettings:
     Attributes:
         gain_per_s: Observer gain K [1/s].
         reading: ``"floating_base"`` (measured base twist) or ``"fixed_base"`` (eq. 4.4 ablation).
+        model: The model the observer trusts (:data:`OBSERVER_MODELS`).
+        model_file: The identified model's file, as given (``"identified"`` only).
+        model_text: That file's text: the task carries it, so workers need no shared file system.
     """
 
     gain_per_s: float = DEFAULT_FLIPPER_OBSERVER_GAIN
     reading: str = "floating_base"
+    model: str = "nominal"
+    model_file: str = ""
+    model_text: str = field(default="", repr=False)
+
+    @classmethod
+    def with_model(
+        cls, gain_per_s: float, reading: str, model: str
+    ) -> ObserverSettings:
+        """Settings for ``--observer-model``: ``nominal``, ``cad_error`` or a model file's path.
+
+        Raises:
+            ModelFileError: The file cannot be read or is not a vehicle model (names the file
+                and the key).
+        """
+        if model in ("nominal", "cad_error"):
+            return cls(gain_per_s, reading, model)
+        from carote.vehicles.identified_vehicle_model import IdentifiedVehicleModel
+
+        identified = IdentifiedVehicleModel.load(model)  # raises, naming the file and key
+        return cls(gain_per_s, reading, "identified", str(model), identified.to_json())
+
+    def manifest_entry(self) -> dict[str, Any]:
+        """What the manifest records: gain and reading, and for another model than the nominal
+        one, which (its kind, its file and the file's SHA-256; not the text).
+
+        A nominal dataset's entry is what it was before models were selectable, so its
+        manifest and resumption are unchanged.
+        """
+        entry: dict[str, Any] = {"gain_per_s": self.gain_per_s, "reading": self.reading}
+        if self.model != "nominal":
+            from carote.vehicles.identified_vehicle_model import IdentifiedVehicleModel
+
+            entry["model"] = self.model
+            if self.model == "identified":
+                entry["model_file"] = self.model_file
+                entry["model_sha256"] = IdentifiedVehicleModel.digest(self.model_text)
+        return entry
+
+    def rigid_body_model(self) -> RigidBodyModel | None:
+        """The observer's model: None for the nominal one (the observer builds it).
+
+        Raises:
+            ModelFileError: The carried text is not a vehicle model.
+        """
+        if self.model == "nominal":
+            return None
+        if self.model == "cad_error":
+            from carote.vehicles.cad_error import cad_error_model
+
+            return FloatingBaseDynamics(cad_error_model(), actuated=flipper_names())
+        from carote.vehicles.identified_vehicle_model import IdentifiedVehicleModel
+
+        return IdentifiedVehicleModel.from_json(self.model_text, self.model_file).dynamics()
 
     def __post_init__(self) -> None:
-        """Refuse an unknown reading or a gain that is not positive (before any task runs)."""
+        """Refuse an unknown reading or model or a gain that is not positive (before any task)."""
+        if self.model not in OBSERVER_MODELS:
+            raise ConfigurationError(
+                f"unknown observer model {self.model!r}; choose one of "
+                f"{', '.join(OBSERVER_MODELS)}"
+            )
+        if (self.model == "identified") != bool(self.model_text):
+            raise ConfigurationError(
+                "an identified observer model needs the model file's text, and only it"
+            )
         if self.reading not in OBSERVER_READINGS:
             raise ConfigurationError(
                 f"unknown observer reading {self.reading!r}; "
@@ -131,7 +210,11 @@ def simulate_episode(task: EpisodeTask) -> EpisodeOutcome:
             0, 0.0, 0.0, b"", "", {}, 0.0,
         )  # fmt: skip
     try:
-        observer = flipper_observer(task.observer.gain_per_s, task.observer.reading)  # type: ignore[arg-type]
+        observer = flipper_observer(
+            task.observer.gain_per_s,
+            task.observer.reading,  # type: ignore[arg-type]
+            model=task.observer.rigid_body_model(),
+        )
         record = run_episode(task.course, task.seed, task.duration_s, residual=observer)
     except Exception as exc:  # flagged in the manifest; see the docstring
         return EpisodeOutcome(

@@ -29,7 +29,7 @@ import math
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -175,7 +175,7 @@ def generate_dataset(
     _check(episodes, seed, workers, duration)
     settings = observer or ObserverSettings()
     folder = Path(out)
-    config: DatasetConfig = dataset_config(course, seed, duration, asdict(settings))
+    config: DatasetConfig = dataset_config(course, seed, duration, settings.manifest_entry())
     manifest = read_manifest(folder) if folder.is_dir() else None
     if manifest is not None:
         check_same_config(folder, manifest, config)

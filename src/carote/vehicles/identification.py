@@ -1,0 +1,307 @@
+r"""Identification of the flipper dynamics from the experiment's data (thesis section 2.2.3).
+
+:func:`identify_flipper_dynamics` runs the experiment of
+:mod:`carote.vehicles.identification_experiment`, fits the flipper rows' base parameters by
+weighted least squares and builds an :class:`IdentifiedVehicleModel`:
+
+1. **Base parameters** (:func:`flipper_base_parameters`): QR with column pivoting
+   (:func:`carote.identification.base_parameters_of`) of the regressor stacked over random
+   flipper states with the base level and still, the class of motion the experiment makes. Each
+   flipper's 53 columns reduce to 5 combinations: its inertia about the axis (link, wheels
+   ``m d^2`` and the drive's armature together), its two first moments in the plane normal to
+   the axis (gravity), and the viscous and Coulomb coefficients.
+2. **WLS** (Gautier's weighting, as :func:`carote.identification.fit_wls`): per flipper a noise
+   level from its own OLS residuals, rows weighted by its inverse,
+   ``beta = argmin || W^{1/2} (tau - Y_1 beta) ||^2``; covariance ``s^2 (Y_1^T W Y_1)^{-1}``.
+3. **Model**: ``beta`` completed from the prior (:mod:`carote.vehicles.identified_vehicle_model`),
+   by default to the nearest physically consistent parameters (an SDP: the "consistent fit" of the
+   arm, made cheap by fitting ``beta`` by WLS first and imposing it as an equality).
+
+The small base motion of the experiment (the chassis rocks on its tracks) enters the regressor's
+columns, and the combinations only base accelerations reveal stay at the prior's values; the
+validation RMS on a second trajectory shows what that costs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from carote.errors import ConfigurationError
+from carote.identification.base_parameters import BaseParameters, base_parameters_of
+from carote.identification.fourier_trajectory import FourierTrajectory
+from carote.identification.pseudo_inertia import minimum_eigenvalue
+from carote.identification.result import IdentificationResult
+from carote.vehicles.flipper_regressor import DRIVE_PARAMETER_KINDS, FlipperRegressor
+from carote.vehicles.identification_experiment import (
+    EXCITATION_RANGE_RAD,
+    FlipperSamples,
+    flipper_excitation,
+    flipper_noise,
+    flipper_samples,
+    record_flipper_experiment,
+)
+from carote.vehicles.identified_vehicle_model import PRIORS, IdentifiedVehicleModel, prior_model
+from carote.vehicles.parameters import ABSOLEM, VehicleParameters
+from carote.vehicles.pinocchio_model import vehicle_pinocchio_model
+
+__all__ = [
+    "VehicleIdentification",
+    "fit_flipper_wls",
+    "flipper_base_parameters",
+    "identify_flipper_dynamics",
+    "stacked_at_rest",
+]
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Random states of the base-parameter split, and its rank tolerance.
+SPLIT_SAMPLES = 200
+SPLIT_TOLERANCE = 1e-8
+
+
+def stacked_at_rest(
+    regressor: FlipperRegressor, q_f: npt.ArrayLike, dq_f: npt.ArrayLike, ddq_f: npt.ArrayLike
+) -> FloatArray:
+    """Regressor ``(4 N, p)`` at flipper states ``(N, 4)`` with the base level and still.
+
+    Every other coordinate rests at Pinocchio's neutral configuration (base at the origin, level).
+    """
+    Q = np.atleast_2d(np.asarray(q_f, dtype=np.float64))
+    DQ = np.atleast_2d(np.asarray(dq_f, dtype=np.float64))
+    DDQ = np.atleast_2d(np.asarray(ddq_f, dtype=np.float64))
+    model = regressor.model
+    q = pin.neutral(model)
+    v = np.zeros(model.nv)
+    a = np.zeros(model.nv)
+    out = np.empty((4 * Q.shape[0], regressor.n_parameters))
+    for k in range(Q.shape[0]):
+        q[regressor.flipper_q_index] = Q[k]
+        v[regressor.flipper_columns] = DQ[k]
+        a[regressor.flipper_columns] = DDQ[k]
+        out[4 * k : 4 * k + 4] = regressor.evaluate(q, v, a)
+    return out
+
+
+def flipper_base_parameters(regressor: FlipperRegressor, seed: int = 0) -> BaseParameters:
+    """The base-parameter split of the flipper rows (step 1 of the module docstring).
+
+    Args:
+        regressor: The flippers' regressor.
+        seed: Seed of the random states.
+    """
+    rng = np.random.default_rng(seed)
+    low, high = EXCITATION_RANGE_RAD
+    q = rng.uniform(low, high, (SPLIT_SAMPLES, 4))
+    dq = rng.standard_normal((SPLIT_SAMPLES, 4))
+    ddq = rng.standard_normal((SPLIT_SAMPLES, 4))
+    Y = stacked_at_rest(regressor, q, dq, ddq)
+    return base_parameters_of(Y, regressor.parameter_names, SPLIT_TOLERANCE)
+
+
+def _condition(A: FloatArray) -> float:
+    sigma = np.linalg.svd(A, compute_uv=False)
+    return float(sigma[0] / max(sigma[-1], 1e-300))
+
+
+def fit_flipper_wls(samples: FlipperSamples, base: BaseParameters) -> IdentificationResult:
+    """Weighted least squares of the base parameters (step 2 of the module docstring).
+
+    Raises:
+        ConfigurationError: The base regressor is rank deficient on the samples.
+    """
+    Y1 = base.reduce(samples.Y.reshape(-1, samples.Y.shape[2]))  # (4 N, r)
+    tau = samples.tau.reshape(-1)
+    row = np.tile(np.arange(4), samples.count)
+    r = Y1.shape[1]
+    if np.linalg.matrix_rank(Y1) < r:
+        raise ConfigurationError(
+            f"the flipper base regressor is rank deficient on these samples "
+            f"(cond {_condition(Y1):.3g}); record longer or excite more"
+        )
+    beta = np.linalg.lstsq(Y1, tau, rcond=None)[0]
+    residual = tau - Y1 @ beta
+    levels = np.array(
+        [np.sqrt(np.mean(residual[row == j] ** 2) * Y1.shape[0] / (Y1.shape[0] - r)) for j in range(4)]
+    )
+    levels = np.maximum(levels, max(float(levels.max()) * 1e-12, 1e-300))
+    weights = 1.0 / levels[row]
+    A = Y1 * weights[:, None]
+    b = tau * weights
+    beta = np.linalg.lstsq(A, b, rcond=None)[0]
+    weighted = b - A @ beta
+    scale = float(weighted @ weighted) / max(A.shape[0] - r, 1)
+    covariance = scale * np.linalg.inv(A.T @ A)
+    final = tau - Y1 @ beta
+    rms = np.array([np.sqrt(np.mean(final[row == j] ** 2)) for j in range(4)])
+    return IdentificationResult(
+        method="wls",
+        base_names=base.names,
+        base_parameters=beta,
+        covariance=covariance,
+        condition_number=_condition(Y1),
+        weighted_condition_number=_condition(A),
+        residual_rms=rms,
+        noise_std=levels,
+        rows_used=int(A.shape[0]),
+        rows_rejected=0,
+        iterations=1,
+    )
+
+
+@dataclass(frozen=True)
+class VehicleIdentification:
+    """What :func:`identify_flipper_dynamics` found, with its diagnostics.
+
+    Attributes:
+        model: The identified model.
+        result: The WLS result (condition numbers, covariance, residuals).
+        truth_base_parameters: ``B pi`` of the plant (the MJCF's parameter table) ``(r,)``.
+        validation_rms_nm: Per flipper, RMS of filtered measured minus predicted torque on a
+            second, held-out trajectory ``(4,)`` [N m].
+        prior_validation_rms_nm: The same for the prior model's prediction ``(4,)`` [N m].
+        validation_torque_rms_nm: RMS of the filtered held-out torque itself ``(4,)`` [N m].
+        min_pseudo_inertia_eigenvalue: Smallest pseudo-inertia eigenvalue over the completed
+            flipper links and wheels [kg m^2] (>= 0: physically consistent).
+        excitation: The identification trajectory.
+        duration_s: Simulated time of the identification run [s].
+        samples: Samples in the fit (after filtering and decimation).
+        noise: The sensor quality.
+        external_torque_max_nm: Largest external flipper torque in the runs (0: no contact).
+        base_pitch_rate_rms_radps: RMS pitch rate of the chassis during the run [rad/s].
+    """
+
+    model: IdentifiedVehicleModel
+    result: IdentificationResult
+    truth_base_parameters: FloatArray
+    validation_rms_nm: FloatArray
+    prior_validation_rms_nm: FloatArray
+    validation_torque_rms_nm: FloatArray
+    min_pseudo_inertia_eigenvalue: float
+    excitation: FourierTrajectory
+    duration_s: float
+    samples: int
+    noise: str
+    external_torque_max_nm: float
+    base_pitch_rate_rms_radps: float
+
+    def parameter_table(self) -> list[dict[str, Any]]:
+        """Per base parameter: name, truth, estimate, error and relative standard deviation."""
+        estimate = self.result.base_parameters
+        rel_std = self.result.relative_std
+        rows = []
+        for k, name in enumerate(self.result.base_names):
+            truth = float(self.truth_base_parameters[k])
+            error = float(estimate[k] - truth)
+            rows.append(
+                {
+                    "name": name,
+                    "truth": truth,
+                    "estimate": float(estimate[k]),
+                    "error": error,
+                    "relative_error": abs(error / truth) if truth != 0.0 else None,
+                    "relative_std": float(rel_std[k]) if np.isfinite(rel_std[k]) else None,
+                }
+            )
+        return rows
+
+    def summary(self) -> dict[str, Any]:
+        """Plain data of the diagnostics (what ``carote contact identify`` writes)."""
+        table = self.parameter_table()
+        relative = [row["relative_error"] for row in table if row["relative_error"] is not None]
+        return {
+            "prior": self.model.prior,
+            "noise": self.noise,
+            "duration_s": self.duration_s,
+            "samples": self.samples,
+            "method": self.result.method,
+            "base_parameter_count": len(table),
+            "condition_number": self.result.condition_number,
+            "weighted_condition_number": self.result.weighted_condition_number,
+            "max_relative_error_inertial": max(relative) if relative else None,
+            "residual_rms_nm": self.result.residual_rms.tolist(),
+            "validation_rms_nm": self.validation_rms_nm.tolist(),
+            "prior_validation_rms_nm": self.prior_validation_rms_nm.tolist(),
+            "validation_torque_rms_nm": self.validation_torque_rms_nm.tolist(),
+            "min_pseudo_inertia_eigenvalue": self.min_pseudo_inertia_eigenvalue,
+            "external_torque_max_nm": self.external_torque_max_nm,
+            "base_pitch_rate_rms_radps": self.base_pitch_rate_rms_radps,
+            "excitation": self.excitation.to_dict(),
+            "parameters": table,
+        }
+
+
+def identify_flipper_dynamics(
+    duration_s: float = 40.0,
+    seed: int = 0,
+    noise: str = "default",
+    prior: str = "nominal",
+    params: VehicleParameters = ABSOLEM,
+    validation_s: float = 20.0,
+    completion: str = "consistent",
+) -> VehicleIdentification:
+    """Run the experiment on the plant ``params``, fit, complete from ``prior``, validate.
+
+    Args:
+        duration_s: Simulated time of the identification run [s].
+        seed: Seed of the excitation draws and the sensor noise (the validation run uses
+            ``seed + 1``).
+        noise: Sensor quality (:data:`~carote.vehicles.identification_experiment.NOISE_LEVELS`).
+        prior: The user's model the identification completes (:data:`PRIORS`).
+        params: The plant's parameter table (the truth).
+        validation_s: Simulated time of the held-out validation run [s].
+        completion: How the model completes the base parameters (:data:`COMPLETIONS`).
+
+    Raises:
+        ConfigurationError: An unknown noise level or prior, a negative seed, or a duration too
+            short.
+    """
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigurationError(f"--seed must be an integer >= 0, got {seed!r}")
+    if prior not in PRIORS:
+        raise ConfigurationError(f"--prior must be one of {', '.join(PRIORS)}, got {prior!r}")
+    sensors = flipper_noise(noise, params)
+    regressor = FlipperRegressor(prior_model(prior, params))
+    base = flipper_base_parameters(regressor)
+    excitation = flipper_excitation(regressor, seed, params)
+    recording = record_flipper_experiment(excitation, duration_s, sensors, seed, params)
+    samples = flipper_samples(recording, regressor)
+    result = fit_flipper_wls(samples, base)
+    model = IdentifiedVehicleModel(
+        prior, base, result.base_parameters, result.method, params, completion
+    )
+    truth = base.from_standard(regressor.standard_parameters(vehicle_pinocchio_model(params)))
+    held_out = flipper_excitation(regressor, seed + 1, params)
+    validation = record_flipper_experiment(held_out, validation_s, sensors, seed + 1, params)
+    check = flipper_samples(validation, regressor)
+    Y = check.Y
+    predicted = np.einsum("nij,j->ni", Y, model.completed_parameters)
+    prior_predicted = np.einsum("nij,j->ni", Y, regressor.standard_parameters())
+    p = regressor.per_flipper
+    inertial = p - len(DRIVE_PARAMETER_KINDS)
+    eigenvalues = [
+        minimum_eigenvalue(model.completed_parameters[i * p + 10 * k : i * p + 10 * k + 10])
+        for i in range(4)
+        for k in range(inertial // 10)
+    ]
+    return VehicleIdentification(
+        model=model,
+        result=result,
+        truth_base_parameters=truth,
+        validation_rms_nm=np.sqrt(np.mean((check.tau - predicted) ** 2, axis=0)),
+        prior_validation_rms_nm=np.sqrt(np.mean((check.tau - prior_predicted) ** 2, axis=0)),
+        validation_torque_rms_nm=np.sqrt(np.mean(check.tau**2, axis=0)),
+        min_pseudo_inertia_eigenvalue=float(min(eigenvalues)),
+        excitation=excitation,
+        duration_s=float(duration_s),
+        samples=samples.count,
+        noise=noise,
+        external_torque_max_nm=max(
+            recording.external_torque_max_nm, validation.external_torque_max_nm
+        ),
+        base_pitch_rate_rms_radps=recording.base_pitch_rate_rms_radps,
+    )

@@ -1,0 +1,329 @@
+r"""An identified model of the vehicle: the flippers' parameters from data, the rest from a prior.
+
+The experiment fixes the base parameters ``beta = B pi`` of the flipper rows only
+(:mod:`carote.vehicles.identification`). The model completes them to a standard vector, as the
+arm's :class:`~carote.identification.IdentifiedModel` does: the one nearest (in parameter-scaled
+norm) to the prior ``pi_0`` that reproduces ``beta``,
+
+.. math:: \hat\pi = \pi_0 + D (B D)^+ (\beta - B \pi_0), \qquad D = \operatorname{diag}(|\pi_0|)
+
+(floored; ``"nearest"``), or that nearest one among the physically consistent ones (every flipper
+link's and wheel's pseudo-inertia positive definite, the armature non-negative; ``"consistent"``,
+the default, an SDP), and writes ``pi_hat`` into the flipper links and wheels of the prior's Pinocchio model
+(armature, viscous and Coulomb coefficients into ``armature``, ``damping``, ``friction``). Why this
+choice: on every motion the experiment excited, ``Y pi_hat = Y_1 beta`` exactly; the combinations it
+could not excite (those only base accelerations reveal, and the split of the flipper's inertia
+about its axis between the link, its wheels and the drive's armature) keep the prior's values, the
+smallest change to the user's model that the data ask for. The prior is the user's own model: the
+nominal one or, in the ablation, the CAD-error one (:mod:`carote.vehicles.cad_error`).
+
+The file is JSON (``format`` :data:`VEHICLE_MODEL_FORMAT`), with the keys of the arm's model file
+where they apply (``standard_names``, ``independent``, ``dependent``, ``dependency``,
+``base_names``, ``base_parameters``, ``completed_parameters``, ``method``), written atomically.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from carote.atomic_files import write_atomic
+from carote.dynamics import FloatingBaseDynamics
+from carote.errors import ConfigurationError, ModelError
+from carote.identification.pseudo_inertia import PSEUDO_INERTIA_BASIS
+from carote.identification.base_parameters import BaseParameters
+from carote.identification.errors import ModelFileError
+from carote.vehicles.body_tree import flipper_names
+from carote.vehicles.cad_error import cad_error_model
+from carote.vehicles.flipper_regressor import DRIVE_PARAMETER_KINDS, FlipperRegressor
+from carote.vehicles.parameters import ABSOLEM, VehicleParameters
+from carote.vehicles.pinocchio_model import vehicle_pinocchio_model
+
+__all__ = [
+    "COMPLETIONS",
+    "PRIORS",
+    "VEHICLE_MODEL_FORMAT",
+    "IdentifiedVehicleModel",
+    "prior_model",
+]
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Value of the ``format`` key of a saved vehicle model.
+VEHICLE_MODEL_FORMAT = "carote.identified_vehicle_model/1"
+#: The priors a model can be completed from: the nominal model, or the CAD-error one.
+PRIORS = ("nominal", "cad_error")
+
+
+def prior_model(prior: str, params: VehicleParameters = ABSOLEM) -> pin.Model:
+    """The Pinocchio model named ``prior`` (one of :data:`PRIORS`).
+
+    Raises:
+        ConfigurationError: An unknown prior (names the valid ones).
+    """
+    if prior == "nominal":
+        return vehicle_pinocchio_model(params)
+    if prior == "cad_error":
+        return cad_error_model(params)
+    raise ConfigurationError(f"--prior must be one of {', '.join(PRIORS)}, got {prior!r}")
+
+
+#: The ways to complete ``beta`` (module docstring): least change, or least change that keeps
+#: every flipper body physically consistent.
+COMPLETIONS = ("consistent", "nearest")
+#: Smallest pseudo-inertia eigenvalue [kg m^2] the consistent completion keeps.
+CONSISTENCY_MARGIN = 1e-8
+
+
+def _spread(prior: FloatArray) -> FloatArray:
+    floor = 1e-3 * max(float(np.max(np.abs(prior))), 1e-6)
+    spread: FloatArray = np.maximum(np.abs(prior), floor)
+    return spread
+
+
+def _complete(base: BaseParameters, beta: FloatArray, prior: FloatArray) -> FloatArray:
+    B = base.matrix()
+    spread = _spread(prior)
+    correction = np.linalg.lstsq(B * spread, beta - B @ prior, rcond=None)[0]
+    completed: FloatArray = prior + spread * correction
+    return completed
+
+
+def _complete_consistent(
+    regressor: FlipperRegressor, base: BaseParameters, beta: FloatArray, prior: FloatArray
+) -> FloatArray:
+    r"""``argmin || D^{-1} (pi - pi_0) ||^2`` s.t. ``B pi = beta``, ``J_k(pi) >= eps I``, armature >= 0.
+
+    ``J_k`` is the pseudo-inertia (Wensing, Kim, Slotine 2018) of each flipper link and wheel; an
+    SDP solved by Clarabel through cvxpy (the ``identification`` extra, as the arm's consistent
+    fit).
+
+    Raises:
+        ModelError: cvxpy is not installed.
+        ConfigurationError: The SDP is infeasible or the solver fails.
+    """
+    try:
+        import cvxpy as cp
+    except ImportError as exc:  # pragma: no cover - depends on the installation
+        raise ModelError(
+            "the consistent completion needs cvxpy and clarabel: pip install "
+            "'carote[identification]' (or complete with 'nearest')"
+        ) from exc
+    p = regressor.per_flipper
+    inertial = (p - len(DRIVE_PARAMETER_KINDS)) // 10
+    pi = cp.Variable(regressor.n_parameters)
+    constraints = [base.matrix() @ pi == beta]
+    for i in range(4):
+        for k in range(inertial):
+            start = i * p + 10 * k
+            J = sum(pi[start + j] * PSEUDO_INERTIA_BASIS[j] for j in range(10))
+            constraints.append(J - CONSISTENCY_MARGIN * np.eye(4) >> 0)
+        constraints.append(pi[i * p + 10 * inertial] >= 0.0)  # the drive's armature
+    objective = cp.sum_squares(cp.multiply(1.0 / _spread(prior), pi - prior))
+    sdp = cp.Problem(cp.Minimize(objective), constraints)
+    try:
+        sdp.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError as exc:
+        raise ConfigurationError(f"the consistent completion's SDP failed: {exc}") from exc
+    if sdp.status not in ("optimal", "optimal_inaccurate") or pi.value is None:
+        raise ConfigurationError(
+            f"the consistent completion's SDP ended {sdp.status!r}: no physically consistent "
+            "flipper parameters reproduce the identified base parameters (complete with "
+            "'nearest' to see them)"
+        )
+    return np.asarray(pi.value, dtype=np.float64)
+
+
+class IdentifiedVehicleModel:
+    """The vehicle with identified flipper parameters (see the module docstring).
+
+    Attributes:
+        prior: Name of the prior (:data:`PRIORS`).
+        regressor: The flippers' regressor on the prior model.
+        base: The base-parameter split.
+        base_parameters: Identified ``beta`` ``(r,)``.
+        completed_parameters: ``pi_hat`` ``(p,)`` with ``B pi_hat = beta``.
+        method: The estimator (``"wls"``).
+        completion: How ``beta`` was completed (:data:`COMPLETIONS`).
+    """
+
+    def __init__(
+        self,
+        prior: str,
+        base: BaseParameters,
+        base_parameters: npt.ArrayLike,
+        method: str,
+        params: VehicleParameters = ABSOLEM,
+        completion: str = "consistent",
+        completed_parameters: npt.ArrayLike | None = None,
+    ) -> None:
+        """Complete ``base_parameters`` from ``prior`` (or take given completed parameters).
+
+        Raises:
+            ConfigurationError: An unknown prior or completion, or an infeasible completion.
+            ModelError: The consistent completion without cvxpy.
+        """
+        if completion not in COMPLETIONS:
+            raise ConfigurationError(
+                f"--completion must be one of {', '.join(COMPLETIONS)}, got {completion!r}"
+            )
+        self.prior = prior
+        self.completion = completion
+        self.regressor = FlipperRegressor(prior_model(prior, params))
+        self.base = base
+        self.base_parameters = np.array(base_parameters, dtype=np.float64)
+        self.method = method
+        if completed_parameters is not None:
+            completed = np.array(completed_parameters, dtype=np.float64)
+        elif completion == "nearest":
+            completed = _complete(base, self.base_parameters, self.regressor.standard_parameters())
+        else:
+            completed = _complete_consistent(
+                self.regressor, base, self.base_parameters, self.regressor.standard_parameters()
+            )
+        self.completed_parameters = completed
+        self.completed_parameters.flags.writeable = False
+
+    def pinocchio_model(self) -> pin.Model:
+        """The prior's Pinocchio model with the flipper subtrees' completed parameters."""
+        return self.regressor.model_with(self.completed_parameters)
+
+    def dynamics(self) -> FloatingBaseDynamics:
+        """The model as an observer's model (pass it as ``flipper_observer(model=...)``)."""
+        return FloatingBaseDynamics(self.pinocchio_model(), actuated=flipper_names())
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data of the model (what :meth:`save` writes)."""
+        return {
+            "format": VEHICLE_MODEL_FORMAT,
+            "vehicle": str(self.regressor.model.name),
+            "prior": self.prior,
+            "method": self.method,
+            "completion": self.completion,
+            "standard_names": list(self.regressor.parameter_names),
+            "independent": self.base.independent.tolist(),
+            "dependent": self.base.dependent.tolist(),
+            "dependency": self.base.dependency.tolist(),
+            "base_names": list(self.base.names),
+            "tolerance": self.base.tolerance,
+            "base_parameters": self.base_parameters.tolist(),
+            "completed_parameters": self.completed_parameters.tolist(),
+        }
+
+    def to_json(self) -> str:
+        """The file's text."""
+        return json.dumps(self.to_dict(), indent=2)
+
+    def save(self, path: str | Path) -> None:
+        """Write the model as JSON to ``path`` (atomically)."""
+        write_atomic(Path(path), self.to_json().encode())
+
+    @staticmethod
+    def digest(text: str) -> str:
+        """SHA-256 of a model file's text (the dataset manifest records it)."""
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    @classmethod
+    def load(cls, path: str | Path, params: VehicleParameters = ABSOLEM) -> IdentifiedVehicleModel:
+        """Read a model saved by :meth:`save`.
+
+        Raises:
+            ModelFileError: Unreadable, not JSON, or a key missing, malformed or of another
+                vehicle (the message names the file and the key).
+        """
+        where = str(path)
+        try:
+            text = Path(path).read_text()
+        except OSError as exc:
+            raise ModelFileError(where, "", f"cannot read the file ({exc.strerror})") from exc
+        return cls.from_json(text, where, params)
+
+    @classmethod
+    def from_json(
+        cls, text: str, where: str = "<text>", params: VehicleParameters = ABSOLEM
+    ) -> IdentifiedVehicleModel:
+        """Parse a model file's text (``where`` names it in errors).
+
+        Raises:
+            ModelFileError: As :meth:`load`.
+        """
+        try:
+            document = json.loads(text)
+        except ValueError as exc:
+            raise ModelFileError(where, "", f"not valid JSON ({exc})") from exc
+        if not isinstance(document, dict):
+            raise ModelFileError(where, "", "the top level must be a JSON object")
+
+        def get(key: str) -> Any:
+            if key not in document:
+                raise ModelFileError(where, key, "missing")
+            return document[key]
+
+        if get("format") != VEHICLE_MODEL_FORMAT:
+            raise ModelFileError(
+                where, "format", f"must be {VEHICLE_MODEL_FORMAT!r}, got {get('format')!r}"
+            )
+        prior = get("prior")
+        if prior not in PRIORS:
+            raise ModelFileError(where, "prior", f"must be one of {', '.join(PRIORS)}, got {prior!r}")
+        regressor = FlipperRegressor(prior_model(prior, params))
+        if get("vehicle") != str(regressor.model.name):
+            raise ModelFileError(
+                where, "vehicle", f"must be {regressor.model.name!r}, got {get('vehicle')!r}"
+            )
+        names = get("standard_names")
+        if names != list(regressor.parameter_names):
+            raise ModelFileError(
+                where, "standard_names", "the parameters are not this vehicle's flipper columns"
+            )
+        p = regressor.n_parameters
+
+        def array(key: str, shape: tuple[int, ...], integer: bool = False) -> np.ndarray:
+            try:
+                value = np.array(get(key), dtype=np.intp if integer else np.float64)
+            except (TypeError, ValueError) as exc:
+                raise ModelFileError(where, key, f"must be an array of numbers ({exc})") from exc
+            if value.shape != shape or (not integer and not np.all(np.isfinite(value))):
+                raise ModelFileError(
+                    where, key, f"must be a finite array of shape {shape}, got {value.shape}"
+                )
+            if integer and value.size and (value.min() < 0 or value.max() >= p):
+                raise ModelFileError(where, key, f"indices must lie in 0..{p - 1}")
+            return value
+
+        base_names = get("base_names")
+        if not isinstance(base_names, list):
+            raise ModelFileError(where, "base_names", "must be a list of names")
+        r = len(base_names)
+        independent = array("independent", (r,), integer=True)
+        dependent = array("dependent", (p - r,), integer=True)
+        dependency = array("dependency", (r, p - r))
+        tolerance = get("tolerance")
+        if not isinstance(tolerance, float) or not 0.0 < tolerance < 1.0:
+            raise ModelFileError(where, "tolerance", f"must be a number in (0, 1), got {tolerance!r}")
+        base = BaseParameters(
+            tuple(names), independent, dependent, dependency, tuple(base_names), tolerance, np.inf
+        )
+        method = get("method")
+        if not isinstance(method, str):
+            raise ModelFileError(where, "method", "must be a string")
+        completion = get("completion")
+        if completion not in COMPLETIONS:
+            raise ModelFileError(
+                where, "completion", f"must be one of {', '.join(COMPLETIONS)}, got {completion!r}"
+            )
+        return cls(
+            prior,
+            base,
+            array("base_parameters", (r,)),
+            method,
+            params,
+            completion,
+            completed_parameters=array("completed_parameters", (p,)),
+        )
