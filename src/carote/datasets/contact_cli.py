@@ -122,6 +122,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         noise=args.noise,
         prior=args.prior,
         completion=args.completion,
+        validation_s=min(20.0, max(5.0, duration / 2.0)),
     )
     out.mkdir(parents=True, exist_ok=True)
     model_path = out / "vehicle_model.json"
@@ -215,7 +216,7 @@ def add_contact_commands(sub: Any) -> Any:
         "follow Fourier trajectories clear of the terrain (docs/vehicle_identification.md). "
         "Writes OUT/vehicle_model.json (for 'carote contact dataset --observer-model') and "
         "OUT/identification.json (condition number, parameter errors against the MJCF truth, "
-        "held-out torque RMS per flipper).",
+        "held-out torque RMS per flipper on a second trajectory of half the duration, 5 to 20 s).",
     )
     identify.add_argument("--out", required=True, help="output folder")
     identify.add_argument(

@@ -65,9 +65,7 @@ class ObserverSettings:
     model_text: str = field(default="", repr=False)
 
     @classmethod
-    def with_model(
-        cls, gain_per_s: float, reading: str, model: str
-    ) -> ObserverSettings:
+    def with_model(cls, gain_per_s: float, reading: str, model: str) -> ObserverSettings:
         """Settings for ``--observer-model``: ``nominal``, ``cad_error`` or a model file's path.
 
         Raises:
@@ -82,10 +80,10 @@ class ObserverSettings:
         return cls(gain_per_s, reading, "identified", str(model), identified.to_json())
 
     def manifest_entry(self) -> dict[str, Any]:
-        """What the manifest records: gain and reading, and for another model than the nominal
-        one, which (its kind, its file and the file's SHA-256; not the text).
+        """What the manifest records: gain, reading and any model other than the nominal one.
 
-        A nominal dataset's entry is what it was before models were selectable, so its
+        The model's kind, and for an identified one its file and the file's SHA-256 (not its
+        text). A nominal dataset's entry is what it was before models were selectable, so its
         manifest and resumption are unchanged.
         """
         entry: dict[str, Any] = {"gain_per_s": self.gain_per_s, "reading": self.reading}
@@ -118,8 +116,7 @@ class ObserverSettings:
         """Refuse an unknown reading or model or a gain that is not positive (before any task)."""
         if self.model not in OBSERVER_MODELS:
             raise ConfigurationError(
-                f"unknown observer model {self.model!r}; choose one of "
-                f"{', '.join(OBSERVER_MODELS)}"
+                f"unknown observer model {self.model!r}; choose one of {', '.join(OBSERVER_MODELS)}"
             )
         if (self.model == "identified") != bool(self.model_text):
             raise ConfigurationError(

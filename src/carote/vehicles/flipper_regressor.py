@@ -64,9 +64,7 @@ class FlipperRegressor:
         names: list[str] = []
         for flipper in self.flipper_names:
             top = model.getJointId(flipper)
-            below = tuple(
-                jid for jid in range(1, model.njoints) if self._is_below(model, jid, top)
-            )
+            below = tuple(jid for jid in range(1, model.njoints) if self._is_below(model, jid, top))
             body_joints.append(below)
             sub_joints.append(tuple(sub.getJointId(str(model.names[j])) for j in below))
             for jid in below:
@@ -168,7 +166,9 @@ class FlipperRegressor:
         damping = np.array(out.damping)
         friction = np.array(out.friction)
         p = self.per_flipper
-        for i, (flipper, joints) in enumerate(zip(self.flipper_names, self.body_joints, strict=True)):
+        for i, (flipper, joints) in enumerate(
+            zip(self.flipper_names, self.body_joints, strict=True)
+        ):
             block = pi[i * p : (i + 1) * p]
             for k, jid in enumerate(joints):
                 out.inertias[jid] = pin.Inertia.FromDynamicParameters(block[10 * k : 10 * k + 10])

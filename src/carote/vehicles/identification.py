@@ -4,12 +4,8 @@ r"""Identification of the flipper dynamics from the experiment's data (thesis se
 :mod:`carote.vehicles.identification_experiment`, fits the flipper rows' base parameters by
 weighted least squares and builds an :class:`IdentifiedVehicleModel`:
 
-1. **Base parameters** (:func:`flipper_base_parameters`): QR with column pivoting
-   (:func:`carote.identification.base_parameters_of`) of the regressor stacked over random
-   flipper states with the base level and still, the class of motion the experiment makes. Each
-   flipper's 53 columns reduce to 5 combinations: its inertia about the axis (link, wheels
-   ``m d^2`` and the drive's armature together), its two first moments in the plane normal to
-   the axis (gravity), and the viscous and Coulomb coefficients.
+1. **Base parameters** (:func:`~carote.vehicles.flipper_base_parameters.flipper_base_parameters`):
+   each flipper's 53 columns reduce to 5 combinations.
 2. **WLS** (Gautier's weighting, as :func:`carote.identification.fit_wls`): per flipper a noise
    level from its own OLS residuals, rows weighted by its inverse,
    ``beta = argmin || W^{1/2} (tau - Y_1 beta) ||^2``; covariance ``s^2 (Y_1^T W Y_1)^{-1}``.
@@ -29,78 +25,37 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import pinocchio as pin
 
 from carote.errors import ConfigurationError
-from carote.identification.base_parameters import BaseParameters, base_parameters_of
+from carote.identification.base_parameters import BaseParameters
 from carote.identification.fourier_trajectory import FourierTrajectory
 from carote.identification.pseudo_inertia import minimum_eigenvalue
 from carote.identification.result import IdentificationResult
+from carote.vehicles.flipper_base_parameters import flipper_base_parameters
 from carote.vehicles.flipper_regressor import DRIVE_PARAMETER_KINDS, FlipperRegressor
 from carote.vehicles.identification_experiment import (
-    EXCITATION_RANGE_RAD,
     FlipperSamples,
     flipper_excitation,
     flipper_noise,
     flipper_samples,
     record_flipper_experiment,
 )
-from carote.vehicles.identified_vehicle_model import PRIORS, IdentifiedVehicleModel, prior_model
+from carote.vehicles.identified_vehicle_model import (
+    COMPLETIONS,
+    PRIORS,
+    IdentifiedVehicleModel,
+    prior_model,
+)
 from carote.vehicles.parameters import ABSOLEM, VehicleParameters
 from carote.vehicles.pinocchio_model import vehicle_pinocchio_model
 
 __all__ = [
     "VehicleIdentification",
     "fit_flipper_wls",
-    "flipper_base_parameters",
     "identify_flipper_dynamics",
-    "stacked_at_rest",
 ]
 
 FloatArray = npt.NDArray[np.float64]
-
-#: Random states of the base-parameter split, and its rank tolerance.
-SPLIT_SAMPLES = 200
-SPLIT_TOLERANCE = 1e-8
-
-
-def stacked_at_rest(
-    regressor: FlipperRegressor, q_f: npt.ArrayLike, dq_f: npt.ArrayLike, ddq_f: npt.ArrayLike
-) -> FloatArray:
-    """Regressor ``(4 N, p)`` at flipper states ``(N, 4)`` with the base level and still.
-
-    Every other coordinate rests at Pinocchio's neutral configuration (base at the origin, level).
-    """
-    Q = np.atleast_2d(np.asarray(q_f, dtype=np.float64))
-    DQ = np.atleast_2d(np.asarray(dq_f, dtype=np.float64))
-    DDQ = np.atleast_2d(np.asarray(ddq_f, dtype=np.float64))
-    model = regressor.model
-    q = pin.neutral(model)
-    v = np.zeros(model.nv)
-    a = np.zeros(model.nv)
-    out = np.empty((4 * Q.shape[0], regressor.n_parameters))
-    for k in range(Q.shape[0]):
-        q[regressor.flipper_q_index] = Q[k]
-        v[regressor.flipper_columns] = DQ[k]
-        a[regressor.flipper_columns] = DDQ[k]
-        out[4 * k : 4 * k + 4] = regressor.evaluate(q, v, a)
-    return out
-
-
-def flipper_base_parameters(regressor: FlipperRegressor, seed: int = 0) -> BaseParameters:
-    """The base-parameter split of the flipper rows (step 1 of the module docstring).
-
-    Args:
-        regressor: The flippers' regressor.
-        seed: Seed of the random states.
-    """
-    rng = np.random.default_rng(seed)
-    low, high = EXCITATION_RANGE_RAD
-    q = rng.uniform(low, high, (SPLIT_SAMPLES, 4))
-    dq = rng.standard_normal((SPLIT_SAMPLES, 4))
-    ddq = rng.standard_normal((SPLIT_SAMPLES, 4))
-    Y = stacked_at_rest(regressor, q, dq, ddq)
-    return base_parameters_of(Y, regressor.parameter_names, SPLIT_TOLERANCE)
 
 
 def _condition(A: FloatArray) -> float:
@@ -126,7 +81,10 @@ def fit_flipper_wls(samples: FlipperSamples, base: BaseParameters) -> Identifica
     beta = np.linalg.lstsq(Y1, tau, rcond=None)[0]
     residual = tau - Y1 @ beta
     levels = np.array(
-        [np.sqrt(np.mean(residual[row == j] ** 2) * Y1.shape[0] / (Y1.shape[0] - r)) for j in range(4)]
+        [
+            np.sqrt(np.mean(residual[row == j] ** 2) * Y1.shape[0] / (Y1.shape[0] - r))
+            for j in range(4)
+        ]
     )
     levels = np.maximum(levels, max(float(levels.max()) * 1e-12, 1e-300))
     weights = 1.0 / levels[row]
@@ -257,13 +215,19 @@ def identify_flipper_dynamics(
         completion: How the model completes the base parameters (:data:`COMPLETIONS`).
 
     Raises:
-        ConfigurationError: An unknown noise level or prior, a negative seed, or a duration too
-            short.
+        ConfigurationError: An unknown noise level, prior or completion, a negative seed, or a
+            duration under 5 s.
     """
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigurationError(f"--seed must be an integer >= 0, got {seed!r}")
     if prior not in PRIORS:
         raise ConfigurationError(f"--prior must be one of {', '.join(PRIORS)}, got {prior!r}")
+    if completion not in COMPLETIONS:
+        raise ConfigurationError(
+            f"--completion must be one of {', '.join(COMPLETIONS)}, got {completion!r}"
+        )
+    if not (isinstance(duration_s, (int, float)) and duration_s >= 5.0):
+        raise ConfigurationError(f"--duration must be at least 5 s, got {duration_s!r}")
     sensors = flipper_noise(noise, params)
     regressor = FlipperRegressor(prior_model(prior, params))
     base = flipper_base_parameters(regressor)

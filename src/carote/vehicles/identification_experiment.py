@@ -41,6 +41,11 @@ from carote.identification.mujoco_experiment import MeasurementNoise
 from carote.identification.signal_processing import differentiate, zero_phase_lowpass
 from carote.terrain.course import parse_course
 from carote.vehicles.commands import TrackSpeeds, VehicleCommand
+from carote.vehicles.flipper_base_parameters import (
+    EXCITATION_RANGE_RAD,
+    flipper_base_parameters,
+    stacked_at_rest,
+)
 from carote.vehicles.flipper_regressor import FlipperRegressor
 from carote.vehicles.parameters import ABSOLEM, VehicleParameters
 from carote.vehicles.pinocchio_model import mujoco_to_pinocchio_state
@@ -61,8 +66,6 @@ __all__ = [
 
 FloatArray = npt.NDArray[np.float64]
 
-#: Flipper angles [rad] the excitation stays within: level (0) to 80 deg up, clear of the ground.
-EXCITATION_RANGE_RAD = (0.0, 1.4)
 #: Period [s] of the excitation (fundamental 0.1 Hz) and its number of harmonics.
 EXCITATION_PERIOD_S = 5.0
 EXCITATION_HARMONICS = 4
@@ -95,9 +98,7 @@ def flipper_noise(level: str, params: VehicleParameters = ABSOLEM) -> Measuremen
         ConfigurationError: An unknown level (names the valid ones).
     """
     if level not in NOISE_LEVELS:
-        raise ConfigurationError(
-            f"--noise must be one of {', '.join(NOISE_LEVELS)}, got {level!r}"
-        )
+        raise ConfigurationError(f"--noise must be one of {', '.join(NOISE_LEVELS)}, got {level!r}")
     step = 2.0 * math.pi / (4096 * 100)
     effort = params.flipper_effort_limit_nm
     if level == "none":
@@ -126,7 +127,7 @@ def flipper_excitation(
     """The excitation of the module docstring: the best-conditioned of the seeded draws.
 
     A draw's condition number is that of the base regressor (the columns the flipper motion
-    reveals, :func:`~carote.vehicles.identification.flipper_base_parameters`) over one period,
+    reveals, :func:`~carote.vehicles.flipper_base_parameters.flipper_base_parameters`) over one period,
     the base held level and still.
 
     Args:
@@ -134,8 +135,6 @@ def flipper_excitation(
         seed: Seed of the draws (>= 0).
         params: The vehicle (rate limit).
     """
-    from carote.vehicles.identification import flipper_base_parameters, stacked_at_rest
-
     rng = np.random.default_rng(seed)
     base = flipper_base_parameters(regressor)
     time = np.linspace(0.0, EXCITATION_PERIOD_S, 200, endpoint=False)

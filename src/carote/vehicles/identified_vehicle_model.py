@@ -25,6 +25,7 @@ where they apply (``standard_names``, ``independent``, ``dependent``, ``dependen
 from __future__ import annotations
 
 import hashlib
+import importlib
 import json
 from pathlib import Path
 from typing import Any
@@ -36,9 +37,9 @@ import pinocchio as pin
 from carote.atomic_files import write_atomic
 from carote.dynamics import FloatingBaseDynamics
 from carote.errors import ConfigurationError, ModelError
-from carote.identification.pseudo_inertia import PSEUDO_INERTIA_BASIS
 from carote.identification.base_parameters import BaseParameters
 from carote.identification.errors import ModelFileError
+from carote.identification.pseudo_inertia import PSEUDO_INERTIA_BASIS
 from carote.vehicles.body_tree import flipper_names
 from carote.vehicles.cad_error import cad_error_model
 from carote.vehicles.flipper_regressor import DRIVE_PARAMETER_KINDS, FlipperRegressor
@@ -109,7 +110,7 @@ def _complete_consistent(
         ConfigurationError: The SDP is infeasible or the solver fails.
     """
     try:
-        import cvxpy as cp
+        cp: Any = importlib.import_module("cvxpy")  # typed Any: cvxpy ships partial stubs
     except ImportError as exc:  # pragma: no cover - depends on the installation
         raise ModelError(
             "the consistent completion needs cvxpy and clarabel: pip install "
@@ -271,7 +272,9 @@ class IdentifiedVehicleModel:
             )
         prior = get("prior")
         if prior not in PRIORS:
-            raise ModelFileError(where, "prior", f"must be one of {', '.join(PRIORS)}, got {prior!r}")
+            raise ModelFileError(
+                where, "prior", f"must be one of {', '.join(PRIORS)}, got {prior!r}"
+            )
         regressor = FlipperRegressor(prior_model(prior, params))
         if get("vehicle") != str(regressor.model.name):
             raise ModelFileError(
@@ -306,7 +309,9 @@ class IdentifiedVehicleModel:
         dependency = array("dependency", (r, p - r))
         tolerance = get("tolerance")
         if not isinstance(tolerance, float) or not 0.0 < tolerance < 1.0:
-            raise ModelFileError(where, "tolerance", f"must be a number in (0, 1), got {tolerance!r}")
+            raise ModelFileError(
+                where, "tolerance", f"must be a number in (0, 1), got {tolerance!r}"
+            )
         base = BaseParameters(
             tuple(names), independent, dependent, dependency, tuple(base_names), tolerance, np.inf
         )
