@@ -18,8 +18,11 @@ Two readings of the same observer:
   (the base orientation still sets the direction of gravity); the base's motion then leaks into
   the residual. Kept as an ablation.
 
-The model is the nominal one unless an identified :class:`~carote.dynamics.RigidBodyModel` of the
-same vehicle (same name and coordinates) is passed.
+The model is the nominal one unless another :class:`~carote.dynamics.RigidBodyModel` of the
+same vehicle (same name and coordinates) is passed: an identified one
+(:meth:`carote.vehicles.identified_vehicle_model.IdentifiedVehicleModel.dynamics`, from
+``carote contact identify``) or the CAD-error one of the model ablation
+(:func:`carote.vehicles.cad_error.cad_error_model`).
 """
 
 from __future__ import annotations
