@@ -10,7 +10,7 @@ Protocol (what a user can do with the real robot and no extra equipment):
 - The four flippers follow finite Fourier series (Swevers et al. 1997,
   :class:`~carote.identification.FourierTrajectory`) within :data:`EXCITATION_RANGE_RAD`, where
   no rim reaches the ground (the belt tapers from 89 mm at the pivot to 29 mm at the tip, so a
-  level flipper clears the ground; at the lower bound the tip rim is 4 cm above it), at rates
+  level flipper, the lower bound, clears the ground: its tip rim is 6 cm above it), at rates
   below 90 % of the rate limit. The flipper servos (PD, :class:`FlipperServo`) track them; the
   torque they apply is what a motor-current reading measures.
 - Coefficients: the best-conditioned of :data:`EXCITATION_DRAWS` seeded random draws, each scaled
@@ -214,12 +214,11 @@ def record_flipper_experiment(
             f"got {duration}"
         )
     scene = build_vehicle_scene(_PAD, seed=0, params=params, start_x_m=1.5)
-    reference, _, _ = trajectory.evaluate(np.arange(round(duration / 1e-3) + 1) * 1e-3)
-    sim = VehicleSimulation(scene, initial_flippers_rad=reference[0])
-    model, data = scene.model, sim.data
-    dt = sim.dt_s
+    dt = float(scene.model.opt.timestep)  # type: ignore[attr-defined]
     steps = round(duration / dt)
     reference, _, _ = trajectory.evaluate(np.arange(steps) * dt)
+    sim = VehicleSimulation(scene, initial_flippers_rad=reference[0])
+    model, data = scene.model, sim.data
     flipper_of_geom = np.full(model.ngeom, -1, dtype=np.intp)  # type: ignore[attr-defined]
     for index, geoms in enumerate(scene.flipper_geoms):
         flipper_of_geom[list(geoms)] = index
