@@ -16,16 +16,26 @@ at the state the step started from, i.e. the forces that acted during the step.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from carote.vehicles._contact_kernel import (
+    FALLBACK,
+    MAX_FLIPPER_CONTACTS,
+    flipper_contact_kernel,
+)
+
 __all__ = [
     "NORMAL_FORCE_FLOOR_N",
     "ContactDebouncer",
     "FlipperContactSample",
+    "FlipperContactWriter",
+    "compile_contact_kernel",
+    "contact_kernel_is_exact",
     "debounce_labels",
     "flipper_contact_sample",
     "write_flipper_contact",
@@ -140,30 +150,204 @@ def write_flipper_contact(
             local = np.zeros((mine.size, 6))
             for row, i in enumerate(mine.tolist()):
                 mujoco.mj_contactForce(model, data, i, local[row])
-        # the contact frame's rows are normal, tangent 1, tangent 2: world force = frame^T f;
-        # the force acts from geom1 on geom2, so flip it where the rim is geom1
-        frames = contacts.frame[mine].reshape(-1, 3, 3)
-        world = (frames * local[:, :3, None]).sum(axis=1)
-        world *= np.where(owner1[mine] >= 0, -1.0, 1.0)[:, None]
-        flippers = owner[mine]
-        # sums per flipper (few contacts: a 4 x m selection matrix beats np.add.at)
-        select = (flippers == _FLIPPER_INDEX).astype(np.float64)
-        force_world_n += select @ world
-        normal_force_n += select @ local[:, 0]
-        touching[flippers[(dist[mine] <= 0.0) & (local[:, 0] > floor_n)]] = True
+        _add_flipper_sums(
+            local, contacts.frame[mine], owner1[mine] >= 0, owner[mine], dist[mine], floor_n,
+            force_world_n, normal_force_n, touching,
+        )  # fmt: skip
+    _write_external_torque(model, data, list(flipper_dofs), external_torque_nm)
+    return -min(0.0, float(dist.min()))
+
+
+def _add_flipper_sums(
+    local: FloatArray,
+    frames: FloatArray,
+    rim_is_first: BoolArray,
+    flippers: npt.NDArray[np.intp],
+    dist: FloatArray,
+    floor_n: float,
+    force_world_n: FloatArray,
+    normal_force_n: FloatArray,
+    touching: BoolArray,
+) -> None:
+    """Add the flipper contacts' forces to the per-flipper sums and set the raw labels.
+
+    Args:
+        local: Force of each flipper contact in its frame, (m, 3) or more columns.
+        frames: Contact frames, (m, 9), rows normal, tangent 1, tangent 2.
+        rim_is_first: Whether the rim is the contact's ``geom1``, (m,).
+        flippers: Flipper index of each contact, (m,).
+        dist: Contact distances [m], (m,).
+        floor_n: Normal-force floor [N] of the raw label.
+        force_world_n: (4, 3), added to.
+        normal_force_n: (4,), added to.
+        touching: (4,), set where a flipper touches.
+    """
+    # the contact frame's rows are normal, tangent 1, tangent 2: world force = frame^T f;
+    # the force acts from geom1 on geom2, so flip it where the rim is geom1
+    world = (frames.reshape(-1, 3, 3) * local[:, :3, None]).sum(axis=1)
+    world *= np.where(rim_is_first, -1.0, 1.0)[:, None]
+    # sums per flipper (few contacts: a 4 x m selection matrix beats np.add.at)
+    select = (flippers == _FLIPPER_INDEX).astype(np.float64)
+    force_world_n += select @ world
+    normal_force_n += select @ local[:, 0]
+    touching[flippers[(dist <= 0.0) & (local[:, 0] > floor_n)]] = True
+
+
+def _write_external_torque(
+    model: Any, data: Any, flipper_dofs: list[int] | npt.NDArray[np.intp], out: FloatArray
+) -> None:
+    """The contact rows' joint torque ``J_c^T f_c`` at the flipper rows, written into ``out``."""
     # MuJoCo orders the constraint rows equality, friction loss, joint limits, then contacts, and
     # qfrc_constraint = J^T f over all of them: without rows before the contacts it is the contact
     # torque; otherwise zero those rows (a joint limit's reaction is not a terrain torque)
     before_contacts = int(data.ne) + int(data.nf) + int(data.nl)
     if before_contacts == 0:
-        external_torque_nm[:] = data.qfrc_constraint[list(flipper_dofs)]
+        out[:] = data.qfrc_constraint[flipper_dofs]
     else:
+        import mujoco
+
         forces = data.efc_force[: int(data.nefc)].copy()
         forces[:before_contacts] = 0.0
         full = np.zeros(model.nv)
         mujoco.mj_mulJacTVec(model, data, full, forces)
-        external_torque_nm[:] = full[list(flipper_dofs)]
-    return -min(0.0, float(dist.min()))
+        out[:] = full[flipper_dofs]
+
+
+class FlipperContactWriter:
+    """:func:`write_flipper_contact` for one model, its loop compiled (the same numbers, bit for bit).
+
+    The per-model constants (the cone, the flipper rows) are read once; each :meth:`write` runs
+    the compiled loop of :mod:`carote.vehicles._contact_kernel` over MuJoCo's contacts, and takes
+    :func:`write_flipper_contact` itself where that loop does not apply (no contacts, pyramidal
+    cones, or a flipper contact whose force is not three constraint rows).
+
+    Args:
+        model: The ``mujoco.MjModel``.
+        flipper_of_geom: For each geom id, the flipper index 0-3 of the rim, or -1.
+        flipper_dofs: qvel addresses of the four flippers.
+        floor_n: Normal-force floor [N] of the raw label.
+    """
+
+    def __init__(
+        self,
+        model: Any,
+        flipper_of_geom: npt.NDArray[np.intp],
+        flipper_dofs: tuple[int, ...] | list[int],
+        floor_n: float = NORMAL_FORCE_FLOOR_N,
+    ) -> None:
+        """Read the model's constants and fetch the compiled loop."""
+        import mujoco
+
+        self._model = model
+        self._flipper_of_geom = np.ascontiguousarray(flipper_of_geom, dtype=np.intp)
+        self._dof_list = [int(d) for d in flipper_dofs]
+        self._dofs = np.asarray(self._dof_list, dtype=np.intp)
+        self._floor_n = float(floor_n)
+        self._compiled = (
+            model.opt.cone == int(mujoco.mjtCone.mjCONE_ELLIPTIC) and contact_kernel_is_exact()
+        )
+        self._kernel = flipper_contact_kernel()
+
+    def write(
+        self,
+        data: Any,
+        force_world_n: FloatArray,
+        normal_force_n: FloatArray,
+        external_torque_nm: FloatArray,
+        touching: BoolArray,
+    ) -> float:
+        """Write the last step's ground truth into the given rows (see :func:`write_flipper_contact`).
+
+        Args:
+            data: The ``mujoco.MjData`` just stepped.
+            force_world_n: Output (4, 3), C-contiguous, overwritten.
+            normal_force_n: Output (4,), overwritten.
+            external_torque_nm: Output (4,), overwritten.
+            touching: Output (4,), overwritten.
+
+        Returns:
+            The deepest penetration [m] of any vehicle-terrain contact (0 if none).
+        """
+        count = data.ncon
+        if count and self._compiled:
+            contacts = data.contact
+            depth = self._kernel(
+                count, contacts.dist, contacts.geom1, contacts.geom2, contacts.efc_address,
+                contacts.dim, contacts.frame, data.efc_force, self._flipper_of_geom,
+                self._floor_n, force_world_n, normal_force_n, touching,
+            )  # fmt: skip
+            if depth != FALLBACK:
+                _write_external_torque(self._model, data, self._dofs, external_torque_nm)
+                return float(depth)
+        return write_flipper_contact(
+            self._model, data, self._flipper_of_geom, self._dof_list, self._floor_n,
+            force_world_n, normal_force_n, external_torque_nm, touching,
+        )  # fmt: skip
+
+
+@functools.cache
+def contact_kernel_is_exact() -> bool:
+    """Whether the compiled loop gives numpy's sums bit for bit here (checked once per process).
+
+    The loop reproduces the summation order of the BLAS behind numpy's matrix-vector product
+    (see :mod:`carote.vehicles._contact_kernel`); another BLAS may sum in another order. This
+    runs both on random flipper contacts, 1 to ``MAX_FLIPPER_CONTACTS`` of them, twelve draws
+    each, laid out as MuJoCo lays them out (strided rows of a contact record); where any sum
+    differs, :class:`FlipperContactWriter` takes the numpy path.
+    """
+    kernel = flipper_contact_kernel()
+    rng = np.random.default_rng(20261215)
+    force, normal, touching = np.zeros((4, 3)), np.zeros(4), np.zeros(4, dtype=bool)
+    expected_force, expected_normal = np.zeros((4, 3)), np.zeros(4)
+    expected_touching = np.zeros(4, dtype=bool)
+    # geom 0 is terrain, geoms 1-4 the rims of flippers 0-3
+    flipper_of_geom = np.array([-1, 0, 1, 2, 3], dtype=np.intp)
+    for m in range(1, MAX_FLIPPER_CONTACTS + 1):
+        for _ in range(12):
+            # one contact record per row, as MuJoCo's views stride through its contact structs
+            record = np.zeros((m, 16))
+            dist, frame = record[:, 0], record[:, 1:10]
+            dist[:] = rng.uniform(-0.01, 0.005, m)
+            frame[:] = rng.standard_normal((m, 9))
+            ids = np.zeros((m, 4), dtype=np.int32)
+            geom1, geom2, address, dim = ids[:, 0], ids[:, 1], ids[:, 2], ids[:, 3]
+            rims = rng.integers(1, 5, m)
+            first = rng.random(m) < 0.5
+            geom1[:] = np.where(first, rims, 0)
+            geom2[:] = np.where(first, 0, rims)
+            address[:] = 3 * np.arange(m)
+            dim[:] = 3
+            efc_force = rng.uniform(0.0, 200.0, 3 * m) * np.tile([1.0, 0.3, 0.3], m)
+            depth = kernel(
+                m, dist, geom1, geom2, address, dim, frame, efc_force, flipper_of_geom,
+                NORMAL_FORCE_FLOOR_N, force, normal, touching,
+            )  # fmt: skip
+            expected_force[:], expected_normal[:], expected_touching[:] = 0.0, 0.0, False
+            _add_flipper_sums(
+                efc_force.reshape(m, 3), frame, first, rims - 1, dist, NORMAL_FORCE_FLOOR_N,
+                expected_force, expected_normal, expected_touching,
+            )  # fmt: skip
+            if not (
+                depth == -min(0.0, float(dist.min()))
+                and np.array_equal(force, expected_force)
+                and np.array_equal(normal, expected_normal)
+                and np.array_equal(touching, expected_touching)
+            ):
+                return False
+    return True
+
+
+def compile_contact_kernel() -> bool:
+    """Compile the loop of :class:`FlipperContactWriter` (or load it from numba's disk cache).
+
+    Runs :func:`contact_kernel_is_exact`, whose draws take both array layouts of MuJoCo's
+    contact views (one contact: contiguous; several: strided), so that an episode's first step
+    compiles nothing.
+
+    Returns:
+        Whether the loop reproduces numpy's sums here (False: episodes take the numpy path).
+    """
+    return contact_kernel_is_exact()
 
 
 def debounce_labels(raw: npt.ArrayLike, hold_s: float, dt_s: float) -> BoolArray:

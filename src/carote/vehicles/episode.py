@@ -30,8 +30,8 @@ from carote.terrain.course import Course
 from carote.vehicles.body_tree import flipper_names
 from carote.vehicles.contact_truth import (
     NORMAL_FORCE_FLOOR_N,
+    FlipperContactWriter,
     debounce_labels,
-    write_flipper_contact,
 )
 from carote.vehicles.operator import DrivePlan, Operator
 from carote.vehicles.parameters import ABSOLEM, VehicleParameters
@@ -239,7 +239,9 @@ def run_episode(
     external_nm, raw = buffers["external_torque_nm"], buffers["contact_raw"]
     residual_nm = buffers["residual_nm"]
     residual_nm[:] = np.nan
-    flipper_dof = list(scene.flipper_dof)
+    write_contact = FlipperContactWriter(
+        model, flipper_of_geom, scene.flipper_dof, force_floor_n
+    ).write
 
     if residual is not None:
         residual.reset(*mujoco_to_pinocchio_state(data.qpos, data.qvel))
@@ -262,10 +264,7 @@ def run_episode(
         sim.step(command)
         reference_rad[k] = sim.limiter.reference_rad
         torque_nm[k] = sim.flipper_torque_nm
-        depth = write_flipper_contact(
-            model, data, flipper_of_geom, flipper_dof, force_floor_n,
-            force_n[k], normal_n[k], external_nm[k], raw[k],
-        )  # fmt: skip
+        depth = write_contact(data, force_n[k], normal_n[k], external_nm[k], raw[k])
         deepest = max(deepest, depth)
         samples = k + 1
         qpos, qvel = data.qpos, data.qvel
