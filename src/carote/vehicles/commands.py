@@ -65,8 +65,16 @@ def track_speeds_from_twist(
         yaw_rate_radps: Yaw rate omega [rad/s], positive to the left.
         params: The vehicle (track separation, top speed).
     """
-    v = check.scalar("forward_mps", forward_mps)
-    omega = check.scalar("yaw_rate_radps", yaw_rate_radps)
+    # the operator's plain floats skip the checks' call (the same values: float() of a float)
+    if (
+        type(forward_mps) is float
+        and type(yaw_rate_radps) is float
+        and math.isfinite(forward_mps + yaw_rate_radps)
+    ):
+        v, omega = forward_mps, yaw_rate_radps
+    else:
+        v = check.scalar("forward_mps", forward_mps)
+        omega = check.scalar("yaw_rate_radps", yaw_rate_radps)
     half = 0.5 * params.track_separation_m
     left, right = v - omega * half, v + omega * half
     largest = max(abs(left), abs(right))
@@ -97,11 +105,30 @@ class FlipperRateLimiter:
 
     def update(self, targets_rad: npt.ArrayLike, dt_s: float) -> FloatArray:
         """Advance the references by one period ``dt_s`` [s] toward ``targets_rad`` [rad]."""
-        try:
-            targets = np.asarray(targets_rad, dtype=np.float64).tolist()
-            lean = isinstance(targets, list) and len(targets) == 4 and math.isfinite(sum(targets))
-        except (TypeError, ValueError):
-            lean = False
+        self.advance(targets_rad, dt_s)
+        return self.reference_rad
+
+    def advance(self, targets_rad: npt.ArrayLike, dt_s: float) -> tuple[list[float], list[float]]:
+        """:meth:`update`, returning the new references [rad] and rates [rad/s] as plain floats.
+
+        The simulation's step reads them as floats (the servo law); :attr:`reference_rad` and
+        :attr:`rate_radps` hold the same values as arrays.
+        """
+        lean = False
+        if type(targets_rad) is tuple and len(targets_rad) == 4:
+            try:  # the operator's four floats: float() gives what float64 conversion gives
+                targets = [float(value) for value in targets_rad]
+                lean = math.isfinite(targets[0] + targets[1] + targets[2] + targets[3])
+            except (TypeError, ValueError):
+                lean = False
+        else:
+            try:
+                targets = np.asarray(targets_rad, dtype=np.float64).tolist()
+                lean = (
+                    isinstance(targets, list) and len(targets) == 4 and math.isfinite(sum(targets))
+                )
+            except (TypeError, ValueError):
+                lean = False
         if not lean:  # the full check raises, naming the argument and what is valid
             targets = check.vector("targets_rad", targets_rad, 4).tolist()
         # four plain floats: numpy's per-call overhead dominates on four entries (every step);
@@ -114,4 +141,4 @@ class FlipperRateLimiter:
             rates.append(change / dt_s)
         self.reference_rad = np.array(references)
         self.rate_radps = np.array(rates)
-        return self.reference_rad
+        return references, rates

@@ -42,18 +42,30 @@ class FlipperServo:
         rate_radps: FloatArray,
     ) -> FlipperServoOutput:
         """Torques [N m] for references r, dr [rad, rad/s] at angles q, dq [rad, rad/s] (all (4,))."""
+        torques, saturated = self.torque_values(
+            np.asarray(reference_rad).tolist(),
+            np.asarray(reference_rate_radps).tolist(),
+            np.asarray(angle_rad).tolist(),
+            np.asarray(rate_radps).tolist(),
+        )
+        return FlipperServoOutput(np.array(torques), np.array(saturated))
+
+    def torque_values(
+        self,
+        reference_rad: list[float],
+        reference_rate_radps: list[float],
+        angle_rad: list[float],
+        rate_radps: list[float],
+    ) -> tuple[list[float], list[bool]]:
+        """:meth:`torque` on plain floats (four each): the torques [N m] and the saturated flags."""
         p = self.params
         kp, kd, limit = p.flipper_kp_nm_per_rad, p.flipper_kd_nms_per_rad, p.flipper_effort_limit_nm
         # four plain floats: numpy's per-call overhead dominates on four entries (every step)
         torques, saturated = [], []
         for r, dr, q, dq in zip(
-            np.asarray(reference_rad).tolist(),
-            np.asarray(reference_rate_radps).tolist(),
-            np.asarray(angle_rad).tolist(),
-            np.asarray(rate_radps).tolist(),
-            strict=True,
+            reference_rad, reference_rate_radps, angle_rad, rate_radps, strict=True
         ):
             raw = kp * (r - q) + kd * (dr - dq)
             torques.append(min(max(raw, -limit), limit))
             saturated.append(abs(raw) > limit)
-        return FlipperServoOutput(np.array(torques), np.array(saturated))
+        return torques, saturated

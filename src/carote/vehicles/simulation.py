@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from carote.errors import ModelError
 from carote.terrain.course import Course
 from carote.terrain.heightfield import TerrainGrid, add_terrain_to_spec, build_terrain_grid
 from carote.vehicles.body_tree import flipper_names, vehicle_body_tree
@@ -171,6 +172,17 @@ class VehicleSimulation:
         self._flipper_act = np.asarray(scene.flipper_actuators, dtype=np.intp)
         self._track_dof = np.asarray(scene.track_wheel_dof, dtype=np.intp)  # (2, n)
         self._is_left = self._side == 0
+        # per actuator (all of them, flipper motors included): left wheel or not, rim radius
+        nu = int(model.nu)  # type: ignore[attr-defined]
+        if sorted(scene.wheel_actuators + scene.flipper_actuators) != list(range(nu)):
+            raise ModelError(
+                f"the scene's {nu} actuators are not its {len(scene.wheel_actuators)} wheel "
+                f"servos and {len(scene.flipper_actuators)} flipper motors"
+            )
+        self._actuator_is_left = np.zeros(nu, dtype=bool)
+        self._actuator_is_left[self._wheel_act] = self._is_left
+        self._actuator_radius = np.ones(nu)
+        self._actuator_radius[self._wheel_act] = self._radius
         self._model = model
         self._dt_s = float(model.opt.timestep)  # type: ignore[attr-defined]
 
@@ -212,17 +224,21 @@ class VehicleSimulation:
         data = self.data
         tracks = command.tracks
         ctrl = data.ctrl
-        ctrl[self._wheel_act] = np.where(self._is_left, tracks.left_mps, tracks.right_mps) / (
-            self._radius
+        # every actuator's wheel target omega = v / r in one division written into ctrl; the
+        # flipper motors' entries (radius 1) are overwritten by their torques below
+        np.divide(
+            np.where(self._actuator_is_left, tracks.left_mps, tracks.right_mps),
+            self._actuator_radius,
+            out=ctrl,
         )
-        reference = self.limiter.update(command.flipper_targets_rad, self._dt_s)
-        output = self.servo.torque(
-            reference,
-            self.limiter.rate_radps,
-            data.qpos[self._flipper_qpos],
-            data.qvel[self._flipper_dof],
+        references, rates = self.limiter.advance(command.flipper_targets_rad, self._dt_s)
+        torques, saturated = self.servo.torque_values(
+            references,
+            rates,
+            data.qpos[self._flipper_qpos].tolist(),
+            data.qvel[self._flipper_dof].tolist(),
         )
-        self.flipper_torque_nm = output.torque_nm
-        self.flipper_saturated = output.saturated
-        ctrl[self._flipper_act] = output.torque_nm
+        self.flipper_torque_nm = np.array(torques)
+        self.flipper_saturated = np.array(saturated)
+        ctrl[self._flipper_act] = self.flipper_torque_nm
         self._mujoco.mj_step(self._model, data)
