@@ -253,11 +253,10 @@ def run_episode(
         row = qpos_log[k]
         row[:] = data.qpos
         qvel_log[k] = data.qvel
-        w, x, y, z = row[3:7].tolist()
+        # plain floats for the operator (numpy scalars cost more in its scalar arithmetic)
+        px, py, _, w, x, y, z = row[:7].tolist()
         now = float(data.time)
-        command = operator.command(
-            now, row[0], row[1], _yaw_of(w, x, y, z), _nose_up_of(w, x, y, z), dt
-        )
+        command = operator.command(now, px, py, _yaw_of(w, x, y, z), _nose_up_of(w, x, y, z), dt)
         tracks = command.tracks
         time_s[k] = now
         command_mps[k] = (tracks.left_mps, tracks.right_mps)

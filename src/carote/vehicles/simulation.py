@@ -8,6 +8,7 @@ flipper references under the rate limit, computes the flipper servo torques and 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,6 +17,7 @@ import numpy.typing as npt
 from carote.errors import ModelError
 from carote.terrain.course import Course
 from carote.terrain.heightfield import TerrainGrid, add_terrain_to_spec, build_terrain_grid
+from carote.vehicles._control_kernel import flipper_control_kernel
 from carote.vehicles.body_tree import flipper_names, vehicle_body_tree
 from carote.vehicles.commands import FlipperRateLimiter, VehicleCommand
 from carote.vehicles.flipper_servo import FlipperServo
@@ -172,6 +174,8 @@ class VehicleSimulation:
         self._flipper_act = np.asarray(scene.flipper_actuators, dtype=np.intp)
         self._track_dof = np.asarray(scene.track_wheel_dof, dtype=np.intp)  # (2, n)
         self._is_left = self._side == 0
+        self._model = model
+        self._dt_s = float(model.opt.timestep)  # type: ignore[attr-defined]
         # per actuator (all of them, flipper motors included): left wheel or not, rim radius
         nu = int(model.nu)  # type: ignore[attr-defined]
         if sorted(scene.wheel_actuators + scene.flipper_actuators) != list(range(nu)):
@@ -183,8 +187,22 @@ class VehicleSimulation:
         self._actuator_is_left[self._wheel_act] = self._is_left
         self._actuator_radius = np.ones(nu)
         self._actuator_radius[self._wheel_act] = self._radius
-        self._model = model
-        self._dt_s = float(model.opt.timestep)  # type: ignore[attr-defined]
+        # the limiter's and the servo's constants as they compute them (range, rate limit times
+        # the step, gains, effort limit), for the compiled step
+        params = scene.params
+        low, high = params.flipper_range_rad
+        self._control_constants = tuple(
+            float(value)
+            for value in (
+                low,
+                high,
+                params.flipper_rate_limit_radps * self._dt_s,
+                params.flipper_kp_nm_per_rad,
+                params.flipper_kd_nms_per_rad,
+                params.flipper_effort_limit_nm,
+            )
+        )
+        self._control = flipper_control_kernel()
 
     def lowest_rim_clearance_m(self) -> float:
         """Smallest height [m] of a rim's lowest point above the terrain below it (level rims).
@@ -219,11 +237,36 @@ class VehicleSimulation:
         speeds: FloatArray = r * self.data.qvel[self._track_dof].mean(axis=1)
         return speeds
 
+    def _step_compiled(
+        self, t0: float, t1: float, t2: float, t3: float, left_mps: float, right_mps: float
+    ) -> None:
+        """:meth:`step` for finite float targets: the control in one compiled loop."""
+        data, limiter = self.data, self.limiter
+        low, high, largest, kp, kd, limit = self._control_constants
+        references, rates, torques, saturated = self._control(
+            t0, t1, t2, t3, limiter.reference_rad, low, high, largest, self._dt_s, kp, kd, limit,
+            data.qpos, data.qvel, self._flipper_qpos, self._flipper_dof, self._flipper_act,
+            left_mps, right_mps, self._actuator_is_left, self._actuator_radius, data.ctrl,
+        )  # fmt: skip
+        limiter.reference_rad, limiter.rate_radps = references, rates
+        self.flipper_torque_nm, self.flipper_saturated = torques, saturated
+        self._mujoco.mj_step(self._model, data)
+
     def step(self, command: VehicleCommand) -> None:
         """Apply ``command`` for one physics step and advance the simulation."""
         data = self.data
         tracks = command.tracks
         ctrl = data.ctrl
+        targets = command.flipper_targets_rad
+        if type(targets) is tuple and len(targets) == 4:
+            try:  # the operator's four floats: float() gives what float64 conversion gives
+                t0, t1, t2, t3 = (float(value) for value in targets)
+                lean = math.isfinite(t0 + t1 + t2 + t3)
+            except (TypeError, ValueError):
+                lean = False
+            if lean:
+                self._step_compiled(t0, t1, t2, t3, float(tracks.left_mps), float(tracks.right_mps))
+                return
         # every actuator's wheel target omega = v / r in one division written into ctrl; the
         # flipper motors' entries (radius 1) are overwritten by their torques below
         np.divide(
