@@ -24,6 +24,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from carote import validation as check
+from carote.vehicles._state_kernel import pinocchio_state_kernel
 from carote.vehicles.body_tree import vehicle_body_tree
 from carote.vehicles.parameters import ABSOLEM, VehicleParameters
 
@@ -116,6 +117,18 @@ def mujoco_to_pinocchio_state(
         ``q`` with the quaternion reordered to x y z w and normalized, and ``v`` with the base's
         linear velocity expressed in the base frame.
     """
+    if (
+        type(qpos) is np.ndarray
+        and type(qvel) is np.ndarray
+        and qpos.dtype == np.float64
+        and qvel.dtype == np.float64
+        and qpos.ndim == 1
+        and qpos.size >= 7
+        and qvel.shape == (qpos.size - 1,)
+    ):  # MuJoCo's own vectors (every physics step): the same arithmetic, compiled
+        q, v, finite = pinocchio_state_kernel()(qpos, qvel)
+        if finite:
+            return q, v
     q = np.array(qpos, dtype=np.float64)
     v = np.array(qvel, dtype=np.float64)
     if v.shape != (q.size - 1,) or not math.isfinite(v @ v):
