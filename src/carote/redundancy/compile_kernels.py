@@ -3,8 +3,9 @@
 The SNS loops (:mod:`carote.redundancy._sns_kernel`: the stack, and its levels on the normal
 equations and by SVD; the smallest singular value of a task), the manipulability gradient
 (:mod:`carote.kinematics._manipulability_kernel`) and the link-obstacle distance bounds
-(:mod:`carote.control._clearance_kernel`) and the robust pair estimator's loops
-(:mod:`carote.vision.robust_pair`) are compiled by numba on their first
+(:mod:`carote.control._clearance_kernel`), the robust pair estimator's loops
+(:mod:`carote.vision.robust_pair`) and the tracked vehicle's step loops
+(:mod:`carote.vehicles.kernels`) are compiled by numba on their first
 call, which takes seconds, and the machine code is cached on disk (``cache=True``). Running
 ``python -m carote.redundancy.compile_kernels`` once after installing, as ``make run`` and
 ``make test`` do, moves that cost out of the first controller step: later processes load the
@@ -54,7 +55,22 @@ def compile_kernels() -> float:
     links = [LinkShape(robot.ee_frame, Sphere(0.05))]
     clearances(robot, robot.home(), links, [Obstacle(Sphere(0.1), np.ones(3))], within_m=0.5)
     _compile_vision_kernels()
+    _compile_vehicle_kernels()
     return time.perf_counter() - started
+
+
+def _compile_vehicle_kernels() -> None:
+    """Warm the tracked vehicle's step loops (contact truth, control, state).
+
+    Skipped without the ``sim`` extra (MuJoCo).
+    """
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:  # pragma: no cover - the sim extra is not installed
+        return
+    from carote.vehicles.kernels import compile_vehicle_kernels
+
+    compile_vehicle_kernels()
 
 
 def _compile_vision_kernels() -> None:

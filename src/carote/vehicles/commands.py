@@ -115,7 +115,7 @@ class FlipperRateLimiter:
         :attr:`rate_radps` hold the same values as arrays.
         """
         lean = False
-        if type(targets_rad) is tuple and len(targets_rad) == 4:
+        if isinstance(targets_rad, tuple) and len(targets_rad) == 4:
             try:  # the operator's four floats: float() gives what float64 conversion gives
                 targets = [float(value) for value in targets_rad]
                 lean = math.isfinite(targets[0] + targets[1] + targets[2] + targets[3])
