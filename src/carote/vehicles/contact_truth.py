@@ -12,6 +12,9 @@ at the state the step started from, i.e. the forces that acted during the step.
 - Raw label: some rim-terrain contact with ``dist <= 0`` and normal force above a floor;
   :class:`ContactDebouncer` then holds a new state only after it has lasted a minimum time (the
   facts saw 132 onsets in 6 s of rough ground without it).
+
+:func:`write_flipper_contact` is the numpy reference; an episode reads its step through
+:class:`FlipperContactWriter`, the same numbers from a compiled loop.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from carote.errors import ShapeError
 from carote.vehicles._contact_kernel import (
     FALLBACK,
     MAX_FLIPPER_CONTACTS,
@@ -218,8 +222,10 @@ class FlipperContactWriter:
 
     The per-model constants (the cone, the flipper rows) are read once; each :meth:`write` runs
     the compiled loop of :mod:`carote.vehicles._contact_kernel` over MuJoCo's contacts, and takes
-    :func:`write_flipper_contact` itself where that loop does not apply (no contacts, pyramidal
-    cones, or a flipper contact whose force is not three constraint rows).
+    :func:`write_flipper_contact` itself where that loop does not apply: no contacts, pyramidal
+    cones, a flipper contact whose force is not three constraint rows, more than
+    ``MAX_FLIPPER_CONTACTS`` (15) flipper contacts, or a machine whose BLAS sums in another order
+    than the loop (:func:`contact_kernel_is_exact`).
 
     Args:
         model: The ``mujoco.MjModel``.
@@ -240,6 +246,8 @@ class FlipperContactWriter:
 
         self._model = model
         self._flipper_of_geom = np.ascontiguousarray(flipper_of_geom, dtype=np.intp)
+        if self._flipper_of_geom.shape != (model.ngeom,):  # the loop reads it unchecked
+            raise ShapeError("flipper_of_geom", f"({model.ngeom},)", self._flipper_of_geom.shape)
         self._dof_list = [int(d) for d in flipper_dofs]
         self._dofs = np.asarray(self._dof_list, dtype=np.intp)
         self._floor_n = float(floor_n)
