@@ -27,6 +27,7 @@ from carote.terrain.course import Course, load_course, shipped_course_names
 from carote.vehicles import flipper_observer, run_episode
 from carote.vehicles.body_tree import flipper_names
 from carote.vehicles.flipper_observer import DEFAULT_FLIPPER_OBSERVER_GAIN
+from carote.vehicles.kernels import compile_vehicle_kernels
 from carote.vehicles.mjcf import PHYSICS_DT_S
 from carote.vehicles.pinocchio_model import vehicle_pinocchio_model
 from harness import Case
@@ -112,6 +113,11 @@ CASES = _cases()
 
 if __name__ == "__main__":
     print(f"load average {os.getloadavg()} on {os.cpu_count()} cores")
+    # once per process (a dataset worker pays it before its first episode): numba's import and
+    # the step loops loaded from its disk cache (compiled there on the very first run)
+    begin = time.perf_counter()
+    compile_vehicle_kernels()
+    print(f"vehicle kernels ready in {time.perf_counter() - begin:.2f} s")
     for course_name in shipped_course_names():
         course = load_course(course_name)
         begin, cpu = time.perf_counter(), time.process_time()
