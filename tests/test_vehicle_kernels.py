@@ -16,7 +16,7 @@ from carote.errors import CaroteError
 from carote.terrain.course import load_course, parse_course
 from carote.vehicles import contact_truth
 from carote.vehicles._contact_kernel import MAX_FLIPPER_CONTACTS
-from carote.vehicles.commands import VehicleCommand, track_speeds_from_twist
+from carote.vehicles.commands import FlipperRateLimiter, VehicleCommand, track_speeds_from_twist
 from carote.vehicles.contact_truth import (
     FlipperContactWriter,
     contact_kernel_is_exact,
@@ -162,3 +162,30 @@ def test_the_compiled_pinocchio_state_is_the_python_one_on_recorded_states() -> 
     qvel[10] = np.inf
     with pytest.raises(CaroteError, match="qvel"):
         mujoco_to_pinocchio_state(sim.data.qpos, qvel)
+
+
+def test_the_plain_float_paths_of_the_limiter_and_the_track_speeds_are_the_array_ones() -> None:
+    rng = np.random.default_rng(3)
+    as_tuple, as_array = (
+        FlipperRateLimiter((0.1, 0.2, -0.3, 0.0)),
+        FlipperRateLimiter(np.array([0.1, 0.2, -0.3, 0.0])),
+    )
+    for _ in range(300):
+        targets = rng.uniform(-2.5, 2.5, 4)
+        references, rates = as_tuple.advance(tuple(float(t) for t in targets), 1e-3)
+        expected = as_array.update(targets, 1e-3)
+        assert np.array_equal(np.array(references), expected)
+        assert np.array_equal(np.array(rates), as_array.rate_radps)
+        assert np.array_equal(as_tuple.reference_rad, expected)
+        v, omega = rng.uniform(-1.0, 1.0, 2)
+        fast = track_speeds_from_twist(float(v), float(omega))
+        checked = track_speeds_from_twist(np.float64(v), np.float64(omega))  # type: ignore[arg-type]
+        assert (fast.left_mps, fast.right_mps, fast.scale) == (
+            checked.left_mps,
+            checked.right_mps,
+            checked.scale,
+        )
+    with pytest.raises(CaroteError, match="targets_rad"):
+        as_tuple.advance((0.0, 0.0, float("inf"), 0.0), 1e-3)
+    with pytest.raises(CaroteError, match="forward_mps"):
+        track_speeds_from_twist(float("nan"), 0.0)
