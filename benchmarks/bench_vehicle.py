@@ -18,7 +18,7 @@ vehicle's numba kernels (:mod:`carote.vehicles.kernels`; about 0.5 s once per pr
 Measured on this project's 2-core machine at a load average of 1.7 (``--repeats 3``, median wall
 per 1 ms step of the 3 s cases): flat 132 us (7.6x real time), mixed 87 us, rubble 85 us,
 stairs 88 us, step 81 us; before the step's contact truth, control and state conversion were
-compiled (same results, bit for bit), 163, 166, 132, 159 and 137 us (5.5-7.6x) in the same run.
+compiled (same results, bit for bit), 163, 166, 132, 159 and 137 us (6.0-7.6x) in the same run.
 mj_step takes about 95 us of flat's 132 us.
 """
 
