@@ -12,7 +12,14 @@ the residuals agree to 1.4e-14 N m). Wall times depend on the machine's load: th
 real-time factors of the last calls and the CPU time per step (which load inflates less).
 
 ``python benchmarks/bench_vehicle.py`` prints the real-time factor of every shipped course over
-its whole default episode (seed 1), with the CPU time per step and the load.
+its whole default episode (seed 1), with the CPU time per step and the load, after warming the
+vehicle's numba kernels (:mod:`carote.vehicles.kernels`; about 0.5 s once per process).
+
+Measured on this project's 2-core machine at a load average of 1.7 (``--repeats 3``, median wall
+per 1 ms step of the 3 s cases): flat 132 us (7.6x real time), mixed 87 us, rubble 85 us,
+stairs 88 us, step 81 us; before the step's contact truth, control and state conversion were
+compiled (same results, bit for bit), 163, 166, 132, 159 and 137 us (6.0-7.6x) in the same run.
+mj_step takes about 95 us of flat's 132 us.
 """
 
 from __future__ import annotations
@@ -27,6 +34,7 @@ from carote.terrain.course import Course, load_course, shipped_course_names
 from carote.vehicles import flipper_observer, run_episode
 from carote.vehicles.body_tree import flipper_names
 from carote.vehicles.flipper_observer import DEFAULT_FLIPPER_OBSERVER_GAIN
+from carote.vehicles.kernels import compile_vehicle_kernels
 from carote.vehicles.mjcf import PHYSICS_DT_S
 from carote.vehicles.pinocchio_model import vehicle_pinocchio_model
 from harness import Case
@@ -112,6 +120,11 @@ CASES = _cases()
 
 if __name__ == "__main__":
     print(f"load average {os.getloadavg()} on {os.cpu_count()} cores")
+    # once per process (a dataset worker pays it before its first episode): numba's import and
+    # the step loops loaded from its disk cache (compiled there on the very first run)
+    begin = time.perf_counter()
+    compile_vehicle_kernels()
+    print(f"vehicle kernels ready in {time.perf_counter() - begin:.2f} s")
     for course_name in shipped_course_names():
         course = load_course(course_name)
         begin, cpu = time.perf_counter(), time.process_time()
