@@ -84,7 +84,12 @@ def _contact_states(path: Path) -> list[Any]:
 
 
 def test_an_unseen_pillar_raises_a_contact_alarm_on_the_forearm(tmp_path: Path) -> None:
-    loop, statuses, detected, touched = _drive("unseen-pillar", tmp_path / "bag")
+    import importlib.util
+
+    recording = importlib.util.find_spec("rosbags") is not None  # the extra 'record'
+    loop, statuses, detected, touched = _drive(
+        "unseen-pillar", tmp_path / "bag" if recording else None
+    )
     assert set(touched) == {"arm_link_3"}  # the scenario's ground truth: the forearm hits it
     assert statuses[0] == NO_CONTACT_TEXT
     alarms = [s for s in statuses if s != NO_CONTACT_TEXT]
@@ -93,13 +98,13 @@ def test_an_unseen_pillar_raises_a_contact_alarm_on_the_forearm(tmp_path: Path) 
     link, periods = detected.most_common(1)[0]
     assert link == "arm_link_3"
     assert periods > sum(detected.values()) / 2  # most detections are isolated to the forearm
-    # the recording carries the alarm of every period, as the loop saw it
-    states = _contact_states(tmp_path / "bag")
-    assert len(states) == len(statuses)
-    fired = [m for m in states if m.in_contact]
-    assert Counter(m.link for m in fired) == detected
-    assert all(m.phase == "alarm" and m.force_n > 0.0 for m in fired)
-    assert np.isnan(states[0].force_n)  # before the first contact
+    if recording:  # the recording carries the alarm of every period, as the loop saw it
+        states = _contact_states(tmp_path / "bag")
+        assert len(states) == len(statuses)
+        fired = [m for m in states if m.in_contact]
+        assert Counter(m.link for m in fired) == detected
+        assert all(m.phase == "alarm" and m.force_n > 0.0 for m in fired)
+        assert np.isnan(states[0].force_n)  # before the first contact
     loop.reset()
     assert loop.contact_status is not None
     assert loop.contact_status() == NO_CONTACT_TEXT

@@ -63,14 +63,30 @@ def test_the_meter_keeps_the_late_periods_with_their_stamps() -> None:
     assert meter.stats().missed == 1
 
 
-def test_the_probe_runs_in_its_own_process_and_reports_its_scheduling() -> None:
+def test_the_probe_sees_a_pause_of_its_process_on_this_process_s_clock() -> None:
+    import os
+    import signal
+
     probe = StallProbe(priority=0)
+    assert probe.scheduling == ""  # not started: it never ran
     probe.start()
-    t0 = time.perf_counter()
-    time.sleep(0.3)
-    gaps = probe.stop()
+    assert probe.pid is not None
+    deadline = time.perf_counter() + 30.0
+    while probe.scheduling == "" and time.perf_counter() < deadline:
+        time.sleep(0.01)  # the spawned child imports before its loop starts
     assert probe.scheduling == "normal"
-    assert all(g.end_s > g.start_s and g.length_s > 0.005 for g in gaps)
-    assert all(g.start_s >= t0 - 5.0 for g in gaps)  # the same clock as this process
+    time.sleep(0.05)
+    os.kill(probe.pid, signal.SIGSTOP)  # a stall of the probe, as the machine would cause one
+    paused_from = time.perf_counter()
+    time.sleep(0.08)
+    paused_to = time.perf_counter()
+    os.kill(probe.pid, signal.SIGCONT)
+    time.sleep(0.05)
+    gaps = probe.stop()
+    covering = [g for g in gaps if g.start_s <= paused_from + 1e-3 and g.end_s >= paused_to]
+    assert len(covering) == 1, gaps
+    assert covering[0].length_s < 0.08 + 0.5  # it woke after the pause, not at the end of the run
+    assert overlap_s(paused_from, paused_to, gaps) >= paused_to - paused_from - 1e-3
     unstarted = StallProbe()
     assert unstarted.stop() == ()
+    assert unstarted.scheduling == ""

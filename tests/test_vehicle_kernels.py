@@ -15,9 +15,9 @@ import pytest
 from carote.errors import CaroteError
 from carote.terrain.course import load_course, parse_course
 from carote.vehicles import contact_truth
-from carote.vehicles._contact_kernel import MAX_FLIPPER_CONTACTS
 from carote.vehicles.commands import FlipperRateLimiter, VehicleCommand, track_speeds_from_twist
 from carote.vehicles.contact_truth import (
+    MAX_FLIPPER_CONTACTS,
     FlipperContactWriter,
     contact_kernel_is_exact,
     write_flipper_contact,
@@ -49,8 +49,9 @@ def _outputs() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
 def test_the_kernels_compile_and_reproduce_numpys_sums_here() -> None:
     # the contact loop sums in the order of the BLAS behind numpy (OpenBLAS); the check of that
     # order passing is what lets episodes take the compiled path on this machine
-    assert compile_vehicle_kernels() is True
-    if not contact_kernel_is_exact():  # results stay exact there: the numpy path is taken
+    exact = compile_vehicle_kernels()  # True where the contact loop reproduces numpy's sums
+    assert exact == contact_kernel_is_exact()
+    if not exact:  # results stay exact there: the numpy path is taken
         pytest.skip(
             "this machine's BLAS sums the contact forces in another order; episodes take the "
             "numpy contact path here (same results, without the compiled loop's speed)"
@@ -193,3 +194,17 @@ def test_the_plain_float_paths_of_the_limiter_and_the_track_speeds_are_the_array
         as_tuple.advance((0.0, 0.0, float("inf"), 0.0), 1e-3)
     with pytest.raises(CaroteError, match="forward_mps"):
         track_speeds_from_twist(float("nan"), 0.0)
+
+
+def test_a_replaced_servo_is_what_the_step_uses() -> None:
+    # the compiled step copies the scene's servo constants: a servo put in its place must win
+    from dataclasses import replace
+
+    from carote.vehicles.flipper_servo import FlipperServo
+
+    scene = build_vehicle_scene(load_course("flat"), seed=1)
+    sim = VehicleSimulation(scene)
+    sim.servo = FlipperServo(replace(scene.params, flipper_effort_limit_nm=1e-3))
+    sim.step(VehicleCommand(track_speeds_from_twist(0.0, 0.0), (1.0, 1.0, 1.0, 1.0)))
+    assert np.all(np.abs(sim.flipper_torque_nm) <= 1e-3)
+    assert sim.flipper_saturated.all()

@@ -54,12 +54,14 @@ def overlap_s(start_s: float, end_s: float, gaps: tuple[ProbeGap, ...]) -> float
 def _probe(stamps: Any, count: Any, granted: Any, stop: Any, priority: int) -> None:
     """The child: sleep, wake, note late wake-ups in ``stamps`` until ``stop`` is set."""
     setter = getattr(os, "sched_setscheduler", None)
+    got = 0
     if setter is not None and priority > 0:
         try:
             setter(0, os.SCHED_FIFO, os.sched_param(priority))
-            granted.value = priority
+            got = priority
         except OSError:  # refused: the probe runs at normal priority and says so
-            granted.value = 0
+            got = 0
+    granted.value = got  # from -1 (never ran): the probe is running
     clock = time.perf_counter
     sleep = time.sleep
     previous = clock()
@@ -108,9 +110,16 @@ class StallProbe:
 
     @property
     def scheduling(self) -> str:
-        """The probe's scheduling: ``"SCHED_FIFO <priority>"`` or ``"normal"``."""
+        """The probe's scheduling: ``"SCHED_FIFO <priority>"``, ``"normal"``, or ``""`` if it never ran."""
         granted = int(self._granted.value)
+        if granted < 0:
+            return ""
         return f"SCHED_FIFO {granted}" if granted > 0 else "normal"
+
+    @property
+    def pid(self) -> int | None:
+        """The probe process's id (``None`` before :meth:`start`)."""
+        return self._process.pid
 
     def stop(self) -> tuple[ProbeGap, ...]:
         """Stop the probe and return the gaps it recorded, in time order."""

@@ -104,6 +104,8 @@ def calibrated_detector(
         return compute_calibrated_detector(margin, floor)
     robot = youbot()
     thresholds = ContactThresholds.load(SHIPPED_CALIBRATION, robot.name, robot.arm_joint_names)
+    if (thresholds.margin, thresholds.floor) != (margin, floor):  # a file of other settings
+        return compute_calibrated_detector(margin, floor)
     return ContactDetector(thresholds, joint_child_links(robot))
 
 

@@ -15,6 +15,8 @@ one ``summary.json`` with every scenario and the targets of section 4.
 
 from __future__ import annotations
 
+import os
+import shutil
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -123,21 +125,30 @@ def run_carote(
             ``record/unaware``, ``record/aware`` and ``record/oracle`` (extra ``record``);
             ``None``: none.
 
+    The three recordings are written under ``.<record>.partial/`` beside ``record`` and moved
+    into place together at the end, so ``record`` is always complete (an interrupted run leaves
+    only the hidden folder, which the next run replaces).
+
     Raises:
         RecordingError: ``record`` exists already.
     """
-    from carote.recording import RecordingError
-
-    folder = prepare_output_folder(Path(out) / f"carote_{scenario.name}")
+    staging = None
     if record is not None:
+        from carote.recording import RecordingError  # the extra 'record' (rosbags)
+
         record = Path(record)
         if record.exists():
             raise RecordingError(
                 f"--record: {str(record)!r} exists already; name a new folder (a recording "
                 "is never written over another)"
             )
-        record.mkdir(parents=True)
-    result, logs = _scenario_result(scenario, None if record is None else Path(record))
+        staging = record.with_name(f".{record.name}.partial")
+        shutil.rmtree(staging, ignore_errors=True)
+        staging.mkdir(parents=True)
+    folder = prepare_output_folder(Path(out) / f"carote_{scenario.name}")
+    result, logs = _scenario_result(scenario, staging)
+    if record is not None and staging is not None:
+        os.replace(staging, record)
     result["targets"] = TARGETS
     result["targets_met"] = targets_met([result])
     save_npz(folder / "timeseries.npz", _series(logs))

@@ -22,6 +22,7 @@ of every sum is the reference's, so the results are bit for bit its results:
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable
 from typing import Any
 
@@ -132,6 +133,8 @@ def _flipper_contact(
 
 
 _COMPILED: dict[str, Callable[..., Any]] = {}
+#: Held while compiling, so that two threads of one worker never see a half-filled cache.
+_COMPILE_LOCK = threading.Lock()
 
 
 def flipper_contact_kernel() -> Callable[..., float]:
@@ -140,8 +143,9 @@ def flipper_contact_kernel() -> Callable[..., float]:
     Call it as ``kernel(count, dist, geom1, geom2, efc_address, dim, frame, efc_force,
     flipper_of_geom, floor_n, force_world_n, normal_force_n, touching)``.
     """
-    if not _COMPILED:
-        import numba
+    with _COMPILE_LOCK:
+        if not _COMPILED:
+            import numba
 
-        _COMPILED["_flipper_contact"] = numba.njit(cache=True, nogil=True)(_flipper_contact)
-    return _COMPILED["_flipper_contact"]
+            _COMPILED["_flipper_contact"] = numba.njit(cache=True, nogil=True)(_flipper_contact)
+        return _COMPILED["_flipper_contact"]

@@ -11,6 +11,7 @@ smaller or larger), so even the sign of a zero is the same.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 from typing import Any
 
@@ -103,6 +104,8 @@ def _flipper_control(
 
 
 _COMPILED: dict[str, Callable[..., Any]] = {}
+#: Held while compiling, so that two threads of one worker never see a half-filled cache.
+_COMPILE_LOCK = threading.Lock()
 
 
 def flipper_control_kernel() -> Callable[..., Any]:
@@ -110,11 +113,12 @@ def flipper_control_kernel() -> Callable[..., Any]:
 
     Call it with the arguments of :func:`_flipper_control` (C-contiguous arrays, floats).
     """
-    if not _COMPILED:
-        import numba
+    with _COMPILE_LOCK:
+        if not _COMPILED:
+            import numba
 
-        jit = numba.njit(cache=True, nogil=True)
-        module = globals()
-        for name in ("_py_max", "_py_min", "_flipper_control"):
-            module[name] = _COMPILED[name] = jit(module[name])
-    return _COMPILED["_flipper_control"]
+            jit = numba.njit(cache=True, nogil=True)
+            module = globals()
+            for name in ("_py_max", "_py_min", "_flipper_control"):
+                module[name] = _COMPILED[name] = jit(module[name])
+        return _COMPILED["_flipper_control"]

@@ -9,6 +9,7 @@ when the folder is writable).
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable
 from typing import Any
 
@@ -45,6 +46,8 @@ def _pinocchio_state(qpos: FloatArray, qvel: FloatArray) -> tuple[FloatArray, Fl
 
 
 _COMPILED: dict[str, Callable[..., Any]] = {}
+#: Held while compiling, so that two threads of one worker never see a half-filled cache.
+_COMPILE_LOCK = threading.Lock()
 
 
 def pinocchio_state_kernel() -> Callable[..., tuple[FloatArray, FloatArray, bool]]:
@@ -52,8 +55,9 @@ def pinocchio_state_kernel() -> Callable[..., tuple[FloatArray, FloatArray, bool
 
     Call it as ``kernel(qpos, qvel)`` with C-contiguous float64 vectors, ``qvel`` one shorter.
     """
-    if not _COMPILED:
-        import numba
+    with _COMPILE_LOCK:
+        if not _COMPILED:
+            import numba
 
-        _COMPILED["_pinocchio_state"] = numba.njit(cache=True, nogil=True)(_pinocchio_state)
-    return _COMPILED["_pinocchio_state"]
+            _COMPILED["_pinocchio_state"] = numba.njit(cache=True, nogil=True)(_pinocchio_state)
+        return _COMPILED["_pinocchio_state"]

@@ -34,6 +34,7 @@ from carote.vehicles._contact_kernel import (
 )
 
 __all__ = [
+    "MAX_FLIPPER_CONTACTS",
     "NORMAL_FORCE_FLOOR_N",
     "ContactDebouncer",
     "FlipperContactSample",

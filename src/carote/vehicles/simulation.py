@@ -203,6 +203,9 @@ class VehicleSimulation:
             )
         )
         self._control = flipper_control_kernel()
+        # the constants above are those of this servo and limiter: a replaced one takes the
+        # Python path, which asks it
+        self._compiled_for = (self.servo, self.limiter)
 
     def lowest_rim_clearance_m(self) -> float:
         """Smallest height [m] of a rim's lowest point above the terrain below it (level rims).
@@ -258,7 +261,8 @@ class VehicleSimulation:
         tracks = command.tracks
         ctrl = data.ctrl
         targets = command.flipper_targets_rad
-        if type(targets) is tuple and len(targets) == 4:
+        own = self._compiled_for[0] is self.servo and self._compiled_for[1] is self.limiter
+        if own and type(targets) is tuple and len(targets) == 4:
             try:  # the operator's four floats: float() gives what float64 conversion gives
                 t0, t1, t2, t3 = (float(value) for value in targets)
                 lean = math.isfinite(t0 + t1 + t2 + t3)
