@@ -63,6 +63,17 @@ def _condition(A: FloatArray) -> float:
     return float(sigma[0] / max(sigma[-1], 1e-300))
 
 
+def _noise_level(Y_j: FloatArray, residual_j: FloatArray) -> float:
+    """Flipper ``j``'s unbiased noise level ``sqrt(||e_j||^2 / (n_j - r_j))`` [N m].
+
+    ``n_j``: its rows; ``r_j``: the base columns its rows involve (the regressor is block
+    diagonal, so these are its own 5), Gautier's per-joint estimate.
+    """
+    n_j = Y_j.shape[0]
+    r_j = int(np.count_nonzero(np.any(Y_j != 0.0, axis=0)))
+    return float(np.sqrt(float(residual_j @ residual_j) / max(n_j - r_j, 1)))
+
+
 def fit_flipper_wls(samples: FlipperSamples, base: BaseParameters) -> IdentificationResult:
     """Weighted least squares of the base parameters (step 2 of the module docstring).
 
@@ -80,12 +91,7 @@ def fit_flipper_wls(samples: FlipperSamples, base: BaseParameters) -> Identifica
         )
     beta = np.linalg.lstsq(Y1, tau, rcond=None)[0]
     residual = tau - Y1 @ beta
-    levels = np.array(
-        [
-            np.sqrt(np.mean(residual[row == j] ** 2) * Y1.shape[0] / (Y1.shape[0] - r))
-            for j in range(4)
-        ]
-    )
+    levels = np.array([_noise_level(Y1[row == j], residual[row == j]) for j in range(4)])
     levels = np.maximum(levels, max(float(levels.max()) * 1e-12, 1e-300))
     weights = 1.0 / levels[row]
     A = Y1 * weights[:, None]
