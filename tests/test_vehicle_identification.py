@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -26,7 +27,10 @@ from carote.vehicles.identification_experiment import (
     flipper_samples,
     record_flipper_experiment,
 )
-from carote.vehicles.identified_vehicle_model import IdentifiedVehicleModel
+from carote.vehicles.identified_vehicle_model import (
+    IdentifiedVehicleModel,
+    friction_base_indices,
+)
 from carote.vehicles.pinocchio_model import vehicle_pinocchio_model
 
 
@@ -96,7 +100,8 @@ def test_identified_observer_reads_no_torque_on_a_contact_free_run(
     identification = record_flipper_experiment(
         flipper_excitation(cad, 5), 8.0, flipper_noise("none"), 5
     )
-    result = fit_flipper_wls(flipper_samples(identification, cad), base)
+    friction = friction_base_indices(cad, base)
+    result = fit_flipper_wls(flipper_samples(identification, cad), base, friction)
     model = IdentifiedVehicleModel("cad_error", base, result.base_parameters, result.method)
     held_out = clean_recording  # another trajectory than the identification's
     identified = _residual_rms(held_out, flipper_observer(model=model.dynamics()))
@@ -130,3 +135,31 @@ def test_model_file_round_trip_and_bad_files(tmp_path: Path, regressor: FlipperR
         IdentifiedVehicleModel.from_json("{", "x.json")
     with pytest.raises(ConfigurationError, match="--completion must be one of"):
         IdentifiedVehicleModel("nominal", base, beta, "wls", completion="magic")
+
+
+def test_consistent_completion_keeps_the_drive_friction_non_negative(
+    regressor: FlipperRegressor, clean_recording: FlipperRecording
+) -> None:
+    """Noisy readings (the default 0.25 N m) push some unbounded friction estimates below 0."""
+    rng = np.random.default_rng(0)
+    applied = clean_recording.torque_applied_nm
+    noisy = dataclasses.replace(
+        clean_recording, torque_measured_nm=applied + 0.25 * rng.standard_normal(applied.shape)
+    )
+    base = flipper_base_parameters(regressor)
+    samples = flipper_samples(noisy, regressor)
+    friction = list(friction_base_indices(regressor, base))
+    assert len(friction) == 8  # viscous and Coulomb of each flipper, each a base parameter
+    free = fit_flipper_wls(samples, base)
+    assert np.min(free.base_parameters[friction]) < 0.0  # what the bound is for
+    with pytest.raises(ConfigurationError, match="needs friction >= 0"):
+        IdentifiedVehicleModel("nominal", base, free.base_parameters, "wls")
+    bounded = fit_flipper_wls(samples, base, friction)
+    assert np.min(bounded.base_parameters[friction]) >= 0.0
+    model = IdentifiedVehicleModel("nominal", base, bounded.base_parameters, "wls")
+    p = regressor.per_flipper
+    drive = np.array([model.completed_parameters[i * p + p - 3 : (i + 1) * p] for i in range(4)])
+    assert np.min(drive) >= -1e-9, drive  # armature, viscous, Coulomb (solver tolerance)
+    np.testing.assert_allclose(
+        base.matrix() @ model.completed_parameters, bounded.base_parameters, atol=1e-7
+    )

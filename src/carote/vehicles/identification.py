@@ -9,6 +9,9 @@ weighted least squares and builds an :class:`IdentifiedVehicleModel`:
 2. **WLS** (Gautier's weighting, as :func:`carote.identification.fit_wls`): per flipper a noise
    level from its own OLS residuals, rows weighted by its inverse,
    ``beta = argmin || W^{1/2} (tau - Y_1 beta) ||^2``; covariance ``s^2 (Y_1^T W Y_1)^{-1}``.
+   For the consistent completion the friction base parameters are bounded at 0 (bounded least
+   squares; the unbounded fit gave -0.013 N m s viscous on the documented run, friction no drive
+   can have).
 3. **Model**: ``beta`` completed from the prior (:mod:`carote.vehicles.identified_vehicle_model`),
    by default to the nearest physically consistent parameters (an SDP: the "consistent fit" of the
    arm, made cheap by fitting ``beta`` by WLS first and imposing it as an equality).
@@ -20,11 +23,13 @@ validation RMS on a second trajectory shows what that costs.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from scipy.optimize import lsq_linear
 
 from carote.errors import ConfigurationError
 from carote.identification.base_parameters import BaseParameters
@@ -44,6 +49,7 @@ from carote.vehicles.identified_vehicle_model import (
     COMPLETIONS,
     PRIORS,
     IdentifiedVehicleModel,
+    friction_base_indices,
     prior_model,
 )
 from carote.vehicles.parameters import ABSOLEM, VehicleParameters
@@ -74,8 +80,18 @@ def _noise_level(Y_j: FloatArray, residual_j: FloatArray) -> float:
     return float(np.sqrt(float(residual_j @ residual_j) / max(n_j - r_j, 1)))
 
 
-def fit_flipper_wls(samples: FlipperSamples, base: BaseParameters) -> IdentificationResult:
+def fit_flipper_wls(
+    samples: FlipperSamples, base: BaseParameters, nonnegative: Sequence[int] = ()
+) -> IdentificationResult:
     """Weighted least squares of the base parameters (step 2 of the module docstring).
+
+    Args:
+        samples: The filtered samples.
+        base: The base-parameter split.
+        nonnegative: Base parameters bounded below by 0 (the friction coefficients, for the
+            consistent completion): the weighted problem is then solved as a bounded least
+            squares (BVLS); the noise levels still come from the unbounded OLS residuals, and the
+            covariance is the unbounded formula at the bounded estimate.
 
     Raises:
         ConfigurationError: The base regressor is rank deficient on the samples.
@@ -96,7 +112,12 @@ def fit_flipper_wls(samples: FlipperSamples, base: BaseParameters) -> Identifica
     weights = 1.0 / levels[row]
     A = Y1 * weights[:, None]
     b = tau * weights
-    beta = np.linalg.lstsq(A, b, rcond=None)[0]
+    if nonnegative:
+        lower = np.full(r, -np.inf)
+        lower[list(nonnegative)] = 0.0
+        beta = lsq_linear(A, b, bounds=(lower, np.full(r, np.inf)), method="bvls").x
+    else:
+        beta = np.linalg.lstsq(A, b, rcond=None)[0]
     weighted = b - A @ beta
     scale = float(weighted @ weighted) / max(A.shape[0] - r, 1)
     covariance = scale * np.linalg.inv(A.T @ A)
@@ -240,7 +261,8 @@ def identify_flipper_dynamics(
     excitation = flipper_excitation(regressor, seed, params)
     recording = record_flipper_experiment(excitation, duration_s, sensors, seed, params)
     samples = flipper_samples(recording, regressor)
-    result = fit_flipper_wls(samples, base)
+    bounded = friction_base_indices(regressor, base) if completion == "consistent" else ()
+    result = fit_flipper_wls(samples, base, bounded)
     model = IdentifiedVehicleModel(
         prior, base, result.base_parameters, result.method, params, completion
     )

@@ -7,9 +7,12 @@ norm) to the prior ``pi_0`` that reproduces ``beta``,
 
 .. math:: \hat\pi = \pi_0 + D (B D)^+ (\beta - B \pi_0), \qquad D = \operatorname{diag}(|\pi_0|)
 
-(floored; ``"nearest"``), or that nearest one among the physically consistent ones (every flipper
-link's and wheel's pseudo-inertia positive definite, the armature non-negative; ``"consistent"``,
-the default, an SDP), and writes ``pi_hat`` into the flipper links and wheels of the prior's Pinocchio model
+(``"nearest"``; the floor is on the scaling ``D`` only, no parameter is clipped, so friction may
+come out negative), or that nearest one among the physically consistent ones (every flipper
+link's and wheel's pseudo-inertia positive definite, the armature and the viscous and Coulomb
+friction non-negative; ``"consistent"``, the default, an SDP). Each friction coefficient is a base
+parameter of its own, so the consistent completion needs ``beta``'s friction entries >= 0:
+:func:`~carote.vehicles.identification.identify_flipper_dynamics` fits them with that bound, and writes ``pi_hat`` into the flipper links and wheels of the prior's Pinocchio model
 (armature, viscous and Coulomb coefficients into ``armature``, ``damping``, ``friction``). Why this
 choice: on every motion the experiment excited, ``Y pi_hat = Y_1 beta`` exactly; the combinations it
 could not excite (those only base accelerations reveal, and the split of the flipper's inertia
@@ -48,6 +51,7 @@ from carote.vehicles.pinocchio_model import vehicle_pinocchio_model
 
 __all__ = [
     "COMPLETIONS",
+    "friction_base_indices",
     "PRIORS",
     "VEHICLE_MODEL_FORMAT",
     "IdentifiedVehicleModel",
@@ -82,6 +86,20 @@ COMPLETIONS = ("consistent", "nearest")
 CONSISTENCY_MARGIN = 1e-8
 
 
+def friction_base_indices(regressor: FlipperRegressor, base: BaseParameters) -> tuple[int, ...]:
+    """Indices of the base parameters that are one flipper's viscous or Coulomb coefficient alone."""
+    B = base.matrix()
+    p = regressor.per_flipper
+    inertial = p - len(DRIVE_PARAMETER_KINDS)
+    columns = [i * p + inertial + k for i in range(4) for k in (1, 2)]  # viscous, Coulomb
+    found = []
+    for row in range(B.shape[0]):
+        support = np.flatnonzero(B[row])
+        if support.size == 1 and int(support[0]) in columns:
+            found.append(row)
+    return tuple(found)
+
+
 def _spread(prior: FloatArray) -> FloatArray:
     floor = 1e-3 * max(float(np.max(np.abs(prior))), 1e-6)
     spread: FloatArray = np.maximum(np.abs(prior), floor)
@@ -99,7 +117,9 @@ def _complete(base: BaseParameters, beta: FloatArray, prior: FloatArray) -> Floa
 def _complete_consistent(
     regressor: FlipperRegressor, base: BaseParameters, beta: FloatArray, prior: FloatArray
 ) -> FloatArray:
-    r"""``argmin || D^{-1} (pi - pi_0) ||^2`` s.t. ``B pi = beta``, ``J_k(pi) >= eps I``, armature >= 0.
+    r"""``argmin || D^{-1} (pi - pi_0) ||^2`` s.t. ``B pi = beta``, ``J_k(pi) >= eps I``, drive >= 0.
+
+    Drive: each flipper's armature, viscous and Coulomb coefficients.
 
     ``J_k`` is the pseudo-inertia (Wensing, Kim, Slotine 2018) of each flipper link and wheel; an
     SDP solved by Clarabel through cvxpy (the ``identification`` extra, as the arm's consistent
@@ -107,8 +127,18 @@ def _complete_consistent(
 
     Raises:
         ModelError: cvxpy is not installed.
-        ConfigurationError: The SDP is infeasible or the solver fails.
+        ConfigurationError: A negative friction base parameter (no consistent completion
+            reproduces it), or the SDP is infeasible or the solver fails.
     """
+    negative = [k for k in friction_base_indices(regressor, base) if beta[k] < 0.0]
+    if negative:
+        k = negative[0]
+        raise ConfigurationError(
+            f"the consistent completion needs friction >= 0, but base parameter "
+            f"{base.names[k]!r} is {beta[k]:.4g}: fit it with the bound "
+            "(fit_flipper_wls(..., nonnegative=friction_base_indices(...))) or complete with "
+            "'nearest'"
+        )
     try:
         cp: Any = importlib.import_module("cvxpy")  # typed Any: cvxpy ships partial stubs
     except ImportError as exc:  # pragma: no cover - depends on the installation
@@ -125,7 +155,8 @@ def _complete_consistent(
             start = i * p + 10 * k
             J = sum(pi[start + j] * PSEUDO_INERTIA_BASIS[j] for j in range(10))
             constraints.append(J - CONSISTENCY_MARGIN * np.eye(4) >> 0)
-        constraints.append(pi[i * p + 10 * inertial] >= 0.0)  # the drive's armature
+        for k in range(len(DRIVE_PARAMETER_KINDS)):  # armature, viscous, Coulomb
+            constraints.append(pi[i * p + 10 * inertial + k] >= 0.0)
     objective = cp.sum_squares(cp.multiply(1.0 / _spread(prior), pi - prior))
     sdp = cp.Problem(cp.Minimize(objective), constraints)
     try:
