@@ -21,7 +21,10 @@ from carote.vehicles.flipper_observer import flipper_observer
 from carote.vehicles.flipper_regressor import FlipperRegressor
 from carote.vehicles.identification import fit_flipper_wls
 from carote.vehicles.identification_experiment import (
+    EXTERNAL_TORQUE_FLOOR_NM,
+    ExperimentViolationError,
     FlipperRecording,
+    check_flipper_recording,
     flipper_excitation,
     flipper_noise,
     flipper_samples,
@@ -163,3 +166,19 @@ def test_consistent_completion_keeps_the_drive_friction_non_negative(
     np.testing.assert_allclose(
         base.matrix() @ model.completed_parameters, bounded.base_parameters, atol=1e-7
     )
+
+
+def test_a_run_that_touched_the_terrain_or_saturated_is_refused(
+    clean_recording: FlipperRecording,
+) -> None:
+    check_flipper_recording(clean_recording)  # the clean run passes
+    touched = dataclasses.replace(clean_recording, external_torque_max_nm=0.4)
+    with pytest.raises(ExperimentViolationError, match=r"0\.4 N m, above the floor of 0\.001 N m"):
+        check_flipper_recording(touched)
+    saturated = dataclasses.replace(clean_recording, saturated=0.05)
+    with pytest.raises(ExperimentViolationError, match=r"validation run.*5\.00% .*limit of 1%"):
+        check_flipper_recording(saturated, "validation")
+    at_bound = dataclasses.replace(
+        clean_recording, external_torque_max_nm=EXTERNAL_TORQUE_FLOOR_NM, saturated=0.01
+    )
+    check_flipper_recording(at_bound)

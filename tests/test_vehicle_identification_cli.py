@@ -57,6 +57,7 @@ def test_identify_writes_a_model_the_dataset_reads(
     assert summary == json.loads((out / "identification.json").read_text())
     assert summary["base_parameter_count"] == 20
     assert summary["external_torque_max_nm"] == 0.0
+    assert summary["saturated_share"] == 0.0
     assert max(summary["validation_rms_nm"]) < 0.01  # noise-free data, exact prior
     IdentifiedVehicleModel.load(out / "vehicle_model.json")
 

@@ -40,6 +40,7 @@ from carote.vehicles.flipper_base_parameters import flipper_base_parameters
 from carote.vehicles.flipper_regressor import DRIVE_PARAMETER_KINDS, FlipperRegressor
 from carote.vehicles.identification_experiment import (
     FlipperSamples,
+    check_flipper_recording,
     flipper_excitation,
     flipper_noise,
     flipper_samples,
@@ -156,7 +157,12 @@ class VehicleIdentification:
         duration_s: Simulated time of the identification run [s].
         samples: Samples in the fit (after filtering and decimation).
         noise: The sensor quality.
-        external_torque_max_nm: Largest external flipper torque in the runs (0: no contact).
+        external_torque_max_nm: Largest external flipper torque in the runs (0: no contact)
+            [N m]; a run above
+            :data:`~carote.vehicles.identification_experiment.EXTERNAL_TORQUE_FLOOR_NM` is refused.
+        saturated_share: Largest share of samples, over the runs, with some flipper torque at its
+            effort limit; a run above
+            :data:`~carote.vehicles.identification_experiment.SATURATED_SHARE_LIMIT` is refused.
         base_pitch_rate_rms_radps: RMS pitch rate of the chassis during the run [rad/s].
     """
 
@@ -172,6 +178,7 @@ class VehicleIdentification:
     samples: int
     noise: str
     external_torque_max_nm: float
+    saturated_share: float
     base_pitch_rate_rms_radps: float
 
     def parameter_table(self) -> list[dict[str, Any]]:
@@ -214,6 +221,7 @@ class VehicleIdentification:
             "validation_torque_rms_nm": self.validation_torque_rms_nm.tolist(),
             "min_pseudo_inertia_eigenvalue": self.min_pseudo_inertia_eigenvalue,
             "external_torque_max_nm": self.external_torque_max_nm,
+            "saturated_share": self.saturated_share,
             "base_pitch_rate_rms_radps": self.base_pitch_rate_rms_radps,
             "excitation": self.excitation.to_dict(),
             "parameters": table,
@@ -244,6 +252,8 @@ def identify_flipper_dynamics(
     Raises:
         ConfigurationError: An unknown noise level, prior or completion, a negative seed, or a
             duration under 5 s.
+        ExperimentViolationError: A run whose flippers touched the terrain or whose motors
+            saturated (:func:`~carote.vehicles.identification_experiment.check_flipper_recording`).
     """
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigurationError(f"--seed must be an integer >= 0, got {seed!r}")
@@ -260,6 +270,7 @@ def identify_flipper_dynamics(
     base = flipper_base_parameters(regressor)
     excitation = flipper_excitation(regressor, seed, params)
     recording = record_flipper_experiment(excitation, duration_s, sensors, seed, params)
+    check_flipper_recording(recording, "identification")
     samples = flipper_samples(recording, regressor)
     bounded = friction_base_indices(regressor, base) if completion == "consistent" else ()
     result = fit_flipper_wls(samples, base, bounded)
@@ -269,6 +280,7 @@ def identify_flipper_dynamics(
     truth = base.from_standard(regressor.standard_parameters(vehicle_pinocchio_model(params)))
     held_out = flipper_excitation(regressor, seed + 1, params)
     validation = record_flipper_experiment(held_out, validation_s, sensors, seed + 1, params)
+    check_flipper_recording(validation, "validation")
     check = flipper_samples(validation, regressor)
     Y = check.Y
     predicted = np.einsum("nij,j->ni", Y, model.completed_parameters)
@@ -295,5 +307,6 @@ def identify_flipper_dynamics(
         external_torque_max_nm=max(
             recording.external_torque_max_nm, validation.external_torque_max_nm
         ),
+        saturated_share=max(recording.saturated, validation.saturated),
         base_pitch_rate_rms_radps=recording.base_pitch_rate_rms_radps,
     )

@@ -35,7 +35,7 @@ import numpy as np
 import numpy.typing as npt
 
 from carote import validation as check
-from carote.errors import ConfigurationError
+from carote.errors import CaroteError, ConfigurationError
 from carote.identification.fourier_trajectory import FourierTrajectory
 from carote.identification.mujoco_experiment import MeasurementNoise
 from carote.identification.signal_processing import differentiate, zero_phase_lowpass
@@ -55,11 +55,15 @@ __all__ = [
     "EXCITATION_DRAWS",
     "EXCITATION_PERIOD_S",
     "EXCITATION_RANGE_RAD",
+    "EXTERNAL_TORQUE_FLOOR_NM",
+    "SATURATED_SHARE_LIMIT",
+    "ExperimentViolationError",
     "NOISE_LEVELS",
     "FlipperRecording",
     "FlipperSamples",
     "flipper_excitation",
     "flipper_noise",
+    "check_flipper_recording",
     "flipper_samples",
     "record_flipper_experiment",
 ]
@@ -75,6 +79,13 @@ RATE_SHARE = 0.9
 EXCITATION_DRAWS = 8
 #: Start-up transient [s] dropped from a recording (the vehicle settling on its tracks).
 SETTLE_S = 2.0
+#: Largest external flipper torque [N m] a valid run may show: above it a flipper touched the
+#: terrain, and the contact torque, which the regressor does not model, would enter the fit.
+#: (Contact-free runs show exactly 0; the floor is far below the 0.25 N m sensor noise.)
+EXTERNAL_TORQUE_FLOOR_NM = 1e-3
+#: Largest share of samples with some flipper torque at its effort limit a valid run may show:
+#: a saturated servo applies less than it commands, and the excitation is no longer tracked.
+SATURATED_SHARE_LIMIT = 0.01
 #: Named sensor qualities of ``carote contact identify --noise``.
 NOISE_LEVELS = ("none", "default", "high")
 
@@ -258,6 +269,35 @@ def record_flipper_experiment(
         base_pitch_rate_rms_radps=float(np.sqrt(np.mean(v[:, 4] ** 2))),
         saturated=saturated / max(steps, 1),
     )
+
+
+class ExperimentViolationError(CaroteError):
+    """A recording broke the protocol (a flipper touched the terrain, or the motors saturated)."""
+
+
+def check_flipper_recording(recording: FlipperRecording, run: str = "identification") -> None:
+    """Refuse a recording outside the protocol of the module docstring.
+
+    Args:
+        recording: The run.
+        run: Its name in the message (``"identification"`` or ``"validation"``).
+
+    Raises:
+        ExperimentViolationError: The largest external flipper torque is above
+            :data:`EXTERNAL_TORQUE_FLOOR_NM`, or the saturated share above
+            :data:`SATURATED_SHARE_LIMIT` (the message names the value and the bound).
+    """
+    if not recording.external_torque_max_nm <= EXTERNAL_TORQUE_FLOOR_NM:
+        raise ExperimentViolationError(
+            f"the {run} run's flippers touched the terrain: largest external flipper torque "
+            f"{recording.external_torque_max_nm:.4g} N m, above the floor of "
+            f"{EXTERNAL_TORQUE_FLOOR_NM:g} N m; keep the excitation clear of the ground"
+        )
+    if not recording.saturated <= SATURATED_SHARE_LIMIT:
+        raise ExperimentViolationError(
+            f"the {run} run's flipper motors saturated on {recording.saturated:.2%} of the "
+            f"samples, above the limit of {SATURATED_SHARE_LIMIT:.0%}; excite less hard"
+        )
 
 
 @dataclass(frozen=True)
