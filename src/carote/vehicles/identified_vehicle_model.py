@@ -12,7 +12,8 @@ come out negative), or that nearest one among the physically consistent ones (ev
 link's and wheel's pseudo-inertia positive definite, the armature and the viscous and Coulomb
 friction non-negative; ``"consistent"``, the default, an SDP). Each friction coefficient is a base
 parameter of its own, so the consistent completion needs ``beta``'s friction entries >= 0:
-:func:`~carote.vehicles.identification.identify_flipper_dynamics` fits them with that bound, and writes ``pi_hat`` into the flipper links and wheels of the prior's Pinocchio model
+:func:`~carote.vehicles.identification.identify_flipper_dynamics` fits them with that bound.
+The model writes ``pi_hat`` into the flipper links and wheels of the prior's Pinocchio model
 (armature, viscous and Coulomb coefficients into ``armature``, ``damping``, ``friction``). Why this
 choice: on every motion the experiment excited, ``Y pi_hat = Y_1 beta`` exactly; the combinations it
 could not excite (those only base accelerations reveal, and the split of the flipper's inertia
@@ -51,10 +52,10 @@ from carote.vehicles.pinocchio_model import vehicle_pinocchio_model
 
 __all__ = [
     "COMPLETIONS",
-    "friction_base_indices",
     "PRIORS",
     "VEHICLE_MODEL_FORMAT",
     "IdentifiedVehicleModel",
+    "friction_base_indices",
     "prior_model",
 ]
 
