@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
 from carote.cli import main
+from carote.errors import ConfigurationError
+from carote.vehicles import identification
 from carote.vehicles.episode_file import load_episode
 from carote.vehicles.flipper_base_parameters import flipper_base_parameters
 from carote.vehicles.flipper_regressor import FlipperRegressor
@@ -29,6 +33,8 @@ CASES = [
              "--completion must be one of consistent, nearest"),
     BadInput("out-is-a-file", ("contact", "identify", "--out", "{tmp}/file"),
              "exists and is not a folder", files={"file": "x"}),
+    BadInput("out-inside-a-file", ("contact", "identify", "--out", "{tmp}/file/sub/dir"),
+             "lies inside", files={"file": "x"}),
     BadInput("missing-model-file", (*DATASET, "--observer-model", "{tmp}/none.json"),
              "none.json': cannot read the file"),
     BadInput("model-file-not-json", (*DATASET, "--observer-model", "{tmp}/m.json"),
@@ -44,6 +50,33 @@ def test_bad_input_is_one_line_and_writes_nothing(
 ) -> None:
     check_refused(case, tmp_path, capsys)
     assert not (tmp_path / "out").exists()
+
+
+def test_identify_without_cvxpy_is_refused_before_the_simulation(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    real = importlib.util.find_spec
+
+    def no_cvxpy(name: str, *args: Any) -> Any:
+        return None if name == "cvxpy" else real(name, *args)
+
+    def no_simulation(*args: Any, **kwargs: Any) -> Any:
+        raise AssertionError("the experiment ran")
+
+    monkeypatch.setattr(importlib.util, "find_spec", no_cvxpy)
+    monkeypatch.setattr(identification, "record_flipper_experiment", no_simulation)
+    case = BadInput("no-cvxpy", IDENTIFY, "--completion consistent needs cvxpy")
+    check_refused(case, tmp_path, capsys)
+    assert not (tmp_path / "out").exists()
+
+
+def test_short_runs_name_both_durations_and_bounds() -> None:
+    with pytest.raises(ConfigurationError, match=r"duration_s >= 5 s \(--duration\) and the "
+                       r"validation run validation_s >= 3 s, got duration_s=40.0 and "
+                       r"validation_s=1.0"):  # fmt: skip
+        identification.identify_flipper_dynamics(40.0, validation_s=1.0)
+    with pytest.raises(ConfigurationError, match=r"got duration_s=2 and validation_s=20.0"):
+        identification.identify_flipper_dynamics(2)
 
 
 def test_identify_writes_a_model_the_dataset_reads(

@@ -107,6 +107,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     from carote.atomic_files import write_atomic
     from carote.errors import ConfigurationError, OutputError
     from carote.vehicles.identification import identify_flipper_dynamics
+    from carote.vehicles.identified_vehicle_model import check_completion
 
     duration = args.duration
     if not (isinstance(duration, float) and 5.0 <= duration <= 600.0):
@@ -116,6 +117,10 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise OutputError(f"--out {str(out)!r} exists and is not a folder")
+    blocking = next((parent for parent in out.parents if parent.exists()), None)
+    if blocking is not None and not blocking.is_dir():
+        raise OutputError(f"--out {str(out)!r} lies inside {str(blocking)!r}, which is a file")
+    check_completion(args.completion)  # cvxpy for the consistent one, before the simulation
     identification = identify_flipper_dynamics(
         duration_s=duration,
         seed=args.seed,

@@ -39,6 +39,7 @@ from carote.identification.result import IdentificationResult
 from carote.vehicles.flipper_base_parameters import flipper_base_parameters
 from carote.vehicles.flipper_regressor import DRIVE_PARAMETER_KINDS, FlipperRegressor
 from carote.vehicles.identification_experiment import (
+    SETTLE_S,
     FlipperSamples,
     check_flipper_recording,
     flipper_excitation,
@@ -47,9 +48,9 @@ from carote.vehicles.identification_experiment import (
     record_flipper_experiment,
 )
 from carote.vehicles.identified_vehicle_model import (
-    COMPLETIONS,
     PRIORS,
     IdentifiedVehicleModel,
+    check_completion,
     friction_base_indices,
     prior_model,
 )
@@ -63,6 +64,10 @@ __all__ = [
 ]
 
 FloatArray = npt.NDArray[np.float64]
+
+#: Shortest identification run [s] (3 s of samples after settling) and validation run [s].
+MIN_DURATION_S = 5.0
+MIN_VALIDATION_S = SETTLE_S + 1.0
 
 
 def _condition(A: FloatArray) -> float:
@@ -247,11 +252,14 @@ def identify_flipper_dynamics(
         prior: The user's model the identification completes (:data:`PRIORS`).
         params: The plant's parameter table (the truth).
         validation_s: Simulated time of the held-out validation run [s].
-        completion: How the model completes the base parameters (:data:`COMPLETIONS`).
+        completion: How the model completes the base parameters
+            (:data:`~carote.vehicles.identified_vehicle_model.COMPLETIONS`).
 
     Raises:
-        ConfigurationError: An unknown noise level, prior or completion, a negative seed, or a
-            duration under 5 s.
+        ConfigurationError: An unknown noise level, prior or completion, a negative seed, a
+            duration under :data:`MIN_DURATION_S` or a validation time under
+            :data:`MIN_VALIDATION_S` (the message names both values and both bounds).
+        ModelError: The consistent completion without cvxpy (before any simulation).
         ExperimentViolationError: A run whose flippers touched the terrain or whose motors
             saturated (:func:`~carote.vehicles.identification_experiment.check_flipper_recording`).
     """
@@ -259,12 +267,17 @@ def identify_flipper_dynamics(
         raise ConfigurationError(f"--seed must be an integer >= 0, got {seed!r}")
     if prior not in PRIORS:
         raise ConfigurationError(f"--prior must be one of {', '.join(PRIORS)}, got {prior!r}")
-    if completion not in COMPLETIONS:
+    check_completion(completion)
+    lengths_ok = all(
+        isinstance(value, (int, float)) and not isinstance(value, bool) and value >= minimum
+        for value, minimum in ((duration_s, MIN_DURATION_S), (validation_s, MIN_VALIDATION_S))
+    )
+    if not lengths_ok:
         raise ConfigurationError(
-            f"--completion must be one of {', '.join(COMPLETIONS)}, got {completion!r}"
+            f"the identification run needs duration_s >= {MIN_DURATION_S:g} s (--duration) and "
+            f"the validation run validation_s >= {MIN_VALIDATION_S:g} s, got duration_s="
+            f"{duration_s!r} and validation_s={validation_s!r}"
         )
-    if not (isinstance(duration_s, (int, float)) and duration_s >= 5.0):
-        raise ConfigurationError(f"--duration must be at least 5 s, got {duration_s!r}")
     sensors = flipper_noise(noise, params)
     regressor = FlipperRegressor(prior_model(prior, params))
     base = flipper_base_parameters(regressor)

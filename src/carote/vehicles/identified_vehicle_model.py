@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import importlib.util
 import json
 from pathlib import Path
 from typing import Any
@@ -55,6 +56,7 @@ __all__ = [
     "PRIORS",
     "VEHICLE_MODEL_FORMAT",
     "IdentifiedVehicleModel",
+    "check_completion",
     "friction_base_indices",
     "prior_model",
 ]
@@ -85,6 +87,26 @@ def prior_model(prior: str, params: VehicleParameters = ABSOLEM) -> pin.Model:
 COMPLETIONS = ("consistent", "nearest")
 #: Smallest pseudo-inertia eigenvalue [kg m^2] the consistent completion keeps.
 CONSISTENCY_MARGIN = 1e-8
+
+
+def check_completion(completion: str) -> None:
+    """Refuse a completion that cannot run here, before any experiment.
+
+    Raises:
+        ConfigurationError: Not one of :data:`COMPLETIONS`.
+        ModelError: ``"consistent"`` without cvxpy or clarabel installed.
+    """
+    if completion not in COMPLETIONS:
+        raise ConfigurationError(
+            f"--completion must be one of {', '.join(COMPLETIONS)}, got {completion!r}"
+        )
+    if completion == "consistent":
+        missing = [name for name in ("cvxpy", "clarabel") if importlib.util.find_spec(name) is None]
+        if missing:
+            raise ModelError(
+                f"--completion consistent needs {' and '.join(missing)}: pip install "
+                "'carote[identification]' (or use --completion nearest)"
+            )
 
 
 def friction_base_indices(regressor: FlipperRegressor, base: BaseParameters) -> tuple[int, ...]:
