@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import json
 from pathlib import Path
@@ -36,7 +37,14 @@ CASES = [
     BadInput("out-inside-a-file", ("contact", "identify", "--out", "{tmp}/file/sub/dir"),
              "lies inside", files={"file": "x"}),
     BadInput("missing-model-file", (*DATASET, "--observer-model", "{tmp}/none.json"),
-             "none.json': cannot read the file"),
+             "--observer-model must be nominal, cad_error or a vehicle_model.json file, got "),
+    BadInput("model-file-unknown-word", (*DATASET, "--observer-model", "foo"),
+             "--observer-model must be nominal, cad_error or a vehicle_model.json file, got "
+             "'foo' (no such file)"),
+    BadInput("model-file-empty", (*DATASET, "--observer-model", ""),
+             "a vehicle_model.json file, got '' (no such file)"),
+    BadInput("model-file-is-a-folder", (*DATASET, "--observer-model", "{tmp}"),
+             "(not a file)"),
     BadInput("model-file-not-json", (*DATASET, "--observer-model", "{tmp}/m.json"),
              "m.json': not valid JSON", files={"m.json": "{"}),
     BadInput("model-file-key", (*DATASET, "--observer-model", "{tmp}/m.json"),
@@ -125,9 +133,47 @@ def test_observer_model_round_trips_into_the_manifest(
         "reading": "floating_base",
         "model": "identified",
         "model_file": str(path),
-        "model_sha256": IdentifiedVehicleModel.digest(path.read_text()),
+        "model_sha256": hashlib.sha256(path.read_bytes()).hexdigest(),  # what sha256sum prints
     }
     capsys.readouterr()
     # the truth's base parameters completed from the truth: the nominal residual, to rounding
     np.testing.assert_allclose(r_identified, r_nominal, atol=1e-6)
     assert np.max(np.abs(r_cad - r_nominal)) > 0.05
+
+
+def test_an_identified_dataset_resumes_from_another_folder_with_a_relative_path(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The manifest compares the file's hash, not the path as typed; the hash is sha256sum's."""
+    regressor = FlipperRegressor(vehicle_pinocchio_model())
+    base = flipper_base_parameters(regressor)
+    truth = base.from_standard(regressor.standard_parameters())
+    model = IdentifiedVehicleModel("nominal", base, truth, "wls", completion="nearest")
+    (tmp_path / "a" / "models").mkdir(parents=True)
+    (tmp_path / "b").mkdir()
+    path = tmp_path / "a" / "models" / "vehicle_model.json"
+    path.write_text(model.to_json().replace("\n", "\r\n") + "\n")  # not json.dumps's own text
+    out = str(tmp_path / "data")
+
+    def run(episodes: int, model_file: str) -> dict[str, Any]:
+        argv = ["contact", "dataset", "--course", "flat", "--episodes", str(episodes), "--seed",
+                "2", "--duration", "0.3", "--workers", "0", "--quiet", "--json", "--out", out,
+                "--observer-model", model_file]  # fmt: skip
+        assert main(argv) == 0
+        summary: dict[str, Any] = json.loads(capsys.readouterr().out)
+        return summary
+
+    monkeypatch.chdir(tmp_path / "a")
+    assert run(1, "models/vehicle_model.json")["ran"] == 1
+    monkeypatch.chdir(tmp_path / "b")
+    resumed = run(2, "../a/models/vehicle_model.json")
+    assert (resumed["skipped"], resumed["ran"]) == (1, 1)
+    observer = json.loads((tmp_path / "data" / "manifest.json").read_text())["config"]["observer"]
+    assert observer["model_sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+    assert observer["model_file"] == "models/vehicle_model.json"  # as first given: information
+    path.write_text(model.to_json())  # the same model, other bytes: another file, refused
+    argv = ["contact", "dataset", "--course", "flat", "--episodes", "2", "--seed", "2",
+            "--duration", "0.3", "--workers", "0", "--quiet", "--out", out,
+            "--observer-model", "../a/models/vehicle_model.json"]  # fmt: skip
+    assert main(argv) == 2
+    assert "config key 'observer'" in capsys.readouterr().err

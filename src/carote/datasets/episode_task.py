@@ -54,8 +54,12 @@ class ObserverSettings:
         gain_per_s: Observer gain K [1/s].
         reading: ``"floating_base"`` (measured base twist) or ``"fixed_base"`` (eq. 4.4 ablation).
         model: The model the observer trusts (:data:`OBSERVER_MODELS`).
-        model_file: The identified model's file, as given (``"identified"`` only).
-        model_text: That file's text: the task carries it, so workers need no shared file system.
+        model_file: The identified model's file, as given (``"identified"`` only; information:
+            resuming compares :attr:`model_sha256`, so another working directory may resume).
+        model_text: That file's text, byte for byte (UTF-8): the task carries it, so workers need
+            no shared file system.
+        model_sha256: SHA-256 of the file's bytes, what ``sha256sum`` prints (``"identified"``
+            only; derived from :attr:`model_text` when not given).
     """
 
     gain_per_s: float = DEFAULT_FLIPPER_OBSERVER_GAIN
@@ -63,37 +67,74 @@ class ObserverSettings:
     model: str = "nominal"
     model_file: str = ""
     model_text: str = field(default="", repr=False)
+    model_sha256: str = ""
 
     @classmethod
     def with_model(cls, gain_per_s: float, reading: str, model: str) -> ObserverSettings:
         """Settings for ``--observer-model``: ``nominal``, ``cad_error`` or a model file's path.
 
+        The file is read once, here: its bytes' SHA-256 goes to the manifest and its text to
+        the workers, before any episode runs.
+
         Raises:
+            ConfigurationError: ``model`` is neither ``nominal``, ``cad_error`` nor an existing
+                file (empty, missing or a folder).
             ModelFileError: The file cannot be read or is not a vehicle model (names the file
                 and the key).
         """
         if model in ("nominal", "cad_error"):
             return cls(gain_per_s, reading, model)
+        from pathlib import Path
+
+        from carote.identification.errors import ModelFileError
         from carote.vehicles.identified_vehicle_model import IdentifiedVehicleModel
 
-        identified = IdentifiedVehicleModel.load(model)  # raises, naming the file and key
-        return cls(gain_per_s, reading, "identified", str(model), identified.to_json())
+        if not model or not Path(model).is_file():
+            why = "no such file" if not model or not Path(model).exists() else "not a file"
+            raise ConfigurationError(
+                f"--observer-model must be nominal, cad_error or a vehicle_model.json file, "
+                f"got {model!r} ({why})"
+            )
+        try:
+            raw = Path(model).read_bytes()
+            text = raw.decode("utf-8")
+        except OSError as exc:
+            raise ModelFileError(model, "", f"cannot read the file ({exc.strerror})") from exc
+        except UnicodeDecodeError as exc:
+            raise ModelFileError(model, "", f"not UTF-8 text ({exc.reason})") from exc
+        IdentifiedVehicleModel.from_json(text, model)  # raises, naming the file and key
+        return cls(gain_per_s, reading, "identified", model, text, hashlib.sha256(raw).hexdigest())
 
     def manifest_entry(self) -> dict[str, Any]:
         """What the manifest records: gain, reading and any model other than the nominal one.
 
-        The model's kind, and for an identified one its file and the file's SHA-256 (not its
-        text). A nominal dataset's entry is what it was before models were selectable, so its
-        manifest and resumption are unchanged.
+        The model's kind, and for an identified one its file (as given) and the SHA-256 of the
+        file's bytes (not its text). A nominal dataset's entry is what it was before models were
+        selectable, so its manifest and resumption are unchanged.
         """
         entry: dict[str, Any] = {"gain_per_s": self.gain_per_s, "reading": self.reading}
         if self.model != "nominal":
-            from carote.vehicles.identified_vehicle_model import IdentifiedVehicleModel
-
             entry["model"] = self.model
             if self.model == "identified":
                 entry["model_file"] = self.model_file
-                entry["model_sha256"] = IdentifiedVehicleModel.digest(self.model_text)
+                entry["model_sha256"] = self.model_sha256
+        return entry
+
+    def resumed_entry(self, stored: Any) -> dict[str, Any]:
+        """:meth:`manifest_entry` as compared with a manifest's ``stored`` observer entry.
+
+        An identified model is the same model when its bytes' SHA-256 is: the entry then takes
+        the stored ``model_file`` (the path is information only), so a dataset resumes from
+        another working directory or with the file moved.
+        """
+        entry = self.manifest_entry()
+        if (
+            "model_sha256" in entry
+            and isinstance(stored, dict)
+            and stored.get("model_sha256") == entry["model_sha256"]
+            and isinstance(stored.get("model_file"), str)
+        ):
+            entry["model_file"] = stored["model_file"]
         return entry
 
     def rigid_body_model(self) -> RigidBodyModel | None:
@@ -121,6 +162,10 @@ class ObserverSettings:
         if (self.model == "identified") != bool(self.model_text):
             raise ConfigurationError(
                 "an identified observer model needs the model file's text, and only it"
+            )
+        if self.model == "identified" and not self.model_sha256:
+            object.__setattr__(
+                self, "model_sha256", hashlib.sha256(self.model_text.encode()).hexdigest()
             )
         if self.reading not in OBSERVER_READINGS:
             raise ConfigurationError(

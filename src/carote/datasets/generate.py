@@ -175,8 +175,9 @@ def generate_dataset(
     _check(episodes, seed, workers, duration)
     settings = observer or ObserverSettings()
     folder = Path(out)
-    config: DatasetConfig = dataset_config(course, seed, duration, settings.manifest_entry())
     manifest = read_manifest(folder) if folder.is_dir() else None
+    stored = ((manifest or {}).get("config") or {}).get("observer")
+    config: DatasetConfig = dataset_config(course, seed, duration, settings.resumed_entry(stored))
     if manifest is not None:
         check_same_config(folder, manifest, config)
     entries = _finished(folder, manifest)

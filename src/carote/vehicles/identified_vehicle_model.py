@@ -281,7 +281,10 @@ class IdentifiedVehicleModel:
 
     @staticmethod
     def digest(text: str) -> str:
-        """SHA-256 of a model file's text (the dataset manifest records it)."""
+        """SHA-256 of ``text``'s UTF-8 bytes (``sha256sum`` of a file with exactly that content).
+
+        The dataset manifest records the hash of the model file's own bytes.
+        """
         return hashlib.sha256(text.encode()).hexdigest()
 
     @classmethod
