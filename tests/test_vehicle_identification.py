@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -182,3 +184,35 @@ def test_a_run_that_touched_the_terrain_or_saturated_is_refused(
         clean_recording, external_torque_max_nm=EXTERNAL_TORQUE_FLOOR_NM, saturated=0.01
     )
     check_flipper_recording(at_bound)
+
+
+@pytest.mark.parametrize(
+    ("key", "edit", "message"),
+    [
+        ("independent", lambda d: d["independent"].__setitem__(0, 1.7),
+         "key 'independent': indices must be whole numbers, got 1.7"),
+        ("dependent", lambda d: d["dependent"].__setitem__(0, d["independent"][0]),
+         "key 'independent': with 'dependent' must list each of the 212 columns exactly once"),
+        ("completed_parameters", lambda d: d["completed_parameters"].__setitem__(
+            d["independent"][0], d["completed_parameters"][d["independent"][0]] + 1e-3),
+         "key 'completed_parameters': do not reproduce base_parameters"),
+    ],
+    ids=["fractional-index", "column-twice", "not-reproducing"],
+)  # fmt: skip
+def test_hand_edited_model_files_are_refused(
+    tmp_path: Path, regressor: FlipperRegressor, key: str, edit: Any, message: str
+) -> None:
+    base = flipper_base_parameters(regressor)
+    beta = base.from_standard(regressor.standard_parameters())
+    model = IdentifiedVehicleModel("nominal", base, beta, "wls", completion="nearest")
+    document = json.loads(model.to_json())
+    edit(document)
+    path = tmp_path / "edited.json"
+    path.write_text(json.dumps(document))
+    with pytest.raises(ModelFileError, match=re.escape(f"{path}") + ".*" + re.escape(message)):
+        IdentifiedVehicleModel.load(path)
+    # a whole number written as a float is a whole number: read, not refused
+    document = json.loads(model.to_json())
+    document["independent"][0] = float(document["independent"][0])
+    loaded = IdentifiedVehicleModel.from_json(json.dumps(document), "x.json")
+    np.testing.assert_array_equal(loaded.base.independent, model.base.independent)

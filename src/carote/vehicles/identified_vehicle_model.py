@@ -85,6 +85,9 @@ def prior_model(prior: str, params: VehicleParameters = ABSOLEM) -> pin.Model:
 #: The ways to complete ``beta`` (module docstring): least change, or least change that keeps
 #: every flipper body physically consistent.
 COMPLETIONS = ("consistent", "nearest")
+#: A model file's ``B pi_hat`` must match its ``beta`` to this, relative to ``1 + |beta_k|``
+#: (the completions reproduce it to 1e-13; the SDP solver's equality tolerance is 1e-8).
+REPRODUCTION_TOLERANCE = 1e-6
 #: Smallest pseudo-inertia eigenvalue [kg m^2] the consistent completion keeps.
 CONSISTENCY_MARGIN = 1e-8
 
@@ -293,7 +296,10 @@ class IdentifiedVehicleModel:
 
         Raises:
             ModelFileError: Unreadable, not JSON, or a key missing, malformed or of another
-                vehicle (the message names the file and the key).
+                vehicle: ``independent`` and ``dependent`` not listing each column exactly once,
+                an index that is not a whole number, or ``completed_parameters`` that do not
+                reproduce ``base_parameters`` to :data:`REPRODUCTION_TOLERANCE` (the message
+                names the file and the key).
         """
         where = str(path)
         try:
@@ -345,17 +351,24 @@ class IdentifiedVehicleModel:
         p = regressor.n_parameters
 
         def array(key: str, shape: tuple[int, ...], integer: bool = False) -> np.ndarray:
+            raw = get(key)
             try:
-                value = np.array(get(key), dtype=np.intp if integer else np.float64)
+                value = np.array(raw, dtype=np.float64)
             except (TypeError, ValueError) as exc:
                 raise ModelFileError(where, key, f"must be an array of numbers ({exc})") from exc
-            if value.shape != shape or (not integer and not np.all(np.isfinite(value))):
+            if value.shape != shape or not np.all(np.isfinite(value)):
                 raise ModelFileError(
                     where, key, f"must be a finite array of shape {shape}, got {value.shape}"
                 )
-            if integer and value.size and (value.min() < 0 or value.max() >= p):
+            if not integer:
+                return value
+            fractional = np.flatnonzero(value != np.round(value))
+            if fractional.size or any(isinstance(x, bool) for x in np.ravel(np.array(raw, object))):
+                shown = value[fractional[0]] if fractional.size else "a boolean"
+                raise ModelFileError(where, key, f"indices must be whole numbers, got {shown}")
+            if value.size and (value.min() < 0 or value.max() >= p):
                 raise ModelFileError(where, key, f"indices must lie in 0..{p - 1}")
-            return value
+            return value.astype(np.intp)
 
         base_names = get("base_names")
         if not isinstance(base_names, list):
@@ -364,6 +377,15 @@ class IdentifiedVehicleModel:
         independent = array("independent", (r,), integer=True)
         dependent = array("dependent", (p - r,), integer=True)
         dependency = array("dependency", (r, p - r))
+        counts = np.bincount(np.concatenate([independent, dependent]), minlength=p)
+        if np.any(counts != 1):
+            column = int(np.flatnonzero(counts != 1)[0])
+            raise ModelFileError(
+                where,
+                "independent",
+                f"with 'dependent' must list each of the {p} columns exactly once; column "
+                f"{column} ({names[column]}) appears {int(counts[column])} times",
+            )
         tolerance = get("tolerance")
         if not isinstance(tolerance, float) or not 0.0 < tolerance < 1.0:
             raise ModelFileError(
@@ -380,12 +402,16 @@ class IdentifiedVehicleModel:
             raise ModelFileError(
                 where, "completion", f"must be one of {', '.join(COMPLETIONS)}, got {completion!r}"
             )
-        return cls(
-            prior,
-            base,
-            array("base_parameters", (r,)),
-            method,
-            params,
-            completion,
-            completed_parameters=array("completed_parameters", (p,)),
-        )
+        beta = array("base_parameters", (r,))
+        completed = array("completed_parameters", (p,))
+        mismatch = np.abs(base.matrix() @ completed - beta)
+        bound = REPRODUCTION_TOLERANCE * (1.0 + np.abs(beta))
+        if np.any(mismatch > bound):
+            k = int(np.argmax(mismatch / bound))
+            raise ModelFileError(
+                where,
+                "completed_parameters",
+                f"do not reproduce base_parameters: B pi differs from {base_names[k]!r} by "
+                f"{mismatch[k]:.3g}, more than {REPRODUCTION_TOLERANCE:g} (1 + |beta|)",
+            )
+        return cls(prior, base, beta, method, params, completion, completed_parameters=completed)
