@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -20,13 +23,19 @@ from carote.vehicles.flipper_observer import flipper_observer
 from carote.vehicles.flipper_regressor import FlipperRegressor
 from carote.vehicles.identification import fit_flipper_wls
 from carote.vehicles.identification_experiment import (
+    EXTERNAL_TORQUE_FLOOR_NM,
+    ExperimentViolationError,
     FlipperRecording,
+    check_flipper_recording,
     flipper_excitation,
     flipper_noise,
     flipper_samples,
     record_flipper_experiment,
 )
-from carote.vehicles.identified_vehicle_model import IdentifiedVehicleModel
+from carote.vehicles.identified_vehicle_model import (
+    IdentifiedVehicleModel,
+    friction_base_indices,
+)
 from carote.vehicles.pinocchio_model import vehicle_pinocchio_model
 
 
@@ -96,7 +105,8 @@ def test_identified_observer_reads_no_torque_on_a_contact_free_run(
     identification = record_flipper_experiment(
         flipper_excitation(cad, 5), 8.0, flipper_noise("none"), 5
     )
-    result = fit_flipper_wls(flipper_samples(identification, cad), base)
+    friction = friction_base_indices(cad, base)
+    result = fit_flipper_wls(flipper_samples(identification, cad), base, friction)
     model = IdentifiedVehicleModel("cad_error", base, result.base_parameters, result.method)
     held_out = clean_recording  # another trajectory than the identification's
     identified = _residual_rms(held_out, flipper_observer(model=model.dynamics()))
@@ -130,3 +140,79 @@ def test_model_file_round_trip_and_bad_files(tmp_path: Path, regressor: FlipperR
         IdentifiedVehicleModel.from_json("{", "x.json")
     with pytest.raises(ConfigurationError, match="--completion must be one of"):
         IdentifiedVehicleModel("nominal", base, beta, "wls", completion="magic")
+
+
+def test_consistent_completion_keeps_the_drive_friction_non_negative(
+    regressor: FlipperRegressor, clean_recording: FlipperRecording
+) -> None:
+    """Noisy readings (the default 0.25 N m) push some unbounded friction estimates below 0."""
+    rng = np.random.default_rng(0)
+    applied = clean_recording.torque_applied_nm
+    noisy = dataclasses.replace(
+        clean_recording, torque_measured_nm=applied + 0.25 * rng.standard_normal(applied.shape)
+    )
+    base = flipper_base_parameters(regressor)
+    samples = flipper_samples(noisy, regressor)
+    friction = list(friction_base_indices(regressor, base))
+    assert len(friction) == 8  # viscous and Coulomb of each flipper, each a base parameter
+    free = fit_flipper_wls(samples, base)
+    assert np.min(free.base_parameters[friction]) < 0.0  # what the bound is for
+    with pytest.raises(ConfigurationError, match="needs friction >= 0"):
+        IdentifiedVehicleModel("nominal", base, free.base_parameters, "wls")
+    bounded = fit_flipper_wls(samples, base, friction)
+    assert np.min(bounded.base_parameters[friction]) >= 0.0
+    model = IdentifiedVehicleModel("nominal", base, bounded.base_parameters, "wls")
+    p = regressor.per_flipper
+    drive = np.array([model.completed_parameters[i * p + p - 3 : (i + 1) * p] for i in range(4)])
+    assert np.min(drive) >= -1e-9, drive  # armature, viscous, Coulomb (solver tolerance)
+    np.testing.assert_allclose(
+        base.matrix() @ model.completed_parameters, bounded.base_parameters, atol=1e-7
+    )
+
+
+def test_a_run_that_touched_the_terrain_or_saturated_is_refused(
+    clean_recording: FlipperRecording,
+) -> None:
+    check_flipper_recording(clean_recording)  # the clean run passes
+    touched = dataclasses.replace(clean_recording, external_torque_max_nm=0.4)
+    with pytest.raises(ExperimentViolationError, match=r"0\.4 N m, above the floor of 0\.001 N m"):
+        check_flipper_recording(touched)
+    saturated = dataclasses.replace(clean_recording, saturated=0.05)
+    with pytest.raises(ExperimentViolationError, match=r"validation run.*5\.00% .*limit of 1%"):
+        check_flipper_recording(saturated, "validation")
+    at_bound = dataclasses.replace(
+        clean_recording, external_torque_max_nm=EXTERNAL_TORQUE_FLOOR_NM, saturated=0.01
+    )
+    check_flipper_recording(at_bound)
+
+
+@pytest.mark.parametrize(
+    ("key", "edit", "message"),
+    [
+        ("independent", lambda d: d["independent"].__setitem__(0, 1.7),
+         "key 'independent': indices must be whole numbers, got 1.7"),
+        ("dependent", lambda d: d["dependent"].__setitem__(0, d["independent"][0]),
+         "key 'independent': with 'dependent' must list each of the 212 columns exactly once"),
+        ("completed_parameters", lambda d: d["completed_parameters"].__setitem__(
+            d["independent"][0], d["completed_parameters"][d["independent"][0]] + 1e-3),
+         "key 'completed_parameters': do not reproduce base_parameters"),
+    ],
+    ids=["fractional-index", "column-twice", "not-reproducing"],
+)  # fmt: skip
+def test_hand_edited_model_files_are_refused(
+    tmp_path: Path, regressor: FlipperRegressor, key: str, edit: Any, message: str
+) -> None:
+    base = flipper_base_parameters(regressor)
+    beta = base.from_standard(regressor.standard_parameters())
+    model = IdentifiedVehicleModel("nominal", base, beta, "wls", completion="nearest")
+    document = json.loads(model.to_json())
+    edit(document)
+    path = tmp_path / "edited.json"
+    path.write_text(json.dumps(document))
+    with pytest.raises(ModelFileError, match=re.escape(f"{path}") + ".*" + re.escape(message)):
+        IdentifiedVehicleModel.load(path)
+    # a whole number written as a float is a whole number: read, not refused
+    document = json.loads(model.to_json())
+    document["independent"][0] = float(document["independent"][0])
+    loaded = IdentifiedVehicleModel.from_json(json.dumps(document), "x.json")
+    np.testing.assert_array_equal(loaded.base.independent, model.base.independent)

@@ -9,6 +9,9 @@ weighted least squares and builds an :class:`IdentifiedVehicleModel`:
 2. **WLS** (Gautier's weighting, as :func:`carote.identification.fit_wls`): per flipper a noise
    level from its own OLS residuals, rows weighted by its inverse,
    ``beta = argmin || W^{1/2} (tau - Y_1 beta) ||^2``; covariance ``s^2 (Y_1^T W Y_1)^{-1}``.
+   For the consistent completion the friction base parameters are bounded at 0 (bounded least
+   squares; the unbounded fit gave -0.013 N m s viscous on the documented run, friction no drive
+   can have).
 3. **Model**: ``beta`` completed from the prior (:mod:`carote.vehicles.identified_vehicle_model`),
    by default to the nearest physically consistent parameters (an SDP: the "consistent fit" of the
    arm, made cheap by fitting ``beta`` by WLS first and imposing it as an equality).
@@ -20,11 +23,13 @@ validation RMS on a second trajectory shows what that costs.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from scipy.optimize import lsq_linear
 
 from carote.errors import ConfigurationError
 from carote.identification.base_parameters import BaseParameters
@@ -34,16 +39,19 @@ from carote.identification.result import IdentificationResult
 from carote.vehicles.flipper_base_parameters import flipper_base_parameters
 from carote.vehicles.flipper_regressor import DRIVE_PARAMETER_KINDS, FlipperRegressor
 from carote.vehicles.identification_experiment import (
+    SETTLE_S,
     FlipperSamples,
+    check_flipper_recording,
     flipper_excitation,
     flipper_noise,
     flipper_samples,
     record_flipper_experiment,
 )
 from carote.vehicles.identified_vehicle_model import (
-    COMPLETIONS,
     PRIORS,
     IdentifiedVehicleModel,
+    check_completion,
+    friction_base_indices,
     prior_model,
 )
 from carote.vehicles.parameters import ABSOLEM, VehicleParameters
@@ -57,14 +65,39 @@ __all__ = [
 
 FloatArray = npt.NDArray[np.float64]
 
+#: Shortest identification run [s] (3 s of samples after settling) and validation run [s].
+MIN_DURATION_S = 5.0
+MIN_VALIDATION_S = SETTLE_S + 1.0
+
 
 def _condition(A: FloatArray) -> float:
     sigma = np.linalg.svd(A, compute_uv=False)
     return float(sigma[0] / max(sigma[-1], 1e-300))
 
 
-def fit_flipper_wls(samples: FlipperSamples, base: BaseParameters) -> IdentificationResult:
+def _noise_level(Y_j: FloatArray, residual_j: FloatArray) -> float:
+    """Flipper ``j``'s unbiased noise level ``sqrt(||e_j||^2 / (n_j - r_j))`` [N m].
+
+    ``n_j``: its rows; ``r_j``: the base columns its rows involve (the regressor is block
+    diagonal, so these are its own 5), Gautier's per-joint estimate.
+    """
+    n_j = Y_j.shape[0]
+    r_j = int(np.count_nonzero(np.any(Y_j != 0.0, axis=0)))
+    return float(np.sqrt(float(residual_j @ residual_j) / max(n_j - r_j, 1)))
+
+
+def fit_flipper_wls(
+    samples: FlipperSamples, base: BaseParameters, nonnegative: Sequence[int] = ()
+) -> IdentificationResult:
     """Weighted least squares of the base parameters (step 2 of the module docstring).
+
+    Args:
+        samples: The filtered samples.
+        base: The base-parameter split.
+        nonnegative: Base parameters bounded below by 0 (the friction coefficients, for the
+            consistent completion): the weighted problem is then solved as a bounded least
+            squares (BVLS); the noise levels still come from the unbounded OLS residuals, and the
+            covariance is the unbounded formula at the bounded estimate.
 
     Raises:
         ConfigurationError: The base regressor is rank deficient on the samples.
@@ -80,17 +113,17 @@ def fit_flipper_wls(samples: FlipperSamples, base: BaseParameters) -> Identifica
         )
     beta = np.linalg.lstsq(Y1, tau, rcond=None)[0]
     residual = tau - Y1 @ beta
-    levels = np.array(
-        [
-            np.sqrt(np.mean(residual[row == j] ** 2) * Y1.shape[0] / (Y1.shape[0] - r))
-            for j in range(4)
-        ]
-    )
+    levels = np.array([_noise_level(Y1[row == j], residual[row == j]) for j in range(4)])
     levels = np.maximum(levels, max(float(levels.max()) * 1e-12, 1e-300))
     weights = 1.0 / levels[row]
     A = Y1 * weights[:, None]
     b = tau * weights
-    beta = np.linalg.lstsq(A, b, rcond=None)[0]
+    if nonnegative:
+        lower = np.full(r, -np.inf)
+        lower[list(nonnegative)] = 0.0
+        beta = lsq_linear(A, b, bounds=(lower, np.full(r, np.inf)), method="bvls").x
+    else:
+        beta = np.linalg.lstsq(A, b, rcond=None)[0]
     weighted = b - A @ beta
     scale = float(weighted @ weighted) / max(A.shape[0] - r, 1)
     covariance = scale * np.linalg.inv(A.T @ A)
@@ -129,7 +162,12 @@ class VehicleIdentification:
         duration_s: Simulated time of the identification run [s].
         samples: Samples in the fit (after filtering and decimation).
         noise: The sensor quality.
-        external_torque_max_nm: Largest external flipper torque in the runs (0: no contact).
+        external_torque_max_nm: Largest external flipper torque in the runs (0: no contact)
+            [N m]; a run above
+            :data:`~carote.vehicles.identification_experiment.EXTERNAL_TORQUE_FLOOR_NM` is refused.
+        saturated_share: Largest share of samples, over the runs, with some flipper torque at its
+            effort limit; a run above
+            :data:`~carote.vehicles.identification_experiment.SATURATED_SHARE_LIMIT` is refused.
         base_pitch_rate_rms_radps: RMS pitch rate of the chassis during the run [rad/s].
     """
 
@@ -145,6 +183,7 @@ class VehicleIdentification:
     samples: int
     noise: str
     external_torque_max_nm: float
+    saturated_share: float
     base_pitch_rate_rms_radps: float
 
     def parameter_table(self) -> list[dict[str, Any]]:
@@ -187,6 +226,7 @@ class VehicleIdentification:
             "validation_torque_rms_nm": self.validation_torque_rms_nm.tolist(),
             "min_pseudo_inertia_eigenvalue": self.min_pseudo_inertia_eigenvalue,
             "external_torque_max_nm": self.external_torque_max_nm,
+            "saturated_share": self.saturated_share,
             "base_pitch_rate_rms_radps": self.base_pitch_rate_rms_radps,
             "excitation": self.excitation.to_dict(),
             "parameters": table,
@@ -212,35 +252,48 @@ def identify_flipper_dynamics(
         prior: The user's model the identification completes (:data:`PRIORS`).
         params: The plant's parameter table (the truth).
         validation_s: Simulated time of the held-out validation run [s].
-        completion: How the model completes the base parameters (:data:`COMPLETIONS`).
+        completion: How the model completes the base parameters
+            (:data:`~carote.vehicles.identified_vehicle_model.COMPLETIONS`).
 
     Raises:
-        ConfigurationError: An unknown noise level, prior or completion, a negative seed, or a
-            duration under 5 s.
+        ConfigurationError: An unknown noise level, prior or completion, a negative seed, a
+            duration under :data:`MIN_DURATION_S` or a validation time under
+            :data:`MIN_VALIDATION_S` (the message names both values and both bounds).
+        ModelError: The consistent completion without cvxpy (before any simulation).
+        ExperimentViolationError: A run whose flippers touched the terrain or whose motors
+            saturated (:func:`~carote.vehicles.identification_experiment.check_flipper_recording`).
     """
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigurationError(f"--seed must be an integer >= 0, got {seed!r}")
     if prior not in PRIORS:
         raise ConfigurationError(f"--prior must be one of {', '.join(PRIORS)}, got {prior!r}")
-    if completion not in COMPLETIONS:
+    check_completion(completion)
+    lengths_ok = all(
+        isinstance(value, (int, float)) and not isinstance(value, bool) and value >= minimum
+        for value, minimum in ((duration_s, MIN_DURATION_S), (validation_s, MIN_VALIDATION_S))
+    )
+    if not lengths_ok:
         raise ConfigurationError(
-            f"--completion must be one of {', '.join(COMPLETIONS)}, got {completion!r}"
+            f"the identification run needs duration_s >= {MIN_DURATION_S:g} s (--duration) and "
+            f"the validation run validation_s >= {MIN_VALIDATION_S:g} s, got duration_s="
+            f"{duration_s!r} and validation_s={validation_s!r}"
         )
-    if not (isinstance(duration_s, (int, float)) and duration_s >= 5.0):
-        raise ConfigurationError(f"--duration must be at least 5 s, got {duration_s!r}")
     sensors = flipper_noise(noise, params)
     regressor = FlipperRegressor(prior_model(prior, params))
     base = flipper_base_parameters(regressor)
     excitation = flipper_excitation(regressor, seed, params)
     recording = record_flipper_experiment(excitation, duration_s, sensors, seed, params)
+    check_flipper_recording(recording, "identification")
     samples = flipper_samples(recording, regressor)
-    result = fit_flipper_wls(samples, base)
+    bounded = friction_base_indices(regressor, base) if completion == "consistent" else ()
+    result = fit_flipper_wls(samples, base, bounded)
     model = IdentifiedVehicleModel(
         prior, base, result.base_parameters, result.method, params, completion
     )
     truth = base.from_standard(regressor.standard_parameters(vehicle_pinocchio_model(params)))
     held_out = flipper_excitation(regressor, seed + 1, params)
     validation = record_flipper_experiment(held_out, validation_s, sensors, seed + 1, params)
+    check_flipper_recording(validation, "validation")
     check = flipper_samples(validation, regressor)
     Y = check.Y
     predicted = np.einsum("nij,j->ni", Y, model.completed_parameters)
@@ -267,5 +320,6 @@ def identify_flipper_dynamics(
         external_torque_max_nm=max(
             recording.external_torque_max_nm, validation.external_torque_max_nm
         ),
+        saturated_share=max(recording.saturated, validation.saturated),
         base_pitch_rate_rms_radps=recording.base_pitch_rate_rms_radps,
     )

@@ -7,9 +7,13 @@ norm) to the prior ``pi_0`` that reproduces ``beta``,
 
 .. math:: \hat\pi = \pi_0 + D (B D)^+ (\beta - B \pi_0), \qquad D = \operatorname{diag}(|\pi_0|)
 
-(floored; ``"nearest"``), or that nearest one among the physically consistent ones (every flipper
-link's and wheel's pseudo-inertia positive definite, the armature non-negative; ``"consistent"``,
-the default, an SDP), and writes ``pi_hat`` into the flipper links and wheels of the prior's Pinocchio model
+(``"nearest"``; the floor is on the scaling ``D`` only, no parameter is clipped, so friction may
+come out negative), or that nearest one among the physically consistent ones (every flipper
+link's and wheel's pseudo-inertia positive definite, the armature and the viscous and Coulomb
+friction non-negative; ``"consistent"``, the default, an SDP). Each friction coefficient is a base
+parameter of its own, so the consistent completion needs ``beta``'s friction entries >= 0:
+:func:`~carote.vehicles.identification.identify_flipper_dynamics` fits them with that bound.
+The model writes ``pi_hat`` into the flipper links and wheels of the prior's Pinocchio model
 (armature, viscous and Coulomb coefficients into ``armature``, ``damping``, ``friction``). Why this
 choice: on every motion the experiment excited, ``Y pi_hat = Y_1 beta`` exactly; the combinations it
 could not excite (those only base accelerations reveal, and the split of the flipper's inertia
@@ -26,6 +30,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import importlib.util
 import json
 from pathlib import Path
 from typing import Any
@@ -51,6 +56,8 @@ __all__ = [
     "PRIORS",
     "VEHICLE_MODEL_FORMAT",
     "IdentifiedVehicleModel",
+    "check_completion",
+    "friction_base_indices",
     "prior_model",
 ]
 
@@ -78,8 +85,45 @@ def prior_model(prior: str, params: VehicleParameters = ABSOLEM) -> pin.Model:
 #: The ways to complete ``beta`` (module docstring): least change, or least change that keeps
 #: every flipper body physically consistent.
 COMPLETIONS = ("consistent", "nearest")
+#: A model file's ``B pi_hat`` must match its ``beta`` to this, relative to ``1 + |beta_k|``
+#: (the completions reproduce it to 1e-13; the SDP solver's equality tolerance is 1e-8).
+REPRODUCTION_TOLERANCE = 1e-6
 #: Smallest pseudo-inertia eigenvalue [kg m^2] the consistent completion keeps.
 CONSISTENCY_MARGIN = 1e-8
+
+
+def check_completion(completion: str) -> None:
+    """Refuse a completion that cannot run here, before any experiment.
+
+    Raises:
+        ConfigurationError: Not one of :data:`COMPLETIONS`.
+        ModelError: ``"consistent"`` without cvxpy or clarabel installed.
+    """
+    if completion not in COMPLETIONS:
+        raise ConfigurationError(
+            f"--completion must be one of {', '.join(COMPLETIONS)}, got {completion!r}"
+        )
+    if completion == "consistent":
+        missing = [name for name in ("cvxpy", "clarabel") if importlib.util.find_spec(name) is None]
+        if missing:
+            raise ModelError(
+                f"--completion consistent needs {' and '.join(missing)}: pip install "
+                "'carote[identification]' (or use --completion nearest)"
+            )
+
+
+def friction_base_indices(regressor: FlipperRegressor, base: BaseParameters) -> tuple[int, ...]:
+    """Indices of the base parameters that are one flipper's viscous or Coulomb coefficient alone."""
+    B = base.matrix()
+    p = regressor.per_flipper
+    inertial = p - len(DRIVE_PARAMETER_KINDS)
+    columns = [i * p + inertial + k for i in range(4) for k in (1, 2)]  # viscous, Coulomb
+    found = []
+    for row in range(B.shape[0]):
+        support = np.flatnonzero(B[row])
+        if support.size == 1 and int(support[0]) in columns:
+            found.append(row)
+    return tuple(found)
 
 
 def _spread(prior: FloatArray) -> FloatArray:
@@ -99,7 +143,9 @@ def _complete(base: BaseParameters, beta: FloatArray, prior: FloatArray) -> Floa
 def _complete_consistent(
     regressor: FlipperRegressor, base: BaseParameters, beta: FloatArray, prior: FloatArray
 ) -> FloatArray:
-    r"""``argmin || D^{-1} (pi - pi_0) ||^2`` s.t. ``B pi = beta``, ``J_k(pi) >= eps I``, armature >= 0.
+    r"""``argmin || D^{-1} (pi - pi_0) ||^2`` s.t. ``B pi = beta``, ``J_k(pi) >= eps I``, drive >= 0.
+
+    Drive: each flipper's armature, viscous and Coulomb coefficients.
 
     ``J_k`` is the pseudo-inertia (Wensing, Kim, Slotine 2018) of each flipper link and wheel; an
     SDP solved by Clarabel through cvxpy (the ``identification`` extra, as the arm's consistent
@@ -107,8 +153,18 @@ def _complete_consistent(
 
     Raises:
         ModelError: cvxpy is not installed.
-        ConfigurationError: The SDP is infeasible or the solver fails.
+        ConfigurationError: A negative friction base parameter (no consistent completion
+            reproduces it), or the SDP is infeasible or the solver fails.
     """
+    negative = [k for k in friction_base_indices(regressor, base) if beta[k] < 0.0]
+    if negative:
+        k = negative[0]
+        raise ConfigurationError(
+            f"the consistent completion needs friction >= 0, but base parameter "
+            f"{base.names[k]!r} is {beta[k]:.4g}: fit it with the bound "
+            "(fit_flipper_wls(..., nonnegative=friction_base_indices(...))) or complete with "
+            "'nearest'"
+        )
     try:
         cp: Any = importlib.import_module("cvxpy")  # typed Any: cvxpy ships partial stubs
     except ImportError as exc:  # pragma: no cover - depends on the installation
@@ -125,7 +181,8 @@ def _complete_consistent(
             start = i * p + 10 * k
             J = sum(pi[start + j] * PSEUDO_INERTIA_BASIS[j] for j in range(10))
             constraints.append(J - CONSISTENCY_MARGIN * np.eye(4) >> 0)
-        constraints.append(pi[i * p + 10 * inertial] >= 0.0)  # the drive's armature
+        for k in range(len(DRIVE_PARAMETER_KINDS)):  # armature, viscous, Coulomb
+            constraints.append(pi[i * p + 10 * inertial + k] >= 0.0)
     objective = cp.sum_squares(cp.multiply(1.0 / _spread(prior), pi - prior))
     sdp = cp.Problem(cp.Minimize(objective), constraints)
     try:
@@ -227,7 +284,10 @@ class IdentifiedVehicleModel:
 
     @staticmethod
     def digest(text: str) -> str:
-        """SHA-256 of a model file's text (the dataset manifest records it)."""
+        """SHA-256 of ``text``'s UTF-8 bytes (``sha256sum`` of a file with exactly that content).
+
+        The dataset manifest records the hash of the model file's own bytes.
+        """
         return hashlib.sha256(text.encode()).hexdigest()
 
     @classmethod
@@ -236,7 +296,10 @@ class IdentifiedVehicleModel:
 
         Raises:
             ModelFileError: Unreadable, not JSON, or a key missing, malformed or of another
-                vehicle (the message names the file and the key).
+                vehicle: ``independent`` and ``dependent`` not listing each column exactly once,
+                an index that is not a whole number, or ``completed_parameters`` that do not
+                reproduce ``base_parameters`` to :data:`REPRODUCTION_TOLERANCE` (the message
+                names the file and the key).
         """
         where = str(path)
         try:
@@ -288,17 +351,24 @@ class IdentifiedVehicleModel:
         p = regressor.n_parameters
 
         def array(key: str, shape: tuple[int, ...], integer: bool = False) -> np.ndarray:
+            raw = get(key)
             try:
-                value = np.array(get(key), dtype=np.intp if integer else np.float64)
+                value = np.array(raw, dtype=np.float64)
             except (TypeError, ValueError) as exc:
                 raise ModelFileError(where, key, f"must be an array of numbers ({exc})") from exc
-            if value.shape != shape or (not integer and not np.all(np.isfinite(value))):
+            if value.shape != shape or not np.all(np.isfinite(value)):
                 raise ModelFileError(
                     where, key, f"must be a finite array of shape {shape}, got {value.shape}"
                 )
-            if integer and value.size and (value.min() < 0 or value.max() >= p):
+            if not integer:
+                return value
+            fractional = np.flatnonzero(value != np.round(value))
+            if fractional.size or any(isinstance(x, bool) for x in np.ravel(np.array(raw, object))):
+                shown = value[fractional[0]] if fractional.size else "a boolean"
+                raise ModelFileError(where, key, f"indices must be whole numbers, got {shown}")
+            if value.size and (value.min() < 0 or value.max() >= p):
                 raise ModelFileError(where, key, f"indices must lie in 0..{p - 1}")
-            return value
+            return value.astype(np.intp)
 
         base_names = get("base_names")
         if not isinstance(base_names, list):
@@ -307,6 +377,15 @@ class IdentifiedVehicleModel:
         independent = array("independent", (r,), integer=True)
         dependent = array("dependent", (p - r,), integer=True)
         dependency = array("dependency", (r, p - r))
+        counts = np.bincount(np.concatenate([independent, dependent]), minlength=p)
+        if np.any(counts != 1):
+            column = int(np.flatnonzero(counts != 1)[0])
+            raise ModelFileError(
+                where,
+                "independent",
+                f"with 'dependent' must list each of the {p} columns exactly once; column "
+                f"{column} ({names[column]}) appears {int(counts[column])} times",
+            )
         tolerance = get("tolerance")
         if not isinstance(tolerance, float) or not 0.0 < tolerance < 1.0:
             raise ModelFileError(
@@ -323,12 +402,16 @@ class IdentifiedVehicleModel:
             raise ModelFileError(
                 where, "completion", f"must be one of {', '.join(COMPLETIONS)}, got {completion!r}"
             )
-        return cls(
-            prior,
-            base,
-            array("base_parameters", (r,)),
-            method,
-            params,
-            completion,
-            completed_parameters=array("completed_parameters", (p,)),
-        )
+        beta = array("base_parameters", (r,))
+        completed = array("completed_parameters", (p,))
+        mismatch = np.abs(base.matrix() @ completed - beta)
+        bound = REPRODUCTION_TOLERANCE * (1.0 + np.abs(beta))
+        if np.any(mismatch > bound):
+            k = int(np.argmax(mismatch / bound))
+            raise ModelFileError(
+                where,
+                "completed_parameters",
+                f"do not reproduce base_parameters: B pi differs from {base_names[k]!r} by "
+                f"{mismatch[k]:.3g}, more than {REPRODUCTION_TOLERANCE:g} (1 + |beta|)",
+            )
+        return cls(prior, base, beta, method, params, completion, completed_parameters=completed)
