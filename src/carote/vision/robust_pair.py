@@ -50,11 +50,8 @@ from carote.errors import ConfigurationError, DegenerateGeometryError
 from carote.validation import FloatArray
 from carote.vision import _points
 from carote.vision._homography_kernel import homography_kernel
-from carote.vision._sampson_kernel import (
-    local_optimization_kernel,
-    noise_scale_kernel,
-    sampson_lm_kernel,
-)
+from carote.vision._robust_essential_kernel import robust_essential_kernel
+from carote.vision._sampson_kernel import noise_scale_kernel
 from carote.vision.essential import (
     TANGENT_BASIS,
     EssentialFactors,
@@ -86,16 +83,13 @@ SCALE_ROUNDS = 3
 LO_SIGMAS = 2.0
 #: The final refinement keeps every correspondence when none lies this many ``sigma`` out.
 CLEAN_DATA_SIGMAS = 5.0
-#: Independently seeded USAC runs whose essential matrices are the hypotheses: one run stops at
-#: the first model that meets the confidence, which may be a wrong local optimum.
-SAMPLER_RUNS = 2
-#: OpenCV's local optimization inside the USAC run (``cv2.LOCAL_OPTIM_*`` name): CAROTE's own
-#: local optimization follows on the hypotheses, so the sampler only has to land in the basin.
-SAMPLER_LOCAL_OPTIMIZATION = "LOCAL_OPTIM_INNER_AND_ITER_LO"
-#: Further USAC runs are skipped once a hypothesis has at least this fraction of inliers: with
-#: so few outliers nearly every sample is outlier-free, and another run finds the same basin.
-CLEAN_INLIER_FRACTION = 0.9
-#: Cap on the iterations of one USAC run.
+#: Multiplier of the sampler's adaptive sample count (the stopping rule's count times this), as
+#: PoseLib's ``dyn_num_trials_mult``: 1 stops as soon as the confidence is met.
+SAMPLER_RUNS = 1
+#: Fewest samples of the five-point sampler, whatever the stopping rule says: the best of a few
+#: samples is rarely in the basin of the best fit when the inlier fraction is first misjudged.
+MIN_SAMPLER_ITERATIONS = 10
+#: Cap on the samples of the five-point sampler.
 MAX_SAMPLER_ITERATIONS = 5000
 
 
@@ -139,66 +133,6 @@ def msac_score(distances: FloatArray, threshold: float) -> float:
         threshold: Inlier threshold ``tau`` [normalized image units].
     """
     return float(np.minimum(distances * distances, threshold * threshold).sum())
-
-
-def _inlier_fraction(
-    stack: FloatArray, x_i: FloatArray, x_j: FloatArray, threshold: float
-) -> float:
-    """Largest fraction of Sampson distances below ``threshold`` over stacked 3 x 3 matrices."""
-    best = 0.0
-    for k in range(stack.shape[0] // 3):
-        try:
-            candidate = project_to_essential(stack[3 * k : 3 * k + 3])
-        except DegenerateGeometryError:
-            continue
-        best = max(best, float(np.mean(sampson_distances(candidate, x_i, x_j) < threshold)))
-    return best
-
-
-def _essential_hypotheses(
-    x_i: FloatArray, x_j: FloatArray, threshold: float, confidence: float, seed: int, runs: int
-) -> list[EssentialFactors]:
-    """Distinct essential matrices of up to ``runs`` independently seeded USAC runs (five-point, MSAC).
-
-    The runs stop early once a hypothesis explains :data:`CLEAN_INLIER_FRACTION` of the points.
-    """
-    import cv2
-
-    # OpenCV: p2^T E p1 = 0; ours: x_i^T E x_j = 0, so p1 = x_j and p2 = x_i.
-    source = np.ascontiguousarray(x_j[:, :2])
-    target = np.ascontiguousarray(x_i[:, :2])
-    params = cv2.UsacParams()
-    params.threshold = threshold
-    params.confidence = confidence
-    params.score = cv2.SCORE_METHOD_MSAC
-    params.loMethod = getattr(cv2, SAMPLER_LOCAL_OPTIMIZATION)
-    params.maxIterations = MAX_SAMPLER_ITERATIONS
-    no_distortion = np.zeros((1, 5))
-    stacks: list[FloatArray] = []
-    for run in range(runs):
-        params.randomGeneratorState = seed * runs + run
-        found, _ = cv2.findEssentialMat(
-            source, target, np.eye(3), np.eye(3), no_distortion, no_distortion, params
-        )
-        if found is not None:
-            stacks.append(np.asarray(found, dtype=np.float64))
-            if run + 1 < runs and _inlier_fraction(stacks[-1], x_i, x_j, threshold) >= (
-                CLEAN_INLIER_FRACTION
-            ):
-                break
-    hypotheses: list[EssentialFactors] = []
-    if not stacks:
-        return hypotheses
-    matrices = np.vstack(stacks)
-    for k in range(matrices.shape[0] // 3):
-        try:
-            candidate = project_to_essential(matrices[3 * k : 3 * k + 3])
-        except DegenerateGeometryError:
-            continue
-        # Samplers often agree: keep one copy of each essential matrix (up to sign).
-        if all(abs(float(np.sum(candidate.E * h.E))) < 2.0 - 1e-6 for h in hypotheses):
-            hypotheses.append(candidate)
-    return hypotheses
 
 
 def _homography(
@@ -276,50 +210,6 @@ def _homography_poses(
     return poses
 
 
-def _refine(
-    factors: EssentialFactors, x_i: FloatArray, x_j: FloatArray, iterations: int
-) -> EssentialFactors:
-    """Least squares on the Sampson residuals of the given correspondences (compiled LM).
-
-    The iteration of :func:`carote.vision.pair.refine_sampson` (gradient tolerance 1e-12).
-    """
-    U, V, _ = sampson_lm_kernel()(
-        factors.U,
-        factors.V,
-        TANGENT_BASIS,
-        np.ascontiguousarray(x_i),
-        np.ascontiguousarray(x_j),
-        1e-12,
-        iterations,
-    )
-    return EssentialFactors(U, V)
-
-
-def _local_optimization(
-    start: EssentialFactors,
-    x_i: FloatArray,
-    x_j: FloatArray,
-    threshold: float,
-    rounds: int,
-    iterations: int,
-) -> tuple[float, EssentialFactors]:
-    """Alternate inlier selection (``d < tau``) and least-squares Sampson refinement (compiled).
-
-    Returns the MSAC score at ``tau`` of the result and the result.
-    """
-    U, V, score = local_optimization_kernel()(
-        start.U,
-        start.V,
-        TANGENT_BASIS,
-        np.ascontiguousarray(x_i),
-        np.ascontiguousarray(x_j),
-        threshold,
-        rounds,
-        iterations,
-    )
-    return float(score), EssentialFactors(U, V)
-
-
 def noise_scale(distances: FloatArray, threshold: float) -> float | None:
     """Robust noise level ``sigma`` of the inliers' Sampson distances [normalized units].
 
@@ -334,46 +224,6 @@ def noise_scale(distances: FloatArray, threshold: float) -> float | None:
         )
     )
     return sigma if sigma > 0.0 else None
-
-
-def _final_refinement(
-    factors: EssentialFactors, x_i: FloatArray, x_j: FloatArray, sigma: float
-) -> EssentialFactors:
-    """Least squares on the inliers of ``3 sigma``; ``sigma`` and the inliers renewed each round.
-
-    When no distance exceeds :data:`CLEAN_DATA_SIGMAS` ``sigma`` the data look free of outliers
-    (for 100 Gaussian distances the chance of one beyond 5 sigma is about 6e-5) and every
-    correspondence is kept: trimming the tail of clean data only discards information, plain
-    least squares being the maximum-likelihood estimate there.
-    """
-    for _ in range(FINAL_ROUNDS):
-        distances = sampson_distances(factors, x_i, x_j)
-        updated = noise_scale(distances, 3.0 * sigma)
-        if updated is None:
-            break
-        sigma = updated
-        if float(distances.max()) < CLEAN_DATA_SIGMAS * sigma:
-            inliers = np.ones(distances.shape[0], dtype=bool)
-        else:
-            inliers = distances < 3.0 * sigma
-        if inliers.sum() < 6:
-            break
-        factors = _refine(factors, x_i[inliers], x_j[inliers], 10)
-    return factors
-
-
-def _best_locally_optimized(
-    hypotheses: list[EssentialFactors], x_i: FloatArray, x_j: FloatArray, tau: float, keep: int
-) -> tuple[float, EssentialFactors]:
-    """The ``keep`` best-scored hypotheses optimized locally at ``tau``; lowest MSAC score wins."""
-    ranked = sorted(hypotheses, key=lambda h: msac_score(sampson_distances(h, x_i, x_j), tau))
-    best: tuple[float, EssentialFactors] | None = None
-    for start in ranked[:keep]:
-        score, refined = _local_optimization(start, x_i, x_j, tau, rounds=4, iterations=10)
-        if best is None or score < best[0]:
-            best = (score, refined)
-    assert best is not None
-    return best
 
 
 def estimate_pair(
@@ -409,21 +259,26 @@ def estimate_pair(
     count = int(check.scalar("keep", keep, minimum=1))
     a, b = _points.pair(x_i, x_j, 8)
     sampler_runs = SAMPLER_RUNS if runs is None else int(check.scalar("runs", runs, minimum=1))
-    hypotheses = _essential_hypotheses(a, b, tau, prob, int(seed), sampler_runs)
-    if not hypotheses:
+    U_start, V_start, U, V, score, hypotheses, _ = robust_essential_kernel()(
+        a,
+        b,
+        TANGENT_BASIS,
+        tau,
+        1.0 - (1.0 - prob) ** sampler_runs,
+        int(seed),
+        count,
+        MIN_SAMPLER_ITERATIONS,
+        MAX_SAMPLER_ITERATIONS,
+        LO_SIGMAS,
+        CLEAN_DATA_SIGMAS,
+        FINAL_ROUNDS,
+        SCALE_ROUNDS,
+    )
+    if hypotheses == 0:
         raise DegenerateGeometryError("no essential matrix explains the correspondences x_i, x_j")
-    score, factors = _best_locally_optimized(hypotheses, a, b, tau, count)
-    # Second stage at the data's own scale: the sampling threshold only has to be large enough.
-    sigma = noise_scale(sampson_distances(factors, a, b), tau)
-    if sigma is not None:
-        tau_data = LO_SIGMAS * sigma
-        # Only hypotheses that already score better there than the first winner can beat it.
-        first = msac_score(sampson_distances(factors, a, b), tau_data)
-        rivals = [h for h in hypotheses if msac_score(sampson_distances(h, a, b), tau_data) < first]
-        score, factors = _best_locally_optimized([factors, *rivals], a, b, tau_data, count)
-    start = factors
-    if sigma is not None:
-        factors = _final_refinement(factors, a, b, sigma)
+    start = EssentialFactors(U_start, V_start)
+    factors = EssentialFactors(U, V)
+    score = float(score)
     distances = sampson_distances(factors, a, b)
     inliers = distances < tau
     model: Model = "essential"
@@ -453,5 +308,5 @@ def estimate_pair(
                 inliers = h_inliers
                 model = "homography"
     return RobustPairResult(
-        factors.E, R, t, factors, inliers, model, start, score, len(hypotheses), tau
+        factors.E, R, t, factors, inliers, model, start, score, int(hypotheses), tau
     )

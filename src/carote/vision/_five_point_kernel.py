@@ -1,0 +1,516 @@
+r"""Compiled five-point essential-matrix solver (Nistér 2004), written as loops for numba.
+
+Five correspondences ``x_i^T E x_j = 0`` leave a four-dimensional null space of the ``5 x 9``
+epipolar constraint matrix: ``E = x X + y Y + z Z + W`` (``X, Y, Z, W`` found by Gauss-Jordan
+elimination with complete pivoting). The essential-matrix constraints (thesis eq. 5.4 and its
+companion)
+
+.. math:: \det E = 0, \qquad 2 E E^T E - \operatorname{tr}(E E^T) E = 0
+
+are ten cubic equations in ``(x, y, z)`` over the twenty monomials of degree <= 3. Gauss-Jordan
+elimination of the ``10 x 20`` coefficient matrix, with the monomials in Nistér's order, leaves
+rows whose combinations ``e - z f``, ``g - z h``, ``i - z j`` are linear in ``x`` and ``y`` with
+coefficients polynomial in ``z`` (degrees 3, 3 and 4). The determinant of that ``3 x 3``
+polynomial matrix is a degree-10 polynomial in ``z``; its real roots are isolated by a Sturm
+sequence and polished by safeguarded Newton steps, and ``(x, y)`` follows from the matrix's null
+vector at each root. Up to ten essential matrices result, each scaled to unit Frobenius norm.
+
+Everything here works on checked inputs: homogeneous points ``(N, 3)`` with ``z = 1``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from carote.validation import FloatArray
+
+__all__ = ["MAX_SOLUTIONS", "five_point_kernel"]
+
+#: Most essential matrices five correspondences admit (the real roots of a degree-10 polynomial).
+MAX_SOLUTIONS = 10
+
+
+def _monomial_tables() -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """Index tables of the products of monomials, in Nistér's column order.
+
+    Returns ``(linear_product, quadratic_product)``: ``linear_product[a, b]`` is the column of
+    the product of the linear monomials ``a, b`` in ``(x, y, z, 1)`` within the ten monomials of
+    degree <= 2 (ordered as the last ten of the full order, :data:`_ORDER`), and
+    ``quadratic_product[q, a]`` the column in the full twenty-monomial order of the product of
+    those degree <= 2 monomial ``q`` and linear monomial ``a``.
+    """
+    linear = [(1, 0, 0), (0, 1, 0), (0, 0, 1), (0, 0, 0)]
+    full = _ORDER
+    quadratic = [m for m in full if sum(m) <= 2]
+    # The ten monomials of degree <= 2 in a fixed order (their own index space).
+    linear_product = np.empty((4, 4), dtype=np.int64)
+    for a, ma in enumerate(linear):
+        for b, mb in enumerate(linear):
+            product = tuple(p + q for p, q in zip(ma, mb, strict=True))
+            linear_product[a, b] = quadratic.index(product)
+    quadratic_product = np.empty((10, 4), dtype=np.int64)
+    for q, mq in enumerate(quadratic):
+        for a, ma in enumerate(linear):
+            product = tuple(p + r for p, r in zip(mq, ma, strict=True))
+            quadratic_product[q, a] = full.index(product)
+    return linear_product, quadratic_product
+
+
+#: Nistér's monomial order ``(x, y, z)`` exponents: ``x^3, y^3, x^2 y, x y^2, x^2 z, x^2, y^2 z,
+#: y^2, x y z, x y`` (eliminated) then ``x z^2, x z, x, y z^2, y z, y, z^3, z^2, z, 1``.
+_ORDER = [
+    (3, 0, 0),
+    (0, 3, 0),
+    (2, 1, 0),
+    (1, 2, 0),
+    (2, 0, 1),
+    (2, 0, 0),
+    (0, 2, 1),
+    (0, 2, 0),
+    (1, 1, 1),
+    (1, 1, 0),
+    (1, 0, 2),
+    (1, 0, 1),
+    (1, 0, 0),
+    (0, 1, 2),
+    (0, 1, 1),
+    (0, 1, 0),
+    (0, 0, 3),
+    (0, 0, 2),
+    (0, 0, 1),
+    (0, 0, 0),
+]
+_LINEAR_PRODUCT, _QUADRATIC_PRODUCT = _monomial_tables()
+
+
+def _null_space(x_i: FloatArray, x_j: FloatArray, picks: npt.NDArray[np.int64]) -> FloatArray:
+    """Four null vectors ``(4, 9)`` of the epipolar constraints of the five picked points.
+
+    Row ``k`` of the constraint matrix is ``vec(x_i[k] x_j[k]^T)`` (row-major ``E``). Gauss-Jordan
+    elimination with complete pivoting gives ``[I | F]`` in permuted columns; the null vectors
+    are ``(-F e_m, e_m)``. A rank-deficient sample gives zeros.
+    """
+    A = np.empty((5, 9))
+    for k in range(5):
+        n = picks[k]
+        for r in range(3):
+            for c in range(3):
+                A[k, 3 * r + c] = x_i[n, r] * x_j[n, c]
+    columns = np.arange(9)
+    for k in range(5):
+        best = -1.0
+        row = k
+        col = k
+        for r in range(k, 5):
+            for c in range(k, 9):
+                value = abs(A[r, columns[c]])
+                if value > best:
+                    best = value
+                    row = r
+                    col = c
+        if best < 1e-14:
+            return np.zeros((4, 9))
+        if row != k:
+            for c in range(9):
+                A[k, c], A[row, c] = A[row, c], A[k, c]
+        columns[k], columns[col] = columns[col], columns[k]
+        pivot = A[k, columns[k]]
+        for c in range(9):
+            A[k, c] /= pivot
+        for r in range(5):
+            if r != k:
+                factor = A[r, columns[k]]
+                if factor != 0.0:
+                    for c in range(9):
+                        A[r, c] -= factor * A[k, c]
+    out = np.zeros((4, 9))
+    for m in range(4):
+        free = columns[5 + m]
+        out[m, free] = 1.0
+        for k in range(5):
+            out[m, columns[k]] = -A[k, free]
+    return out
+
+
+def _times_linear(q: FloatArray, a: FloatArray, out: FloatArray) -> None:
+    """Add the product of a degree <= 2 polynomial ``q`` (10,) and a linear ``a`` (4,) to ``out``."""
+    for i in range(10):
+        if q[i] != 0.0:
+            for j in range(4):
+                out[_QUADRATIC_PRODUCT[i, j]] += q[i] * a[j]
+
+
+def _linear_product(a: FloatArray, b: FloatArray, out: FloatArray) -> None:
+    """Add the product of two linear polynomials ``(4,)`` to the degree <= 2 ``out`` (10,)."""
+    for i in range(4):
+        for j in range(4):
+            out[_LINEAR_PRODUCT[i, j]] += a[i] * b[j]
+
+
+def _constraint_matrix(basis: FloatArray) -> FloatArray:
+    """The ``10 x 20`` coefficients of ``det E`` and ``2 E E^T E - tr(E E^T) E`` (Nistér order)."""
+    # entry[r, c] = (coefficient of x, y, z, 1) of E[r, c].
+    entry = np.empty((3, 3, 4))
+    for r in range(3):
+        for c in range(3):
+            for m in range(4):
+                entry[r, c, m] = basis[m, 3 * r + c]
+    # E E^T, a symmetric matrix of degree-2 polynomials.
+    eet = np.zeros((3, 3, 10))
+    for r in range(3):
+        for c in range(r, 3):
+            for k in range(3):
+                _linear_product(entry[r, k], entry[c, k], eet[r, c])
+            if c != r:
+                eet[c, r] = eet[r, c]
+    trace = eet[0, 0] + eet[1, 1] + eet[2, 2]
+    C = np.zeros((10, 20))
+    # det E by the first row: E00 (E11 E22 - E12 E21) - E01 (E10 E22 - E12 E20) + ...
+    minor = np.empty(10)
+    for c in range(3):
+        c1 = (c + 1) % 3
+        c2 = (c + 2) % 3
+        minor[:] = 0.0
+        _linear_product(entry[1, c1], entry[2, c2], minor)
+        negative = np.zeros(10)
+        _linear_product(entry[1, c2], entry[2, c1], negative)
+        for k in range(10):
+            minor[k] -= negative[k]
+        _times_linear(minor, entry[0, c], C[0])
+    # 2 (E E^T) E - tr(E E^T) E, entry by entry.
+    for r in range(3):
+        for c in range(3):
+            row = C[1 + 3 * r + c]
+            for k in range(3):
+                _times_linear(2.0 * eet[r, k], entry[k, c], row)
+            _times_linear(-trace, entry[r, c], row)
+    return C
+
+
+def _reduce(C: FloatArray) -> bool:
+    """Gauss-Jordan elimination of the first ten columns of ``C`` in place; ``False`` if singular."""
+    for k in range(10):
+        pivot = k
+        for r in range(k + 1, 10):
+            if abs(C[r, k]) > abs(C[pivot, k]):
+                pivot = r
+        if abs(C[pivot, k]) < 1e-300:
+            return False
+        if pivot != k:
+            for c in range(20):
+                C[k, c], C[pivot, c] = C[pivot, c], C[k, c]
+        inverse = 1.0 / C[k, k]
+        for c in range(k, 20):
+            C[k, c] *= inverse
+        for r in range(10):
+            if r != k:
+                factor = C[r, k]
+                if factor != 0.0:
+                    for c in range(k, 20):
+                        C[r, c] -= factor * C[k, c]
+    return True
+
+
+def _hidden_z_rows(C: FloatArray) -> FloatArray:
+    """``(3, 3, 5)``: rows ``e - z f``, ``g - z h``, ``i - z j`` as polynomials in ``z`` (ascending).
+
+    Entry ``[row, 0]`` multiplies ``x``, ``[row, 1]`` multiplies ``y``, ``[row, 2]`` is the rest.
+    """
+    out = np.zeros((3, 3, 5))
+    for row in range(3):
+        e = C[4 + 2 * row]
+        f = C[5 + 2 * row]
+        # x: columns 10, 11, 12 hold x z^2, x z, x; y: 13, 14, 15; rest: 16..19 (z^3 .. 1).
+        for var in range(2):
+            base = 10 + 3 * var
+            out[row, var, 3] = -f[base]
+            out[row, var, 2] = e[base] - f[base + 1]
+            out[row, var, 1] = e[base + 1] - f[base + 2]
+            out[row, var, 0] = e[base + 2]
+        out[row, 2, 4] = -f[16]
+        out[row, 2, 3] = e[16] - f[17]
+        out[row, 2, 2] = e[17] - f[18]
+        out[row, 2, 1] = e[18] - f[19]
+        out[row, 2, 0] = e[19]
+    return out
+
+
+def _poly_mul(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Product of two ascending coefficient arrays."""
+    out = np.zeros(a.shape[0] + b.shape[0] - 1)
+    for i in range(a.shape[0]):
+        for j in range(b.shape[0]):
+            out[i + j] += a[i] * b[j]
+    return out
+
+
+def _determinant_polynomial(M: FloatArray) -> FloatArray:
+    """``det M(z)`` of the ``3 x 3`` polynomial matrix ``(3, 3, 5)``: 11 ascending coefficients."""
+    out = np.zeros(11)
+    for c in range(3):
+        c1 = (c + 1) % 3
+        c2 = (c + 2) % 3
+        minor = _poly_mul(M[1, c1], M[2, c2]) - _poly_mul(M[1, c2], M[2, c1])  # (9,)
+        term = _poly_mul(M[0, c], minor)  # (13,)
+        for k in range(11):
+            out[k] += term[k]
+    return out
+
+
+def _evaluate(p: FloatArray, degree: int, t: float) -> float:
+    """Horner's rule for the ascending coefficients ``p[: degree + 1]``."""
+    value = p[degree]
+    for k in range(degree - 1, -1, -1):
+        value = value * t + p[k]
+    return value
+
+
+def _sign_changes(chain: FloatArray, degrees: npt.NDArray[np.int64], length: int, t: float) -> int:
+    """Sign changes of the Sturm chain at ``t`` (zeros skipped)."""
+    changes = 0
+    previous = 0.0
+    for k in range(length):
+        value = _evaluate(chain[k], degrees[k], t)
+        if value != 0.0:
+            if previous != 0.0 and (value > 0.0) != (previous > 0.0):
+                changes += 1
+            previous = value
+    return changes
+
+
+def _polish(p: FloatArray, degree: int, low: float, high: float) -> float:
+    """The root of ``p`` in ``[low, high]`` (a sign change): Newton steps safeguarded by bisection.
+
+    A Newton step is taken only when it stays in the bracket and at least halves the previous
+    step (as in the classic ``rtsafe``); otherwise the bracket is bisected.
+    """
+    f_low = _evaluate(p, degree, low)
+    if f_low == 0.0:
+        return low
+    t = 0.5 * (low + high)
+    previous_step = high - low
+    for _ in range(200):
+        value = p[degree]
+        slope = 0.0
+        for k in range(degree - 1, -1, -1):
+            slope = slope * t + value
+            value = value * t + p[k]
+        if value == 0.0:
+            return t
+        if (value > 0.0) == (f_low > 0.0):
+            low = t
+            f_low = value
+        else:
+            high = t
+        newton = slope != 0.0 and abs(2.0 * value) < abs(previous_step * slope)
+        t_next = t - value / slope if newton else 0.5 * (low + high)
+        if not low < t_next < high:
+            t_next = 0.5 * (low + high)
+        previous_step = t_next - t
+        if abs(previous_step) <= 1e-15 * max(1.0, abs(t)) or high - low <= 1e-15 * max(1.0, abs(t)):
+            return t_next
+        t = t_next
+    return t
+
+
+def _real_roots(p: FloatArray, roots: FloatArray) -> int:
+    """Distinct real roots of the ascending coefficients ``p`` (11,) into ``roots``; the count."""
+    degree = p.shape[0] - 1
+    scale = 0.0
+    for k in range(degree + 1):
+        scale = max(scale, abs(p[k]))
+    if scale == 0.0:
+        return 0
+    while degree > 0 and abs(p[degree]) <= 1e-14 * scale:
+        degree -= 1
+    if degree == 0:
+        return 0
+    chain = np.zeros((degree + 1, degree + 1))
+    degrees = np.zeros(degree + 1, dtype=np.int64)
+    for k in range(degree + 1):
+        chain[0, k] = p[k] / p[degree]
+    degrees[0] = degree
+    for k in range(degree):
+        chain[1, k] = (k + 1) * chain[0, k + 1] / degree
+    degrees[1] = degree - 1
+    length = 2
+    reference = 1.0
+    for k in range(degree):
+        reference = max(reference, abs(chain[0, k]))
+    while degrees[length - 1] > 0:
+        a = chain[length - 2].copy()
+        da = degrees[length - 2]
+        b = chain[length - 1]
+        db = degrees[length - 1]
+        for k in range(da, db - 1, -1):
+            q = a[k] / b[db]
+            for j in range(db + 1):
+                a[k - db + j] -= q * b[j]
+        size = 0.0
+        for k in range(db):
+            size = max(size, abs(a[k]))
+        if size <= 1e-14 * reference:
+            break  # the chain ends at the greatest common divisor
+        rd = db - 1
+        while rd > 0 and abs(a[rd]) <= 1e-14 * size:
+            rd -= 1
+        for k in range(rd + 1):
+            chain[length, k] = -a[k] / size
+        degrees[length] = rd
+        length += 1
+    bound = 1.0
+    for k in range(degree):
+        bound = max(bound, 1.0 + abs(chain[0, k]))
+    # Isolate by bisection on Sturm counts, then polish each bracket.
+    stack_low = np.empty(64)
+    stack_high = np.empty(64)
+    stack_count_low = np.empty(64, dtype=np.int64)
+    stack_count_high = np.empty(64, dtype=np.int64)
+    top = 0
+    stack_low[0] = -bound
+    stack_high[0] = bound
+    stack_count_low[0] = _sign_changes(chain, degrees, length, -bound)
+    stack_count_high[0] = _sign_changes(chain, degrees, length, bound)
+    top = 1
+    found = 0
+    while top > 0 and found < roots.shape[0]:
+        top -= 1
+        low = stack_low[top]
+        high = stack_high[top]
+        c_low = stack_count_low[top]
+        c_high = stack_count_high[top]
+        inside = c_low - c_high
+        if inside <= 0:
+            continue
+        f_low = _evaluate(chain[0], degree, low)
+        f_high = _evaluate(chain[0], degree, high)
+        if inside == 1 and (f_low > 0.0) != (f_high > 0.0):
+            roots[found] = _polish(chain[0], degree, low, high)
+            found += 1
+            continue
+        if high - low <= 1e-12 * max(1.0, abs(low)) or top + 2 > 64:
+            roots[found] = 0.5 * (low + high)
+            found += 1
+            continue
+        mid = 0.5 * (low + high)
+        c_mid = _sign_changes(chain, degrees, length, mid)
+        stack_low[top] = low
+        stack_high[top] = mid
+        stack_count_low[top] = c_low
+        stack_count_high[top] = c_mid
+        stack_low[top + 1] = mid
+        stack_high[top + 1] = high
+        stack_count_low[top + 1] = c_mid
+        stack_count_high[top + 1] = c_high
+        top += 2
+    return found
+
+
+def _five_point(
+    x_i: FloatArray, x_j: FloatArray, picks: npt.NDArray[np.int64], out: FloatArray
+) -> int:
+    """Essential matrices ``(MAX_SOLUTIONS, 3, 3)`` of five picked correspondences; the count.
+
+    Each solution satisfies ``x_i^T E x_j = 0`` on the five points and has unit Frobenius norm.
+    """
+    basis = _null_space(x_i, x_j, picks)
+    if basis[0, 0] == 0.0 and np.all(basis == 0.0):
+        return 0
+    C = _constraint_matrix(basis)
+    if not _reduce(C):
+        return 0
+    M = _hidden_z_rows(C)
+    polynomial = _determinant_polynomial(M)
+    roots = np.empty(MAX_SOLUTIONS)
+    count = _real_roots(polynomial, roots)
+    solutions = 0
+    row = np.empty((3, 3))
+    for k in range(count):
+        z = roots[k]
+        for r in range(3):
+            for c in range(3):
+                row[r, c] = _evaluate(M[r, c], 4, z)
+        # (x, y, 1) is orthogonal to the rows: the largest cross product of two of them.
+        best = -1.0
+        vx = 0.0
+        vy = 0.0
+        vw = 0.0
+        for a in range(3):
+            b = (a + 1) % 3
+            cx = row[a, 1] * row[b, 2] - row[a, 2] * row[b, 1]
+            cy = row[a, 2] * row[b, 0] - row[a, 0] * row[b, 2]
+            cw = row[a, 0] * row[b, 1] - row[a, 1] * row[b, 0]
+            size = cx * cx + cy * cy + cw * cw
+            if size > best:
+                best = size
+                vx, vy, vw = cx, cy, cw
+        if vw == 0.0 or not math.isfinite(vw):
+            continue
+        x = vx / vw
+        y = vy / vw
+        norm = 0.0
+        for r in range(3):
+            for c in range(3):
+                value = (
+                    x * basis[0, 3 * r + c]
+                    + y * basis[1, 3 * r + c]
+                    + z * basis[2, 3 * r + c]
+                    + basis[3, 3 * r + c]
+                )
+                out[solutions, r, c] = value
+                norm += value * value
+        if not (norm > 0.0 and math.isfinite(norm)):
+            continue
+        inverse = 1.0 / math.sqrt(norm)
+        for r in range(3):
+            for c in range(3):
+                out[solutions, r, c] *= inverse
+        solutions += 1
+    return solutions
+
+
+_COMPILED: dict[str, Callable[..., Any]] = {}
+
+#: The functions compiled, callees first.
+KERNEL_FUNCTIONS = (
+    "_null_space",
+    "_times_linear",
+    "_linear_product",
+    "_constraint_matrix",
+    "_reduce",
+    "_hidden_z_rows",
+    "_poly_mul",
+    "_determinant_polynomial",
+    "_evaluate",
+    "_sign_changes",
+    "_polish",
+    "_real_roots",
+    "_five_point",
+)
+
+
+def compile_five_point() -> dict[str, Callable[..., Any]]:
+    """Compile the solver's loops (or load them from numba's cache) once per process."""
+    if not _COMPILED:
+        import numba
+
+        jit = numba.njit(cache=True, nogil=True)
+        module = globals()
+        for name in KERNEL_FUNCTIONS:
+            module[name] = _COMPILED[name] = jit(module[name])
+    return _COMPILED
+
+
+def five_point_kernel() -> Callable[..., int]:
+    """The compiled :func:`_five_point` (compiled, or loaded from numba's cache, on first call).
+
+    Call it as ``kernel(x_i, x_j, picks, out)`` with C-contiguous float64 homogeneous points
+    ``(N, 3)``, five distinct indices ``picks`` (int64) and ``out`` of shape
+    ``(MAX_SOLUTIONS, 3, 3)``; it returns how many essential matrices it wrote to ``out``.
+    """
+    return compile_five_point()["_five_point"]

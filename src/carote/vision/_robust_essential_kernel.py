@@ -1,0 +1,382 @@
+"""Compiled LO-RANSAC for the essential matrix: five-point samples, MSAC, local optimization.
+
+One call does steps 1-4 of :mod:`carote.vision.robust_pair` in machine code, so that no Python
+runs per hypothesis:
+
+1. *Sampling.* Five distinct correspondences per sample (numba's generator, seeded), solved by
+   :mod:`carote.vision._five_point_kernel`; every solution is scored by the truncated quadratic
+   (MSAC) loss ``sum_k min(d_k^2, tau^2)`` of its Sampson distances, the sum abandoned as soon as
+   it exceeds the worst of the kept scores (a model that cannot enter the kept set costs only
+   the points it took to tell). The ``keep`` best hypotheses of distinct basins are kept (two
+   unit-norm essential matrices with ``|<E_a, E_b>| > SAME_BASIN`` count as one basin; the better
+   stays). The run stops when ``(1 - w^5)^k <= 1 - confidence`` after ``k`` samples, with ``w``
+   the inlier fraction of the best hypothesis (at least ``min_iterations``, at most
+   ``max_iterations`` samples), as in PoseLib and OpenCV.
+2. *Local optimization at ``tau``* of each kept hypothesis (inlier selection alternating with
+   Levenberg-Marquardt on the Sampson residuals, :mod:`carote.vision._sampson_kernel`).
+3. *Local optimization at the data's scale* ``LO_SIGMAS sigma`` from the winner and the kept
+   hypotheses that score better there.
+4. *Final refinement*: least squares on the inliers of ``3 sigma`` (every point when none lies
+   beyond ``CLEAN_DATA_SIGMAS sigma``), ``sigma`` renewed each round.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from carote.validation import FloatArray
+from carote.vision import _five_point_kernel, _sampson_kernel
+
+__all__ = ["SAME_BASIN", "robust_essential_kernel"]
+
+#: Two unit-norm essential matrices whose inner product exceeds this (in absolute value) lie in
+#: the same basin of the local optimization; only the better one is kept.
+SAME_BASIN = 0.98
+#: Levenberg-Marquardt stops after a step that lowers the cost by less than this fraction.
+RELATIVE_GAIN = 1e-8
+_INV_SQRT2 = 1.0 / math.sqrt(2.0)
+
+
+def _msac_bounded(
+    E: FloatArray, x_i: FloatArray, x_j: FloatArray, tau2: float, bound: float
+) -> float:
+    """MSAC score of ``E`` (any scale), abandoned once it exceeds ``bound`` (returned then)."""
+    score = 0.0
+    for n in range(x_i.shape[0]):
+        p0, p1, p2 = x_i[n, 0], x_i[n, 1], x_i[n, 2]
+        q0, q1, q2 = x_j[n, 0], x_j[n, 1], x_j[n, 2]
+        a0 = E[0, 0] * q0 + E[0, 1] * q1 + E[0, 2] * q2
+        a1 = E[1, 0] * q0 + E[1, 1] * q1 + E[1, 2] * q2
+        a2 = E[2, 0] * q0 + E[2, 1] * q1 + E[2, 2] * q2
+        b0 = E[0, 0] * p0 + E[1, 0] * p1 + E[2, 0] * p2
+        b1 = E[0, 1] * p0 + E[1, 1] * p1 + E[2, 1] * p2
+        r = p0 * a0 + p1 * a1 + p2 * a2
+        s = a0 * a0 + a1 * a1 + b0 * b0 + b1 * b1
+        d2 = r * r / s if s > 0.0 else tau2
+        score += d2 if d2 < tau2 else tau2
+        if score > bound:
+            return score
+    return score
+
+
+def _inlier_count(E: FloatArray, x_i: FloatArray, x_j: FloatArray, tau2: float) -> int:
+    """Correspondences whose squared Sampson distance to ``E`` is below ``tau2``."""
+    count = 0
+    for n in range(x_i.shape[0]):
+        p0, p1, p2 = x_i[n, 0], x_i[n, 1], x_i[n, 2]
+        q0, q1, q2 = x_j[n, 0], x_j[n, 1], x_j[n, 2]
+        a0 = E[0, 0] * q0 + E[0, 1] * q1 + E[0, 2] * q2
+        a1 = E[1, 0] * q0 + E[1, 1] * q1 + E[1, 2] * q2
+        a2 = E[2, 0] * q0 + E[2, 1] * q1 + E[2, 2] * q2
+        b0 = E[0, 0] * p0 + E[1, 0] * p1 + E[2, 0] * p2
+        b1 = E[0, 1] * p0 + E[1, 1] * p1 + E[2, 1] * p2
+        r = p0 * a0 + p1 * a1 + p2 * a2
+        s = a0 * a0 + a1 * a1 + b0 * b0 + b1 * b1
+        if s > 0.0 and r * r < tau2 * s:
+            count += 1
+    return count
+
+
+def _factors(E: FloatArray) -> tuple[FloatArray, FloatArray, bool]:
+    """``U, V`` of the closest essential matrix (proper rotations); ``False`` for rank < 2."""
+    U, s, Vt = np.linalg.svd(E)
+    V = np.ascontiguousarray(Vt.T)
+    U = np.ascontiguousarray(U)
+    if s[1] <= 1e-12 * max(s[0], 1e-300):
+        return U, V, False
+    if np.linalg.det(U) < 0.0:
+        U[:, 2] *= -1.0
+    if np.linalg.det(V) < 0.0:
+        V[:, 2] *= -1.0
+    return U, V, True
+
+
+def _msac(U: FloatArray, V: FloatArray, x_i: FloatArray, x_j: FloatArray, tau: float) -> float:
+    """MSAC score of ``U E0 V^T`` at ``tau``."""
+    E = _sampson_kernel._essential(U, V)
+    return _msac_bounded(E, x_i, x_j, tau * tau, np.inf)
+
+
+def _lm(
+    U: FloatArray,
+    V: FloatArray,
+    basis: FloatArray,
+    x_i: FloatArray,
+    x_j: FloatArray,
+    max_iterations: int,
+) -> tuple[FloatArray, FloatArray]:
+    """Levenberg-Marquardt on the Sampson residuals, stopped once a step gains < ``RELATIVE_GAIN``.
+
+    The iteration of :func:`carote.vision._sampson_kernel._sampson_lm` (same chart, damping and
+    acceptance) with one more stopping rule: a step that lowers the cost by less than a fraction
+    :data:`RELATIVE_GAIN` of it ends the run (the later steps of a converged LM only polish
+    digits that the noise makes meaningless).
+    """
+    gradient = np.empty(5)
+    normal = np.empty((5, 5))
+    trial_gradient = np.empty(5)
+    trial_normal = np.empty((5, 5))
+    damping = 1e-9
+    cost = _sampson_kernel._derivatives(U, V, basis, x_i, x_j, gradient, normal)
+    for _ in range(max_iterations):
+        if math.sqrt(np.sum(gradient * gradient)) <= 1e-12:
+            break
+        accepted = False
+        for _attempt in range(30):
+            scale = 1e-300
+            for k in range(5):
+                scale = max(scale, normal[k, k])
+            damped = normal.copy()
+            for k in range(5):
+                damped[k, k] += damping * scale
+            step = _sampson_kernel._solve(damped, -gradient)
+            trial_U = U @ _sampson_kernel._so3_exp(
+                step[0] * _INV_SQRT2, step[1] * _INV_SQRT2, 0.5 * step[2]
+            )
+            trial_V = V @ _sampson_kernel._so3_exp(
+                step[3] * _INV_SQRT2, step[4] * _INV_SQRT2, -0.5 * step[2]
+            )
+            trial_cost = _sampson_kernel._derivatives(
+                trial_U, trial_V, basis, x_i, x_j, trial_gradient, trial_normal
+            )
+            if trial_cost <= cost * (1.0 + 1e-12):
+                damping = max(damping / 10.0, 1e-12)
+                accepted = True
+                break
+            damping *= 10.0
+        if not accepted:
+            break
+        gain = cost - trial_cost
+        U, V, cost = trial_U, trial_V, trial_cost
+        gradient[:] = trial_gradient
+        normal[:, :] = trial_normal
+        if gain <= RELATIVE_GAIN * cost:
+            break
+    return U, V
+
+
+def _local_optimization(
+    U: FloatArray,
+    V: FloatArray,
+    basis: FloatArray,
+    x_i: FloatArray,
+    x_j: FloatArray,
+    threshold: float,
+    rounds: int,
+    iterations: int,
+) -> tuple[FloatArray, FloatArray, float]:
+    """Inlier selection (``d < tau``) alternating with :func:`_lm`; the MSAC score of the result.
+
+    As :func:`carote.vision._sampson_kernel._local_optimization` with the early-stopping LM.
+    """
+    inliers = _sampson_kernel._distances(U, V, x_i, x_j) < threshold
+    for _ in range(rounds):
+        index = np.nonzero(inliers)[0]
+        if index.size < 6:
+            break
+        U, V = _lm(U, V, basis, x_i[index], x_j[index], iterations)
+        updated = _sampson_kernel._distances(U, V, x_i, x_j) < threshold
+        if np.all(updated == inliers):
+            break
+        inliers = updated
+    return U, V, _msac(U, V, x_i, x_j, threshold)
+
+
+def _sample(count: int, picks: np.ndarray) -> None:
+    """Five distinct indices in ``[0, count)`` into ``picks``."""
+    k = 0
+    while k < 5:
+        # numba's generator (per thread, seeded in the kernel): no Generator objects in nopython.
+        candidate = np.random.randint(0, count)  # noqa: NPY002
+        fresh = True
+        for m in range(k):
+            if picks[m] == candidate:
+                fresh = False
+                break
+        if fresh:
+            picks[k] = candidate
+            k += 1
+
+
+def _robust_essential(
+    x_i: FloatArray,
+    x_j: FloatArray,
+    basis: FloatArray,
+    tau: float,
+    confidence: float,
+    seed: int,
+    keep: int,
+    min_iterations: int,
+    max_iterations: int,
+    lo_sigmas: float,
+    clean_sigmas: float,
+    final_rounds: int,
+    scale_rounds: int,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, float, int, int]:
+    """Steps 1-4 of the module docstring.
+
+    Returns ``(U_start, V_start, U, V, score, hypotheses, samples)``: the winner after local
+    optimization, after the final refinement, its MSAC score at the last local optimization's
+    threshold, how many hypotheses were kept and how many samples were drawn. ``hypotheses`` is
+    0 when no sample gave an essential matrix.
+    """
+    np.random.seed(seed)  # noqa: NPY002 - numba's own generator, seeded per call
+    count = x_i.shape[0]
+    tau2 = tau * tau
+    kept = np.zeros((keep, 3, 3))
+    kept_scores = np.full(keep, np.inf)
+    kept_count = 0
+    solutions = np.empty((_five_point_kernel.MAX_SOLUTIONS, 3, 3))
+    picks = np.empty(5, dtype=np.int64)
+    best_inliers = 0
+    needed = max_iterations
+    log_failure = math.log(1.0 - confidence)
+    samples = 0
+    while samples < max(needed, min_iterations) and samples < max_iterations:
+        samples += 1
+        _sample(count, picks)
+        found = _five_point_kernel._five_point(x_i, x_j, picks, solutions)
+        for m in range(found):
+            E = solutions[m]
+            worst = kept_scores[keep - 1] if kept_count == keep else np.inf
+            score = _msac_bounded(E, x_i, x_j, tau2, worst)
+            if score >= worst:
+                continue
+            # Same basin as a kept one: replace it when better, else drop.
+            same = -1
+            for h in range(kept_count):
+                inner = 0.0
+                for r in range(3):
+                    for c in range(3):
+                        inner += E[r, c] * kept[h, r, c]
+                if abs(inner) > SAME_BASIN:
+                    same = h
+                    break
+            if same >= 0:
+                if score >= kept_scores[same]:
+                    continue
+                slot = same
+            elif kept_count < keep:
+                slot = kept_count
+                kept_count += 1
+            else:
+                slot = keep - 1
+            kept[slot] = E
+            kept_scores[slot] = score
+            # Keep the list sorted by score (insertion step).
+            while slot > 0 and kept_scores[slot] < kept_scores[slot - 1]:
+                kept_scores[slot], kept_scores[slot - 1] = kept_scores[slot - 1], kept_scores[slot]
+                swap = kept[slot].copy()
+                kept[slot] = kept[slot - 1]
+                kept[slot - 1] = swap
+                slot -= 1
+            if slot == 0:
+                inliers = _inlier_count(E, x_i, x_j, tau2)
+                if inliers > best_inliers:
+                    best_inliers = inliers
+                    w = best_inliers / count
+                    miss = 1.0 - w**5
+                    needed = 1 if miss <= 1e-12 else math.ceil(log_failure / math.log(miss))
+    U_best = np.eye(3)
+    V_best = np.eye(3)
+    if kept_count == 0:
+        return U_best, V_best, U_best, V_best, np.inf, 0, samples
+    starts_U = np.empty((kept_count, 3, 3))
+    starts_V = np.empty((kept_count, 3, 3))
+    usable = 0
+    for h in range(kept_count):
+        U, V, ok = _factors(kept[h])
+        if ok:
+            starts_U[usable] = U
+            starts_V[usable] = V
+            usable += 1
+    if usable == 0:
+        return U_best, V_best, U_best, V_best, np.inf, 0, samples
+    # Step 2: local optimization of every kept hypothesis at tau.
+    best_score = np.inf
+    for h in range(usable):
+        U, V, score = _local_optimization(starts_U[h], starts_V[h], basis, x_i, x_j, tau, 4, 10)
+        if score < best_score:
+            best_score = score
+            U_best = U
+            V_best = V
+    # Step 3: at the data's own scale.
+    sigma = _sampson_kernel._noise_scale(
+        _sampson_kernel._distances(U_best, V_best, x_i, x_j), tau, scale_rounds
+    )
+    if sigma > 0.0:
+        tau_data = lo_sigmas * sigma
+        first = _msac(U_best, V_best, x_i, x_j, tau_data)
+        U_first = U_best.copy()
+        V_first = V_best.copy()
+        U, V, score = _local_optimization(U_first, V_first, basis, x_i, x_j, tau_data, 4, 10)
+        best_score = score
+        U_best = U
+        V_best = V
+        for h in range(usable):
+            if _msac(starts_U[h], starts_V[h], x_i, x_j, tau_data) < first:
+                U, V, score = _local_optimization(
+                    starts_U[h], starts_V[h], basis, x_i, x_j, tau_data, 4, 10
+                )
+                if score < best_score:
+                    best_score = score
+                    U_best = U
+                    V_best = V
+    U_start = U_best.copy()
+    V_start = V_best.copy()
+    # Step 4: final refinement.
+    if sigma > 0.0:
+        for _ in range(final_rounds):
+            distances = _sampson_kernel._distances(U_best, V_best, x_i, x_j)
+            updated = _sampson_kernel._noise_scale(distances, 3.0 * sigma, scale_rounds)
+            if updated <= 0.0:
+                break
+            sigma = updated
+            if distances.max() < clean_sigmas * sigma:
+                index = np.arange(count)
+            else:
+                index = np.nonzero(distances < 3.0 * sigma)[0]
+            if index.size < 6:
+                break
+            U_best, V_best = _lm(U_best, V_best, basis, x_i[index], x_j[index], 10)
+    return U_start, V_start, U_best, V_best, best_score, usable, samples
+
+
+_COMPILED: dict[str, Callable[..., Any]] = {}
+
+
+def _compile() -> dict[str, Callable[..., Any]]:
+    """Compile the loops (or load them from numba's cache) once per process."""
+    if not _COMPILED:
+        import numba
+
+        _sampson_kernel.local_optimization_kernel()
+        _five_point_kernel.compile_five_point()
+        jit = numba.njit(cache=True, nogil=True)
+        module = globals()
+        for name in (
+            "_msac_bounded",
+            "_inlier_count",
+            "_factors",
+            "_msac",
+            "_lm",
+            "_local_optimization",
+            "_sample",
+            "_robust_essential",
+        ):
+            module[name] = _COMPILED[name] = jit(module[name])
+    return _COMPILED
+
+
+def robust_essential_kernel() -> Callable[..., tuple[Any, ...]]:
+    """The compiled :func:`_robust_essential` (compiled, or loaded from numba's cache, first).
+
+    Call it as ``kernel(x_i, x_j, TANGENT_BASIS, tau, confidence, seed, keep, min_iterations,
+    max_iterations, lo_sigmas, clean_sigmas, final_rounds, scale_rounds)`` with C-contiguous
+    float64 homogeneous points ``(N, 3)``.
+    """
+    return _compile()["_robust_essential"]
