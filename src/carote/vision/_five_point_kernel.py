@@ -2,8 +2,9 @@ r"""Compiled five-point essential-matrix solver (Nistér 2004), written as loops
 
 Five correspondences ``x_i^T E x_j = 0`` leave a four-dimensional null space of the ``5 x 9``
 epipolar constraint matrix: ``E = x X + y Y + z Z + W`` (``X, Y, Z, W`` found by Gauss-Jordan
-elimination with complete pivoting). The essential-matrix constraints (thesis eq. 5.4 and its
-companion)
+elimination with complete pivoting; the constraint rows are ``vec(x_i x_j^T)`` of thesis eq. 5.4).
+The characterization of essential matrices (section 5.2.1: one zero and two equal singular
+values) is equivalent to the polynomial constraints
 
 .. math:: \det E = 0, \qquad 2 E E^T E - \operatorname{tr}(E E^T) E = 0
 

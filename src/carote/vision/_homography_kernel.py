@@ -20,7 +20,7 @@ import numpy.typing as npt
 
 from carote.validation import FloatArray
 
-__all__ = ["homography_kernel"]
+__all__ = ["homography_kernel", "transfer_lm_kernel"]
 
 
 def _conditioning(points: FloatArray) -> FloatArray:
@@ -195,6 +195,84 @@ def _homography_ransac(
     return H, True
 
 
+def _transfer_cost(h: FloatArray, x_i: FloatArray, x_j: FloatArray) -> float:
+    """``sum_n |x_i - pi(H x_j)|^2`` for the eight entries ``h`` of ``H`` (``h_33 = 1``)."""
+    total = 0.0
+    for n in range(x_i.shape[0]):
+        x, y = x_j[n, 0], x_j[n, 1]
+        w = h[6] * x + h[7] * y + 1.0
+        u = (h[0] * x + h[1] * y + h[2]) / w - x_i[n, 0]
+        v = (h[3] * x + h[4] * y + h[5]) / w - x_i[n, 1]
+        total += u * u + v * v
+    return total
+
+
+def _transfer_lm(H: FloatArray, x_i: FloatArray, x_j: FloatArray, iterations: int) -> FloatArray:
+    """Levenberg-Marquardt on the one-sided transfer error ``sum_n |x_i - pi(H x_j)|^2``.
+
+    ``H`` is scaled to ``h_33 = 1`` and its other eight entries are the parameters (what
+    OpenCV's ``findHomography`` refines after its DLT). Stops when a step gains less than a
+    fraction 1e-10 of the cost or no damping makes progress.
+    """
+    count = x_i.shape[0]
+    h = np.empty(8)
+    scale = H[2, 2] if H[2, 2] != 0.0 else 1.0
+    for k in range(8):
+        h[k] = H[k // 3, k % 3] / scale
+
+    cost = _transfer_cost(h, x_i, x_j)
+    damping = 1e-6
+    normal = np.zeros((8, 8))
+    gradient = np.zeros(8)
+    row_u = np.zeros(8)
+    row_v = np.zeros(8)
+    for _ in range(iterations):
+        normal[:, :] = 0.0
+        gradient[:] = 0.0
+        for n in range(count):
+            x, y = x_j[n, 0], x_j[n, 1]
+            w = h[6] * x + h[7] * y + 1.0
+            pu = (h[0] * x + h[1] * y + h[2]) / w
+            pv = (h[3] * x + h[4] * y + h[5]) / w
+            u = pu - x_i[n, 0]
+            v = pv - x_i[n, 1]
+            row_u[0], row_u[1], row_u[2] = x / w, y / w, 1.0 / w
+            row_u[3], row_u[4], row_u[5] = 0.0, 0.0, 0.0
+            row_u[6], row_u[7] = -pu * x / w, -pu * y / w
+            row_v[0], row_v[1], row_v[2] = 0.0, 0.0, 0.0
+            row_v[3], row_v[4], row_v[5] = x / w, y / w, 1.0 / w
+            row_v[6], row_v[7] = -pv * x / w, -pv * y / w
+            for r in range(8):
+                gradient[r] += row_u[r] * u + row_v[r] * v
+                for c in range(8):
+                    normal[r, c] += row_u[r] * row_u[c] + row_v[r] * row_v[c]
+        improved = False
+        for _attempt in range(10):
+            damped = normal.copy()
+            for k in range(8):
+                damped[k, k] *= 1.0 + damping
+            step, ok = _solve8(damped, -gradient)
+            if not ok:
+                damping *= 10.0
+                continue
+            trial = h + step
+            trial_cost = _transfer_cost(trial, x_i, x_j)
+            if trial_cost < cost:
+                gain = cost - trial_cost
+                h = trial
+                cost = trial_cost
+                damping = max(damping / 10.0, 1e-12)
+                improved = gain > 1e-10 * cost
+                break
+            damping *= 10.0
+        if not improved:
+            break
+    out = np.ones((3, 3))
+    for k in range(8):
+        out[k // 3, k % 3] = h[k]
+    return out
+
+
 _COMPILED: dict[str, Callable[..., Any]] = {}
 
 
@@ -205,7 +283,14 @@ def _compile() -> dict[str, Callable[..., Any]]:
 
         jit = numba.njit(cache=True, nogil=True)
         module = globals()
-        for name in ("_conditioning", "_errors_squared", "_solve8", "_homography_ransac"):
+        for name in (
+            "_conditioning",
+            "_errors_squared",
+            "_solve8",
+            "_homography_ransac",
+            "_transfer_cost",
+            "_transfer_lm",
+        ):
             module[name] = _COMPILED[name] = jit(module[name])
     return _COMPILED
 
@@ -218,3 +303,8 @@ def homography_kernel() -> Callable[..., tuple[FloatArray, bool]]:
     with ``x_i ~ H x_j``.
     """
     return _compile()["_homography_ransac"]
+
+
+def transfer_lm_kernel() -> Callable[..., FloatArray]:
+    """The compiled :func:`_transfer_lm`: ``kernel(H, x_i, x_j, iterations)`` returns ``H``."""
+    return _compile()["_transfer_lm"]

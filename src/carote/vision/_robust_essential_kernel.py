@@ -27,11 +27,12 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from carote.validation import FloatArray
-from carote.vision import _five_point_kernel, _sampson_kernel
+from carote.vision import _five_point_kernel, _homography_kernel, _sampson_kernel
 
-__all__ = ["SAME_BASIN", "robust_essential_kernel"]
+__all__ = ["SAME_BASIN", "pose_and_plane_kernel", "robust_essential_kernel"]
 
 #: Two unit-norm essential matrices whose inner product exceeds this (in absolute value) lie in
 #: the same basin of the local optimization; only the better one is kept.
@@ -346,6 +347,110 @@ def _robust_essential(
     return U_start, V_start, U_best, V_best, best_score, usable, samples
 
 
+def _chirality_index(U: FloatArray, V: FloatArray, x_i: FloatArray, x_j: FloatArray) -> int:
+    """Index in :func:`carote.vision.essential.decompose` of the pose with most points in front.
+
+    The four poses are ``(R_a, t), (R_a, -t), (R_b, t), (R_b, -t)`` with ``t = U e_3``,
+    ``R_a = U W^T V^T`` and ``R_b = U W V^T``; depths as
+    :func:`carote.vision.essential.triangulate_depths` (2 x 2 normal equations per point).
+    """
+    W = np.zeros((3, 3))
+    W[0, 1] = -1.0
+    W[1, 0] = 1.0
+    W[2, 2] = 1.0
+    Vt = np.ascontiguousarray(V.T)
+    rotations = np.empty((2, 3, 3))
+    rotations[0] = U @ np.ascontiguousarray(W.T) @ Vt
+    rotations[1] = U @ W @ Vt
+    best = 0
+    best_count = -1
+    for k in range(4):
+        R = rotations[k // 2]
+        sign = 1.0 if k % 2 == 0 else -1.0
+        t0 = sign * U[0, 2]
+        t1 = sign * U[1, 2]
+        t2 = sign * U[2, 2]
+        front = 0
+        for n in range(x_i.shape[0]):
+            p0, p1, p2 = x_i[n, 0], x_i[n, 1], x_i[n, 2]
+            r0 = R[0, 0] * x_j[n, 0] + R[0, 1] * x_j[n, 1] + R[0, 2] * x_j[n, 2]
+            r1 = R[1, 0] * x_j[n, 0] + R[1, 1] * x_j[n, 1] + R[1, 2] * x_j[n, 2]
+            r2 = R[2, 0] * x_j[n, 0] + R[2, 1] * x_j[n, 1] + R[2, 2] * x_j[n, 2]
+            a11 = p0 * p0 + p1 * p1 + p2 * p2
+            a12 = -(p0 * r0 + p1 * r1 + p2 * r2)
+            a22 = r0 * r0 + r1 * r1 + r2 * r2
+            b1 = p0 * t0 + p1 * t1 + p2 * t2
+            b2 = -(r0 * t0 + r1 * t1 + r2 * t2)
+            det = a11 * a22 - a12 * a12
+            if det == 0.0:
+                continue
+            lam_i = (a22 * b1 - a12 * b2) / det
+            lam_j = (a11 * b2 - a12 * b1) / det
+            if lam_i > 0.0 and lam_j > 0.0:
+                front += 1
+        if front > best_count:
+            best_count = front
+            best = k
+    return best
+
+
+def _pose_and_plane(
+    U: FloatArray,
+    V: FloatArray,
+    x_i: FloatArray,
+    x_j: FloatArray,
+    tau: float,
+    homography_limit: float,
+    seed: int,
+    homography_iterations: int,
+    homography_refits: int,
+) -> tuple[npt.NDArray[np.bool_], int, FloatArray, bool, npt.NDArray[np.bool_]]:
+    """Inliers of ``U E0 V^T``, its chirality index, and a homography among those inliers.
+
+    Returns ``(inliers, pose_index, H, found, homography_inliers)``: the Sampson inliers
+    (``d < tau``), :func:`_chirality_index` on them (on every point when there are none), the
+    homography ``x_i ~ H x_j`` of :mod:`carote.vision._homography_kernel` (random four-point
+    samples of the inliers, seeded), whether one was found (at least 8 inliers and a usable
+    sample), and the correspondences within ``homography_limit`` of it.
+    """
+    count = x_i.shape[0]
+    inliers = _sampson_kernel._distances(U, V, x_i, x_j) < tau
+    index = np.nonzero(inliers)[0]
+    if index.size > 0:
+        pose_index = _chirality_index(U, V, x_i[index], x_j[index])
+    else:
+        pose_index = _chirality_index(U, V, x_i, x_j)
+    H = np.eye(3)
+    h_inliers = np.zeros(count, dtype=np.bool_)
+    if index.size < 8:
+        return inliers, pose_index, H, False, h_inliers
+    np.random.seed(seed)  # noqa: NPY002 - numba's own generator, seeded per call
+    samples = np.empty((homography_iterations, 4), dtype=np.int64)
+    for s in range(homography_iterations):
+        k = 0
+        while k < 4:
+            candidate = np.random.randint(0, index.size)  # noqa: NPY002
+            fresh = True
+            for m in range(k):
+                if samples[s, m] == candidate:
+                    fresh = False
+            if fresh:
+                samples[s, k] = candidate
+                k += 1
+    a = np.ascontiguousarray(x_i[index])
+    b = np.ascontiguousarray(x_j[index])
+    H, found = _homography_kernel._homography_ransac(
+        a, b, homography_limit, samples, homography_refits
+    )
+    if not found:
+        return inliers, pose_index, H, False, h_inliers
+    errors = _homography_kernel._errors_squared(H, np.linalg.inv(H), x_i, x_j)
+    limit2 = homography_limit * homography_limit
+    for n in range(count):
+        h_inliers[n] = errors[n] < limit2
+    return inliers, pose_index, H, True, h_inliers
+
+
 _COMPILED: dict[str, Callable[..., Any]] = {}
 
 
@@ -356,6 +461,7 @@ def _compile() -> dict[str, Callable[..., Any]]:
 
         _sampson_kernel.local_optimization_kernel()
         _five_point_kernel.compile_five_point()
+        _homography_kernel.homography_kernel()
         jit = numba.njit(cache=True, nogil=True)
         module = globals()
         for name in (
@@ -367,6 +473,8 @@ def _compile() -> dict[str, Callable[..., Any]]:
             "_local_optimization",
             "_sample",
             "_robust_essential",
+            "_chirality_index",
+            "_pose_and_plane",
         ):
             module[name] = _COMPILED[name] = jit(module[name])
     return _COMPILED
@@ -380,3 +488,12 @@ def robust_essential_kernel() -> Callable[..., tuple[Any, ...]]:
     float64 homogeneous points ``(N, 3)``.
     """
     return _compile()["_robust_essential"]
+
+
+def pose_and_plane_kernel() -> Callable[..., tuple[Any, ...]]:
+    """The compiled :func:`_pose_and_plane`.
+
+    ``kernel(U, V, x_i, x_j, tau, homography_limit, seed, homography_iterations,
+    homography_refits)`` returns ``(inliers, pose_index, H, found, homography_inliers)``.
+    """
+    return _compile()["_pose_and_plane"]

@@ -49,17 +49,18 @@ from carote import validation as check
 from carote.errors import ConfigurationError, DegenerateGeometryError
 from carote.validation import FloatArray
 from carote.vision import _points
-from carote.vision._homography_kernel import homography_kernel
-from carote.vision._robust_essential_kernel import robust_essential_kernel
+from carote.vision._homography_kernel import homography_kernel, transfer_lm_kernel
+from carote.vision._robust_essential_kernel import pose_and_plane_kernel, robust_essential_kernel
 from carote.vision._sampson_kernel import noise_scale_kernel
 from carote.vision.essential import (
     TANGENT_BASIS,
     EssentialFactors,
+    decompose,
     essential_from_pose,
     project_to_essential,
     triangulate_depths,
 )
-from carote.vision.pair import choose_pose, sampson_distances
+from carote.vision.pair import sampson_distances
 
 __all__ = ["RobustPairResult", "estimate_pair", "msac_score", "noise_scale"]
 
@@ -71,6 +72,9 @@ HOMOGRAPHY_THRESHOLD_RATIO = 1.25
 #: The scene is taken as planar when fewer than this fraction of the essential matrix's inliers
 #: lie off the homography (the plane-and-parallax support).
 PARALLAX_SUPPORT = 0.25
+#: The compiled search's plain-DLT homography screens scenes first: only when fewer than this
+#: fraction of the inliers lie off it is the homography polished and the test above applied.
+PRESCREEN_SUPPORT = 0.5
 #: Cap on the four-point samples of the homography search (see :func:`_homography`).
 HOMOGRAPHY_ITERATIONS = 30
 #: Inlier re-selections and re-fits (DLT + LM) after the homography's RANSAC.
@@ -149,8 +153,6 @@ def _homography(
     :mod:`carote.vision._homography_kernel`) and polished once by OpenCV's DLT + LM on the
     final inliers. ``None`` when no sample is usable.
     """
-    import cv2
-
     draws = np.random.default_rng(seed).random((HOMOGRAPHY_ITERATIONS, x_i.shape[0]))
     samples = np.ascontiguousarray(np.argsort(draws, axis=1)[:, :4], dtype=np.int64)
     H, found = homography_kernel()(
@@ -162,21 +164,25 @@ def _homography(
     )
     if not found:
         return None
-    H = np.asarray(H)
-    # Polish: OpenCV's DLT + Levenberg-Marquardt on the transfer error of the final inliers (the
-    # decomposition's pose is only as good as H; the plain DLT is not the best fit).
+    return _polish_homography(np.asarray(H), x_i, x_j, threshold)
+
+
+def _polish_homography(
+    H: FloatArray, x_i: FloatArray, x_j: FloatArray, threshold: float
+) -> FloatArray:
+    """Levenberg-Marquardt on the transfer error of the inliers of ``H`` (compiled).
+
+    The decomposition's pose is only as good as ``H``; the plain DLT is not the best fit. The
+    inliers are those within ``HOMOGRAPHY_THRESHOLD_RATIO threshold``; with fewer than 8, ``H``
+    is returned unchanged. (The refinement OpenCV's ``findHomography`` applies after its DLT.)
+    """
     inliers = _homography_errors(H, x_i, x_j) < HOMOGRAPHY_THRESHOLD_RATIO * threshold
-    if inliers.sum() >= 8:
-        scale = 1.0 / threshold  # pixel-like units for OpenCV
-        refit, _ = cv2.findHomography(
-            np.ascontiguousarray(x_j[inliers, :2] * scale),
-            np.ascontiguousarray(x_i[inliers, :2] * scale),
-            0,
-        )
-        if refit is not None:
-            unscale = np.diag([scale, scale, 1.0])
-            H = np.linalg.inv(unscale) @ np.asarray(refit, dtype=np.float64) @ unscale
-    return H
+    if inliers.sum() < 8:
+        return H
+    refined: FloatArray = transfer_lm_kernel()(
+        H, np.ascontiguousarray(x_i[inliers]), np.ascontiguousarray(x_j[inliers]), 20
+    )
+    return refined
 
 
 def _homography_errors(H: FloatArray, x_i: FloatArray, x_j: FloatArray) -> FloatArray:
@@ -279,20 +285,19 @@ def estimate_pair(
     start = EssentialFactors(U_start, V_start)
     factors = EssentialFactors(U, V)
     score = float(score)
-    distances = sampson_distances(factors, a, b)
-    inliers = distances < tau
-    model: Model = "essential"
-    homography = _homography(a[inliers], b[inliers], tau, int(seed)) if inliers.sum() >= 8 else None
-    R, t = (
-        choose_pose(factors, a[inliers], b[inliers])
-        if inliers.sum()
-        else choose_pose(factors, a, b)
+    limit = HOMOGRAPHY_THRESHOLD_RATIO * tau
+    inliers, pose_index, H, found, h_inliers = pose_and_plane_kernel()(
+        U, V, a, b, tau, limit, int(seed), HOMOGRAPHY_ITERATIONS, HOMOGRAPHY_REFITS
     )
-    if homography is not None:
-        H = homography
-        h_inliers = _homography_errors(H, a, b) < HOMOGRAPHY_THRESHOLD_RATIO * tau
+    R, t = decompose(factors)[int(pose_index)]
+    model: Model = "essential"
+    support = max(int(inliers.sum()), 1)
+    # The DLT fit screens (with a margin); the polished homography decides, as it did alone.
+    if found and np.count_nonzero(inliers & ~h_inliers) < PRESCREEN_SUPPORT * support:
+        H = _polish_homography(np.asarray(H), a[inliers], b[inliers], tau)
+        h_inliers = _homography_errors(H, a, b) < limit
         parallax = int(np.count_nonzero(inliers & ~h_inliers))
-        if parallax < PARALLAX_SUPPORT * max(int(inliers.sum()), 1):
+        if parallax < PARALLAX_SUPPORT * support:
             poses = _homography_poses(H, a[h_inliers], b[h_inliers])
             if poses:
                 front = max(p[0] for p in poses)
