@@ -138,19 +138,21 @@ def _null_space(x_i: FloatArray, x_j: FloatArray, picks: npt.NDArray[np.int64]) 
     return out
 
 
-def _times_linear(q: FloatArray, a: FloatArray, out: FloatArray) -> None:
-    """Add the product of a degree <= 2 polynomial ``q`` (10,) and a linear ``a`` (4,) to ``out``."""
+def _times_linear(q: FloatArray, a: FloatArray, factor: float, out: FloatArray) -> None:
+    """Add ``factor`` times the product of a degree <= 2 ``q`` (10,) and a linear ``a`` (4,)."""
     for i in range(10):
-        if q[i] != 0.0:
+        qi = factor * q[i]
+        if qi != 0.0:
             for j in range(4):
-                out[_QUADRATIC_PRODUCT[i, j]] += q[i] * a[j]
+                out[_QUADRATIC_PRODUCT[i, j]] += qi * a[j]
 
 
-def _linear_product(a: FloatArray, b: FloatArray, out: FloatArray) -> None:
-    """Add the product of two linear polynomials ``(4,)`` to the degree <= 2 ``out`` (10,)."""
+def _linear_product(a: FloatArray, b: FloatArray, factor: float, out: FloatArray) -> None:
+    """Add ``factor`` times the product of two linear polynomials ``(4,)`` to ``out`` (10,)."""
     for i in range(4):
+        ai = factor * a[i]
         for j in range(4):
-            out[_LINEAR_PRODUCT[i, j]] += a[i] * b[j]
+            out[_LINEAR_PRODUCT[i, j]] += ai * b[j]
 
 
 def _constraint_matrix(basis: FloatArray) -> FloatArray:
@@ -166,10 +168,12 @@ def _constraint_matrix(basis: FloatArray) -> FloatArray:
     for r in range(3):
         for c in range(r, 3):
             for k in range(3):
-                _linear_product(entry[r, k], entry[c, k], eet[r, c])
+                _linear_product(entry[r, k], entry[c, k], 1.0, eet[r, c])
             if c != r:
                 eet[c, r] = eet[r, c]
-    trace = eet[0, 0] + eet[1, 1] + eet[2, 2]
+    trace = np.empty(10)
+    for k in range(10):
+        trace[k] = eet[0, 0, k] + eet[1, 1, k] + eet[2, 2, k]
     C = np.zeros((10, 20))
     # det E by the first row: E00 (E11 E22 - E12 E21) - E01 (E10 E22 - E12 E20) + ...
     minor = np.empty(10)
@@ -177,19 +181,16 @@ def _constraint_matrix(basis: FloatArray) -> FloatArray:
         c1 = (c + 1) % 3
         c2 = (c + 2) % 3
         minor[:] = 0.0
-        _linear_product(entry[1, c1], entry[2, c2], minor)
-        negative = np.zeros(10)
-        _linear_product(entry[1, c2], entry[2, c1], negative)
-        for k in range(10):
-            minor[k] -= negative[k]
-        _times_linear(minor, entry[0, c], C[0])
+        _linear_product(entry[1, c1], entry[2, c2], 1.0, minor)
+        _linear_product(entry[1, c2], entry[2, c1], -1.0, minor)
+        _times_linear(minor, entry[0, c], 1.0, C[0])
     # 2 (E E^T) E - tr(E E^T) E, entry by entry.
     for r in range(3):
         for c in range(3):
             row = C[1 + 3 * r + c]
             for k in range(3):
-                _times_linear(2.0 * eet[r, k], entry[k, c], row)
-            _times_linear(-trace, entry[r, c], row)
+                _times_linear(eet[r, k], entry[k, c], 2.0, row)
+            _times_linear(trace, entry[r, c], -1.0, row)
     return C
 
 
@@ -241,25 +242,25 @@ def _hidden_z_rows(C: FloatArray) -> FloatArray:
     return out
 
 
-def _poly_mul(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Product of two ascending coefficient arrays."""
-    out = np.zeros(a.shape[0] + b.shape[0] - 1)
-    for i in range(a.shape[0]):
-        for j in range(b.shape[0]):
-            out[i + j] += a[i] * b[j]
-    return out
-
-
 def _determinant_polynomial(M: FloatArray) -> FloatArray:
-    """``det M(z)`` of the ``3 x 3`` polynomial matrix ``(3, 3, 5)``: 11 ascending coefficients."""
+    """``det M(z)`` of the ``3 x 3`` polynomial matrix ``(3, 3, 5)``: 11 ascending coefficients.
+
+    Expanded along the first row; the entries of rows 1 and 2 multiply into a minor of degree
+    <= 8 and that into the degree-10 result (the first row's entries have degree <= 4).
+    """
     out = np.zeros(11)
+    minor = np.empty(9)
     for c in range(3):
         c1 = (c + 1) % 3
         c2 = (c + 2) % 3
-        minor = _poly_mul(M[1, c1], M[2, c2]) - _poly_mul(M[1, c2], M[2, c1])  # (9,)
-        term = _poly_mul(M[0, c], minor)  # (13,)
-        for k in range(11):
-            out[k] += term[k]
+        minor[:] = 0.0
+        for i in range(5):
+            for j in range(5):
+                minor[i + j] += M[1, c1, i] * M[2, c2, j] - M[1, c2, i] * M[2, c1, j]
+        for i in range(5):
+            for j in range(9):
+                if i + j < 11:
+                    out[i + j] += M[0, c, i] * minor[j]
     return out
 
 
@@ -317,6 +318,28 @@ def _polish(p: FloatArray, degree: int, low: float, high: float) -> float:
             return t_next
         t = t_next
     return t
+
+
+def _split(low: float, high: float) -> float:
+    """Where to split a bracket: at zero, then geometrically, arithmetically once narrow.
+
+    The roots spread over several orders of magnitude, so halving ``[-B, B]`` arithmetically
+    takes many steps to separate the small ones; splitting at the geometric mean of the ends
+    (a bracket on one side of zero) takes a few.
+    """
+    if low < 0.0 < high:
+        return 0.0
+    if low >= 0.0:
+        if low == 0.0:
+            return high / 16.0 if high > 1e-8 else 0.5 * high
+        if high > 4.0 * low:
+            return math.sqrt(low * high)
+    else:
+        if high == 0.0:
+            return low / 16.0 if low < -1e-8 else 0.5 * low
+        if low < 4.0 * high:
+            return -math.sqrt(low * high)
+    return 0.5 * (low + high)
 
 
 def _real_roots(p: FloatArray, roots: FloatArray) -> int:
@@ -398,7 +421,7 @@ def _real_roots(p: FloatArray, roots: FloatArray) -> int:
             roots[found] = 0.5 * (low + high)
             found += 1
             continue
-        mid = 0.5 * (low + high)
+        mid = _split(low, high)
         c_mid = _sign_changes(chain, degrees, length, mid)
         stack_low[top] = low
         stack_high[top] = mid
@@ -485,11 +508,11 @@ KERNEL_FUNCTIONS = (
     "_constraint_matrix",
     "_reduce",
     "_hidden_z_rows",
-    "_poly_mul",
     "_determinant_polynomial",
     "_evaluate",
     "_sign_changes",
     "_polish",
+    "_split",
     "_real_roots",
     "_five_point",
 )
