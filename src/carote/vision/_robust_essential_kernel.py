@@ -32,7 +32,13 @@ import numpy.typing as npt
 from carote.validation import FloatArray
 from carote.vision import _five_point_kernel, _homography_kernel, _sampson_kernel
 
-__all__ = ["SAME_BASIN", "pose_and_plane_kernel", "robust_essential_kernel"]
+__all__ = [
+    "SAME_BASIN",
+    "plane_polish_kernel",
+    "pose_and_plane_kernel",
+    "pose_scores_kernel",
+    "robust_essential_kernel",
+]
 
 #: Two unit-norm essential matrices whose inner product exceeds this (in absolute value) lie in
 #: the same basin of the local optimization; only the better one is kept.
@@ -347,12 +353,37 @@ def _robust_essential(
     return U_start, V_start, U_best, V_best, best_score, usable, samples
 
 
+def _count_in_front(R: FloatArray, t: FloatArray, x_i: FloatArray, x_j: FloatArray) -> int:
+    """Points with positive depths in both views for ``X_i = R X_j + t``.
+
+    Depths as :func:`carote.vision.essential.triangulate_depths`: ``lambda_i x_i ~= lambda_j
+    R x_j + t`` by the 2 x 2 normal equations of each point.
+    """
+    t0, t1, t2 = t[0], t[1], t[2]
+    front = 0
+    for n in range(x_i.shape[0]):
+        p0, p1, p2 = x_i[n, 0], x_i[n, 1], x_i[n, 2]
+        r0 = R[0, 0] * x_j[n, 0] + R[0, 1] * x_j[n, 1] + R[0, 2] * x_j[n, 2]
+        r1 = R[1, 0] * x_j[n, 0] + R[1, 1] * x_j[n, 1] + R[1, 2] * x_j[n, 2]
+        r2 = R[2, 0] * x_j[n, 0] + R[2, 1] * x_j[n, 1] + R[2, 2] * x_j[n, 2]
+        a11 = p0 * p0 + p1 * p1 + p2 * p2
+        a12 = -(p0 * r0 + p1 * r1 + p2 * r2)
+        a22 = r0 * r0 + r1 * r1 + r2 * r2
+        b1 = p0 * t0 + p1 * t1 + p2 * t2
+        b2 = -(r0 * t0 + r1 * t1 + r2 * t2)
+        det = a11 * a22 - a12 * a12
+        if det == 0.0:
+            continue
+        if (a22 * b1 - a12 * b2) / det > 0.0 and (a11 * b2 - a12 * b1) / det > 0.0:
+            front += 1
+    return front
+
+
 def _chirality_index(U: FloatArray, V: FloatArray, x_i: FloatArray, x_j: FloatArray) -> int:
     """Index in :func:`carote.vision.essential.decompose` of the pose with most points in front.
 
     The four poses are ``(R_a, t), (R_a, -t), (R_b, t), (R_b, -t)`` with ``t = U e_3``,
-    ``R_a = U W^T V^T`` and ``R_b = U W V^T``; depths as
-    :func:`carote.vision.essential.triangulate_depths` (2 x 2 normal equations per point).
+    ``R_a = U W^T V^T`` and ``R_b = U W V^T``.
     """
     W = np.zeros((3, 3))
     W[0, 1] = -1.0
@@ -362,36 +393,82 @@ def _chirality_index(U: FloatArray, V: FloatArray, x_i: FloatArray, x_j: FloatAr
     rotations = np.empty((2, 3, 3))
     rotations[0] = U @ np.ascontiguousarray(W.T) @ Vt
     rotations[1] = U @ W @ Vt
+    t = np.empty(3)
     best = 0
     best_count = -1
     for k in range(4):
-        R = rotations[k // 2]
         sign = 1.0 if k % 2 == 0 else -1.0
-        t0 = sign * U[0, 2]
-        t1 = sign * U[1, 2]
-        t2 = sign * U[2, 2]
-        front = 0
-        for n in range(x_i.shape[0]):
-            p0, p1, p2 = x_i[n, 0], x_i[n, 1], x_i[n, 2]
-            r0 = R[0, 0] * x_j[n, 0] + R[0, 1] * x_j[n, 1] + R[0, 2] * x_j[n, 2]
-            r1 = R[1, 0] * x_j[n, 0] + R[1, 1] * x_j[n, 1] + R[1, 2] * x_j[n, 2]
-            r2 = R[2, 0] * x_j[n, 0] + R[2, 1] * x_j[n, 1] + R[2, 2] * x_j[n, 2]
-            a11 = p0 * p0 + p1 * p1 + p2 * p2
-            a12 = -(p0 * r0 + p1 * r1 + p2 * r2)
-            a22 = r0 * r0 + r1 * r1 + r2 * r2
-            b1 = p0 * t0 + p1 * t1 + p2 * t2
-            b2 = -(r0 * t0 + r1 * t1 + r2 * t2)
-            det = a11 * a22 - a12 * a12
-            if det == 0.0:
-                continue
-            lam_i = (a22 * b1 - a12 * b2) / det
-            lam_j = (a11 * b2 - a12 * b1) / det
-            if lam_i > 0.0 and lam_j > 0.0:
-                front += 1
+        for r in range(3):
+            t[r] = sign * U[r, 2]
+        front = _count_in_front(rotations[k // 2], t, x_i, x_j)
         if front > best_count:
             best_count = front
             best = k
     return best
+
+
+def _plane_polish(
+    H: FloatArray,
+    x_i: FloatArray,
+    x_j: FloatArray,
+    e_inliers: npt.NDArray[np.bool_],
+    limit: float,
+    iterations: int,
+) -> tuple[FloatArray, npt.NDArray[np.bool_]]:
+    """``H`` refined on the transfer error of the essential inliers within ``limit`` of it.
+
+    The refinement of :func:`carote.vision._homography_kernel._transfer_lm` (when at least 8
+    such points exist); returns it and every correspondence within ``limit`` of it.
+    """
+    limit2 = limit * limit
+    errors = _homography_kernel._errors_squared(H, np.linalg.inv(H), x_i, x_j)
+    index = np.nonzero(e_inliers & (errors < limit2))[0]
+    if index.size >= 8:
+        H = _homography_kernel._transfer_lm(
+            H, np.ascontiguousarray(x_i[index]), np.ascontiguousarray(x_j[index]), iterations
+        )
+        errors = _homography_kernel._errors_squared(H, np.linalg.inv(H), x_i, x_j)
+    return H, errors < limit2
+
+
+def _pose_scores(
+    rotations: FloatArray,
+    translations: FloatArray,
+    normals: FloatArray,
+    x_i: FloatArray,
+    x_j: FloatArray,
+    selected: npt.NDArray[np.bool_],
+    tau: float,
+) -> tuple[npt.NDArray[np.int64], FloatArray]:
+    """Points in front (of the ``selected``) and MSAC score (of all) of each pose ``(K, 3, 3)``.
+
+    ``translations`` ``(K, 3)`` are unit vectors; a pose whose plane normal ``(K, 3)`` faces away
+    from most selected points of view ``j`` (``x_j . n <= 0``) gets ``-1`` points in front. The
+    score is that of ``E = [t]_x R`` at ``tau``.
+    """
+    poses = rotations.shape[0]
+    fronts = np.full(poses, -1, dtype=np.int64)
+    scores = np.full(poses, np.inf)
+    index = np.nonzero(selected)[0]
+    a = np.ascontiguousarray(x_i[index])
+    b = np.ascontiguousarray(x_j[index])
+    E = np.empty((3, 3))
+    for k in range(poses):
+        facing = 0
+        for n in range(b.shape[0]):
+            if b[n, 0] * normals[k, 0] + b[n, 1] * normals[k, 1] + b[n, 2] * normals[k, 2] > 0.0:
+                facing += 1
+        if 2 * facing < b.shape[0]:
+            continue
+        R = rotations[k]
+        t = translations[k]
+        fronts[k] = _count_in_front(R, t, a, b)
+        for c in range(3):
+            E[0, c] = -t[2] * R[1, c] + t[1] * R[2, c]
+            E[1, c] = t[2] * R[0, c] - t[0] * R[2, c]
+            E[2, c] = -t[1] * R[0, c] + t[0] * R[1, c]
+        scores[k] = _msac_bounded(E, x_i, x_j, tau * tau, np.inf)
+    return fronts, scores
 
 
 def _pose_and_plane(
@@ -473,8 +550,11 @@ def _compile() -> dict[str, Callable[..., Any]]:
             "_local_optimization",
             "_sample",
             "_robust_essential",
+            "_count_in_front",
             "_chirality_index",
             "_pose_and_plane",
+            "_plane_polish",
+            "_pose_scores",
         ):
             module[name] = _COMPILED[name] = jit(module[name])
     return _COMPILED
@@ -497,3 +577,20 @@ def pose_and_plane_kernel() -> Callable[..., tuple[Any, ...]]:
     homography_refits)`` returns ``(inliers, pose_index, H, found, homography_inliers)``.
     """
     return _compile()["_pose_and_plane"]
+
+
+def plane_polish_kernel() -> Callable[..., tuple[Any, ...]]:
+    """The compiled :func:`_plane_polish`.
+
+    ``kernel(H, x_i, x_j, e_inliers, limit, iterations)`` returns ``(H, homography_inliers)``.
+    """
+    return _compile()["_plane_polish"]
+
+
+def pose_scores_kernel() -> Callable[..., tuple[Any, ...]]:
+    """The compiled :func:`_pose_scores`.
+
+    ``kernel(rotations, translations, normals, x_i, x_j, selected, tau)`` returns
+    ``(points_in_front, msac_scores)``.
+    """
+    return _compile()["_pose_scores"]

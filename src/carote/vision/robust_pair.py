@@ -50,7 +50,12 @@ from carote.errors import ConfigurationError, DegenerateGeometryError
 from carote.validation import FloatArray
 from carote.vision import _points
 from carote.vision._homography_kernel import homography_kernel, transfer_lm_kernel
-from carote.vision._robust_essential_kernel import pose_and_plane_kernel, robust_essential_kernel
+from carote.vision._robust_essential_kernel import (
+    plane_polish_kernel,
+    pose_and_plane_kernel,
+    pose_scores_kernel,
+    robust_essential_kernel,
+)
 from carote.vision._sampson_kernel import noise_scale_kernel
 from carote.vision.essential import (
     TANGENT_BASIS,
@@ -58,9 +63,7 @@ from carote.vision.essential import (
     decompose,
     essential_from_pose,
     project_to_essential,
-    triangulate_depths,
 )
-from carote.vision.pair import sampson_distances
 
 __all__ = ["RobustPairResult", "estimate_pair", "msac_score", "noise_scale"]
 
@@ -200,20 +203,61 @@ def _homography_poses(
     H: FloatArray, x_i: FloatArray, x_j: FloatArray
 ) -> list[tuple[int, FloatArray, FloatArray]]:
     """``(points in front, R, t)`` of each decomposition of ``H`` with the scene in front of ``j``."""
+    decomposition = _decompose_homography(H)
+    if decomposition is None:
+        return []
+    rotations, translations, normals = decomposition
+    fronts, _ = pose_scores_kernel()(
+        rotations, translations, normals, x_i, x_j, np.ones(x_i.shape[0], dtype=bool), 1.0
+    )
+    return [
+        (int(fronts[k]), rotations[k], translations[k])
+        for k in range(fronts.shape[0])
+        if fronts[k] >= 0
+    ]
+
+
+def _decompose_homography(H: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+    """OpenCV's decomposition of ``H``: rotations, unit translations, normals (zero baselines out)."""
     import cv2
 
     count, rotations, translations, normals = cv2.decomposeHomographyMat(H, np.eye(3))
-    poses = []
+    keep = []
     for k in range(count):
-        t = np.asarray(translations[k], dtype=np.float64).ravel()
-        n = np.asarray(normals[k], dtype=np.float64).ravel()
-        R = np.asarray(rotations[k], dtype=np.float64)
-        norm = float(np.linalg.norm(t))
-        if norm < 1e-9 or np.mean(x_j @ n > 0.0) < 0.5:
-            continue
-        lam_i, lam_j = triangulate_depths(R, t / norm, x_i, x_j)
-        poses.append((int(np.count_nonzero((lam_i > 0.0) & (lam_j > 0.0))), R, t / norm))
-    return poses
+        norm = float(np.linalg.norm(translations[k]))
+        if norm >= 1e-9:
+            keep.append((rotations[k], np.asarray(translations[k]).ravel() / norm, normals[k]))
+    if not keep:
+        return None
+    return (
+        np.ascontiguousarray([np.asarray(r, dtype=np.float64) for r, _, _ in keep]),
+        np.ascontiguousarray([t for _, t, _ in keep], dtype=np.float64),
+        np.ascontiguousarray([np.asarray(n, dtype=np.float64).ravel() for _, _, n in keep]),
+    )
+
+
+def _homography_twin(
+    H: FloatArray, x_i: FloatArray, x_j: FloatArray, h_inliers: npt.NDArray[np.bool_], tau: float
+) -> tuple[FloatArray, FloatArray] | None:
+    """The pose of ``H``'s decomposition: most homography inliers in front, then lowest MSAC.
+
+    Decompositions within ``max(1, front // 20)`` points of the most in front count as tied;
+    among those the one whose essential matrix ``[t]_x R`` scores lowest (MSAC at ``tau`` over
+    every correspondence) wins. ``None`` when no decomposition has the plane facing view ``j``.
+    """
+    decomposition = _decompose_homography(H)
+    if decomposition is None:
+        return None
+    rotations, translations, normals = decomposition
+    fronts, scores = pose_scores_kernel()(
+        rotations, translations, normals, x_i, x_j, h_inliers, tau
+    )
+    if fronts.max() < 0:
+        return None
+    front = int(fronts.max())
+    tied = np.nonzero(fronts >= front - max(1, front // 20))[0]
+    best = int(tied[np.argmin(scores[tied])])
+    return rotations[best], translations[best]
 
 
 def noise_scale(distances: FloatArray, threshold: float) -> float | None:
@@ -294,20 +338,12 @@ def estimate_pair(
     support = max(int(inliers.sum()), 1)
     # The DLT fit screens (with a margin); the polished homography decides, as it did alone.
     if found and np.count_nonzero(inliers & ~h_inliers) < PRESCREEN_SUPPORT * support:
-        H = _polish_homography(np.asarray(H), a[inliers], b[inliers], tau)
-        h_inliers = _homography_errors(H, a, b) < limit
+        H, h_inliers = plane_polish_kernel()(np.asarray(H), a, b, inliers, limit, 20)
         parallax = int(np.count_nonzero(inliers & ~h_inliers))
         if parallax < PARALLAX_SUPPORT * support:
-            poses = _homography_poses(H, a[h_inliers], b[h_inliers])
-            if poses:
-                front = max(p[0] for p in poses)
-                candidates = [p for p in poses if p[0] >= front - max(1, front // 20)]
-
-                def e_score(pose: tuple[int, FloatArray, FloatArray]) -> float:
-                    f = project_to_essential(essential_from_pose(pose[1], pose[2]))
-                    return msac_score(sampson_distances(f, a, b), tau)
-
-                _, R, t = min(candidates, key=e_score)
+            twin = _homography_twin(np.asarray(H), a, b, h_inliers, tau)
+            if twin is not None:
+                R, t = twin
                 factors = project_to_essential(essential_from_pose(R, t))
                 start = factors
                 inliers = h_inliers
