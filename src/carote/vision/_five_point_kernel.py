@@ -30,10 +30,13 @@ import numpy.typing as npt
 
 from carote.validation import FloatArray
 
-__all__ = ["MAX_SOLUTIONS", "five_point_kernel"]
+__all__ = ["FLOAT_WORK", "INDEX_WORK", "MAX_SOLUTIONS", "five_point_kernel"]
 
 #: Most essential matrices five correspondences admit (the real roots of a degree-10 polynomial).
 MAX_SOLUTIONS = 10
+#: Scratch space of one solve: float64 and int64 entries (see :func:`_five_point_into`).
+FLOAT_WORK = 800
+INDEX_WORK = 160
 
 
 def _monomial_tables() -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
@@ -89,20 +92,28 @@ _ORDER = [
 _LINEAR_PRODUCT, _QUADRATIC_PRODUCT = _monomial_tables()
 
 
-def _null_space(x_i: FloatArray, x_j: FloatArray, picks: npt.NDArray[np.int64]) -> FloatArray:
-    """Four null vectors ``(4, 9)`` of the epipolar constraints of the five picked points.
+def _null_space(
+    x_i: FloatArray,
+    x_j: FloatArray,
+    picks: npt.NDArray[np.int64],
+    A: FloatArray,
+    columns: npt.NDArray[np.int64],
+    out: FloatArray,
+) -> bool:
+    """Four null vectors ``out`` ``(4, 9)`` of the epipolar constraints of the five picked points.
 
     Row ``k`` of the constraint matrix is ``vec(x_i[k] x_j[k]^T)`` (row-major ``E``). Gauss-Jordan
     elimination with complete pivoting gives ``[I | F]`` in permuted columns; the null vectors
-    are ``(-F e_m, e_m)``. A rank-deficient sample gives zeros.
+    are ``(-F e_m, e_m)``. ``False`` for a rank-deficient sample. ``A`` ``(5, 9)`` and
+    ``columns`` ``(9,)`` are scratch space.
     """
-    A = np.empty((5, 9))
     for k in range(5):
         n = picks[k]
         for r in range(3):
             for c in range(3):
                 A[k, 3 * r + c] = x_i[n, r] * x_j[n, c]
-    columns = np.arange(9)
+    for c in range(9):
+        columns[c] = c
     for k in range(5):
         best = -1.0
         row = k
@@ -115,7 +126,7 @@ def _null_space(x_i: FloatArray, x_j: FloatArray, picks: npt.NDArray[np.int64]) 
                     row = r
                     col = c
         if best < 1e-14:
-            return np.zeros((4, 9))
+            return False
         if row != k:
             for c in range(9):
                 A[k, c], A[row, c] = A[row, c], A[k, c]
@@ -129,13 +140,13 @@ def _null_space(x_i: FloatArray, x_j: FloatArray, picks: npt.NDArray[np.int64]) 
                 if factor != 0.0:
                     for c in range(9):
                         A[r, c] -= factor * A[k, c]
-    out = np.zeros((4, 9))
+    out[:, :] = 0.0
     for m in range(4):
         free = columns[5 + m]
         out[m, free] = 1.0
         for k in range(5):
             out[m, columns[k]] = -A[k, free]
-    return out
+    return True
 
 
 def _times_linear(q: FloatArray, a: FloatArray, factor: float, out: FloatArray) -> None:
@@ -155,28 +166,36 @@ def _linear_product(a: FloatArray, b: FloatArray, factor: float, out: FloatArray
             out[_LINEAR_PRODUCT[i, j]] += ai * b[j]
 
 
-def _constraint_matrix(basis: FloatArray) -> FloatArray:
-    """The ``10 x 20`` coefficients of ``det E`` and ``2 E E^T E - tr(E E^T) E`` (Nistér order)."""
+def _constraint_matrix(
+    basis: FloatArray,
+    entry: FloatArray,
+    eet: FloatArray,
+    trace: FloatArray,
+    minor: FloatArray,
+    C: FloatArray,
+) -> None:
+    """``C`` ``(10, 20)``: the coefficients of ``det E`` and ``2 E E^T E - tr(E E^T) E``.
+
+    Columns in Nistér's monomial order; ``entry`` ``(3, 3, 4)``, ``eet`` ``(3, 3, 10)``,
+    ``trace`` and ``minor`` ``(10,)`` are scratch space.
+    """
     # entry[r, c] = (coefficient of x, y, z, 1) of E[r, c].
-    entry = np.empty((3, 3, 4))
     for r in range(3):
         for c in range(3):
             for m in range(4):
                 entry[r, c, m] = basis[m, 3 * r + c]
     # E E^T, a symmetric matrix of degree-2 polynomials.
-    eet = np.zeros((3, 3, 10))
+    eet[:, :, :] = 0.0
     for r in range(3):
         for c in range(r, 3):
             for k in range(3):
                 _linear_product(entry[r, k], entry[c, k], 1.0, eet[r, c])
             if c != r:
                 eet[c, r] = eet[r, c]
-    trace = np.empty(10)
     for k in range(10):
         trace[k] = eet[0, 0, k] + eet[1, 1, k] + eet[2, 2, k]
-    C = np.zeros((10, 20))
+    C[:, :] = 0.0
     # det E by the first row: E00 (E11 E22 - E12 E21) - E01 (E10 E22 - E12 E20) + ...
-    minor = np.empty(10)
     for c in range(3):
         c1 = (c + 1) % 3
         c2 = (c + 2) % 3
@@ -191,7 +210,6 @@ def _constraint_matrix(basis: FloatArray) -> FloatArray:
             for k in range(3):
                 _times_linear(eet[r, k], entry[k, c], 2.0, row)
             _times_linear(trace, entry[r, c], -1.0, row)
-    return C
 
 
 def _reduce(C: FloatArray) -> bool:
@@ -218,12 +236,13 @@ def _reduce(C: FloatArray) -> bool:
     return True
 
 
-def _hidden_z_rows(C: FloatArray) -> FloatArray:
-    """``(3, 3, 5)``: rows ``e - z f``, ``g - z h``, ``i - z j`` as polynomials in ``z`` (ascending).
+def _hidden_z_rows(C: FloatArray, out: FloatArray) -> None:
+    """``out`` ``(3, 3, 5)``: rows ``e - z f``, ``g - z h``, ``i - z j`` as polynomials in ``z``.
 
-    Entry ``[row, 0]`` multiplies ``x``, ``[row, 1]`` multiplies ``y``, ``[row, 2]`` is the rest.
+    Ascending coefficients; entry ``[row, 0]`` multiplies ``x``, ``[row, 1]`` multiplies ``y``,
+    ``[row, 2]`` is the rest.
     """
-    out = np.zeros((3, 3, 5))
+    out[:, :, :] = 0.0
     for row in range(3):
         e = C[4 + 2 * row]
         f = C[5 + 2 * row]
@@ -239,17 +258,16 @@ def _hidden_z_rows(C: FloatArray) -> FloatArray:
         out[row, 2, 2] = e[17] - f[18]
         out[row, 2, 1] = e[18] - f[19]
         out[row, 2, 0] = e[19]
-    return out
 
 
-def _determinant_polynomial(M: FloatArray) -> FloatArray:
-    """``det M(z)`` of the ``3 x 3`` polynomial matrix ``(3, 3, 5)``: 11 ascending coefficients.
+def _determinant_polynomial(M: FloatArray, minor: FloatArray, out: FloatArray) -> None:
+    """``out`` (11,): ``det M(z)`` of the ``3 x 3`` polynomial matrix ``(3, 3, 5)``, ascending.
 
     Expanded along the first row; the entries of rows 1 and 2 multiply into a minor of degree
-    <= 8 and that into the degree-10 result (the first row's entries have degree <= 4).
+    <= 8 and that into the degree-10 result (the first row's entries have degree <= 4);
+    ``minor`` (9,) is scratch space.
     """
-    out = np.zeros(11)
-    minor = np.empty(9)
+    out[:] = 0.0
     for c in range(3):
         c1 = (c + 1) % 3
         c2 = (c + 2) % 3
@@ -261,7 +279,6 @@ def _determinant_polynomial(M: FloatArray) -> FloatArray:
             for j in range(9):
                 if i + j < 11:
                     out[i + j] += M[0, c, i] * minor[j]
-    return out
 
 
 def _evaluate(p: FloatArray, degree: int, t: float) -> float:
@@ -342,8 +359,20 @@ def _split(low: float, high: float) -> float:
     return 0.5 * (low + high)
 
 
-def _real_roots(p: FloatArray, roots: FloatArray) -> int:
-    """Distinct real roots of the ascending coefficients ``p`` (11,) into ``roots``; the count."""
+def _real_roots(
+    p: FloatArray,
+    roots: FloatArray,
+    chain: FloatArray,
+    degrees: npt.NDArray[np.int64],
+    scratch: FloatArray,
+    stack: FloatArray,
+    stack_counts: npt.NDArray[np.int64],
+) -> int:
+    """Distinct real roots of the ascending coefficients ``p`` (11,) into ``roots``; the count.
+
+    Scratch space: ``chain`` ``(11, 11)`` (the Sturm sequence), ``degrees`` (11,), ``scratch``
+    (11,), ``stack`` and ``stack_counts`` ``(2, 64)`` (the brackets still to search).
+    """
     degree = p.shape[0] - 1
     scale = 0.0
     for k in range(degree + 1):
@@ -354,8 +383,7 @@ def _real_roots(p: FloatArray, roots: FloatArray) -> int:
         degree -= 1
     if degree == 0:
         return 0
-    chain = np.zeros((degree + 1, degree + 1))
-    degrees = np.zeros(degree + 1, dtype=np.int64)
+    chain[:, :] = 0.0
     for k in range(degree + 1):
         chain[0, k] = p[k] / p[degree]
     degrees[0] = degree
@@ -367,7 +395,8 @@ def _real_roots(p: FloatArray, roots: FloatArray) -> int:
     for k in range(degree):
         reference = max(reference, abs(chain[0, k]))
     while degrees[length - 1] > 0:
-        a = chain[length - 2].copy()
+        a = scratch
+        a[:] = chain[length - 2]
         da = degrees[length - 2]
         b = chain[length - 1]
         db = degrees[length - 1]
@@ -391,10 +420,10 @@ def _real_roots(p: FloatArray, roots: FloatArray) -> int:
     for k in range(degree):
         bound = max(bound, 1.0 + abs(chain[0, k]))
     # Isolate by bisection on Sturm counts, then polish each bracket.
-    stack_low = np.empty(64)
-    stack_high = np.empty(64)
-    stack_count_low = np.empty(64, dtype=np.int64)
-    stack_count_high = np.empty(64, dtype=np.int64)
+    stack_low = stack[0]
+    stack_high = stack[1]
+    stack_count_low = stack_counts[0]
+    stack_count_high = stack_counts[1]
     top = 0
     stack_low[0] = -bound
     stack_high[0] = bound
@@ -441,19 +470,49 @@ def _five_point(
     """Essential matrices ``(MAX_SOLUTIONS, 3, 3)`` of five picked correspondences; the count.
 
     Each solution satisfies ``x_i^T E x_j = 0`` on the five points and has unit Frobenius norm.
+    Allocates its scratch space; :func:`_five_point_into` reuses the caller's.
     """
-    basis = _null_space(x_i, x_j, picks)
-    if basis[0, 0] == 0.0 and np.all(basis == 0.0):
+    work = np.empty(FLOAT_WORK)
+    index_work = np.empty(INDEX_WORK, dtype=np.int64)
+    return _five_point_into(x_i, x_j, picks, out, work, index_work)
+
+
+def _five_point_into(
+    x_i: FloatArray,
+    x_j: FloatArray,
+    picks: npt.NDArray[np.int64],
+    out: FloatArray,
+    work: FloatArray,
+    index_work: npt.NDArray[np.int64],
+) -> int:
+    """:func:`_five_point` with scratch space ``work`` (:data:`FLOAT_WORK`,) and ``index_work``."""
+    A = work[0:45].reshape((5, 9))
+    basis = work[45:81].reshape((4, 9))
+    entry = work[81:117].reshape((3, 3, 4))
+    eet = work[117:207].reshape((3, 3, 10))
+    trace = work[207:217]
+    minor = work[217:227]
+    C = work[227:427].reshape((10, 20))
+    M = work[427:472].reshape((3, 3, 5))
+    minor9 = work[472:481]
+    polynomial = work[481:492]
+    roots = work[492:502]
+    row = work[502:511].reshape((3, 3))
+    chain = work[511:632].reshape((11, 11))
+    scratch = work[632:643]
+    stack = work[643:771].reshape((2, 64))
+    columns = index_work[0:9]
+    degrees = index_work[9:20]
+    stack_counts = index_work[20:148].reshape((2, 64))
+    if not _null_space(x_i, x_j, picks, A, columns, basis):
         return 0
-    C = _constraint_matrix(basis)
+    _constraint_matrix(basis, entry, eet, trace, minor, C)
     if not _reduce(C):
         return 0
-    M = _hidden_z_rows(C)
-    polynomial = _determinant_polynomial(M)
-    roots = np.empty(MAX_SOLUTIONS)
-    count = _real_roots(polynomial, roots)
+    _hidden_z_rows(C, M)
+    _determinant_polynomial(M, minor9, polynomial)
+    count = _real_roots(polynomial, roots, chain, degrees, scratch, stack, stack_counts)
     solutions = 0
-    row = np.empty((3, 3))
     for k in range(count):
         z = roots[k]
         for r in range(3):
@@ -514,6 +573,7 @@ KERNEL_FUNCTIONS = (
     "_polish",
     "_split",
     "_real_roots",
+    "_five_point_into",
     "_five_point",
 )
 

@@ -20,7 +20,11 @@ import numpy.typing as npt
 
 from carote.validation import FloatArray
 
-__all__ = ["homography_kernel", "transfer_lm_kernel"]
+__all__ = ["MISS_PROBABILITY", "homography_kernel", "transfer_lm_kernel"]
+
+#: The four-point search stops once a plane with more points than the best would have been
+#: sampled with at least ``1 - MISS_PROBABILITY`` probability (the RANSAC stopping rule).
+MISS_PROBABILITY = 1e-5
 
 
 def _conditioning(points: FloatArray) -> FloatArray:
@@ -105,7 +109,10 @@ def _solve8(A: FloatArray, b: FloatArray) -> tuple[FloatArray, bool]:
 def _homography_ransac(
     x_i: FloatArray, x_j: FloatArray, limit: float, samples: npt.NDArray[np.int64], refits: int
 ) -> tuple[FloatArray, bool]:
-    """RANSAC over the four-point ``samples`` ``(S, 4)``, then ``refits`` DLT re-fits on the inliers."""
+    """RANSAC over the four-point ``samples`` ``(S, 4)``, then ``refits`` DLT re-fits on the inliers.
+
+    The samples are tried in order until the stopping rule of :data:`MISS_PROBABILITY` holds.
+    """
     count = x_i.shape[0]
     T_i = _conditioning(x_i)
     T_j = _conditioning(x_j)
@@ -159,6 +166,11 @@ def _homography_ransac(
         if support > best_support:
             best_support = support
             best = H
+        # Adaptive stop: a plane holding more points would have been sampled by now with
+        # probability 1 - MISS_PROBABILITY (four-point samples, inlier fraction of the best).
+        w = best_support / count
+        if w > 0.0 and (1.0 - w**4) ** (sample + 1) <= MISS_PROBABILITY:
+            break
     if best_support < 0:
         return best, False
     H = best

@@ -44,7 +44,7 @@ __all__ = [
 #: the same basin of the local optimization; only the better one is kept.
 SAME_BASIN = 0.98
 #: Levenberg-Marquardt stops after a step that lowers the cost by less than this fraction.
-RELATIVE_GAIN = 1e-8
+RELATIVE_GAIN = 1e-6
 _INV_SQRT2 = 1.0 / math.sqrt(2.0)
 
 
@@ -108,6 +108,82 @@ def _msac(U: FloatArray, V: FloatArray, x_i: FloatArray, x_j: FloatArray, tau: f
     return _msac_bounded(E, x_i, x_j, tau * tau, np.inf)
 
 
+def _derivatives(
+    U: FloatArray,
+    V: FloatArray,
+    basis: FloatArray,
+    x_i: FloatArray,
+    x_j: FloatArray,
+    gradient: FloatArray,
+    normal: FloatArray,
+) -> float:
+    """As :func:`carote.vision._sampson_kernel._derivatives`, accumulated in the entries of ``E``.
+
+    Per correspondence the derivative ``g = d rho / d vec(E)`` (9,) is cheaper than the five chart
+    derivatives; ``sum g rho`` and ``sum g g^T`` are accumulated and mapped to the chart once,
+    ``J = T g`` with the rows ``T_l = vec(U B_l V^T)`` of the tangent basis ``B_l``.
+    """
+    E = _sampson_kernel._essential(U, V)
+    Vt = np.ascontiguousarray(V.T)
+    tangents = np.empty((5, 9))
+    for k in range(5):
+        T = U @ basis[k] @ Vt
+        for r in range(3):
+            for c in range(3):
+                tangents[k, 3 * r + c] = T[r, c]
+    g_sum = np.zeros(9)
+    G = np.zeros((9, 9))
+    g = np.empty(9)
+    cost = 0.0
+    count = x_i.shape[0]
+    for n in range(count):
+        p0, p1, p2 = x_i[n, 0], x_i[n, 1], x_i[n, 2]
+        q0, q1, q2 = x_j[n, 0], x_j[n, 1], x_j[n, 2]
+        a0 = E[0, 0] * q0 + E[0, 1] * q1 + E[0, 2] * q2
+        a1 = E[1, 0] * q0 + E[1, 1] * q1 + E[1, 2] * q2
+        a2 = E[2, 0] * q0 + E[2, 1] * q1 + E[2, 2] * q2
+        b0 = E[0, 0] * p0 + E[1, 0] * p1 + E[2, 0] * p2
+        b1 = E[0, 1] * p0 + E[1, 1] * p1 + E[2, 1] * p2
+        r = p0 * a0 + p1 * a1 + p2 * a2
+        s = a0 * a0 + a1 * a1 + b0 * b0 + b1 * b1
+        root = math.sqrt(s)
+        rho = r / root
+        inv = 1.0 / root
+        f2 = r / (s * root)
+        # d rho / d E[r, c] = p_r q_c / root - f2 (a_r q_c [r < 2] + b_c p_r [c < 2]).
+        g[0] = p0 * q0 * inv - f2 * (a0 * q0 + b0 * p0)
+        g[1] = p0 * q1 * inv - f2 * (a0 * q1 + b1 * p0)
+        g[2] = p0 * q2 * inv - f2 * (a0 * q2)
+        g[3] = p1 * q0 * inv - f2 * (a1 * q0 + b0 * p1)
+        g[4] = p1 * q1 * inv - f2 * (a1 * q1 + b1 * p1)
+        g[5] = p1 * q2 * inv - f2 * (a1 * q2)
+        g[6] = p2 * q0 * inv - f2 * (b0 * p2)
+        g[7] = p2 * q1 * inv - f2 * (b1 * p2)
+        g[8] = p2 * q2 * inv
+        cost += rho * rho
+        for k in range(9):
+            g_sum[k] += g[k] * rho
+            gk = g[k]
+            for m in range(k, 9):
+                G[k, m] += gk * g[m]
+    for k in range(9):
+        for m in range(k):
+            G[k, m] = G[m, k]
+    scale = 1.0 / count
+    TG = tangents @ G  # (5, 9)
+    for k in range(5):
+        total = 0.0
+        for m in range(9):
+            total += tangents[k, m] * g_sum[m]
+        gradient[k] = total * scale
+        for c in range(5):
+            acc = 0.0
+            for m in range(9):
+                acc += TG[k, m] * tangents[c, m]
+            normal[k, c] = acc * scale
+    return 0.5 * cost * scale
+
+
 def _lm(
     U: FloatArray,
     V: FloatArray,
@@ -128,7 +204,7 @@ def _lm(
     trial_gradient = np.empty(5)
     trial_normal = np.empty((5, 5))
     damping = 1e-9
-    cost = _sampson_kernel._derivatives(U, V, basis, x_i, x_j, gradient, normal)
+    cost = _derivatives(U, V, basis, x_i, x_j, gradient, normal)
     for _ in range(max_iterations):
         if math.sqrt(np.sum(gradient * gradient)) <= 1e-12:
             break
@@ -147,7 +223,7 @@ def _lm(
             trial_V = V @ _sampson_kernel._so3_exp(
                 step[3] * _INV_SQRT2, step[4] * _INV_SQRT2, -0.5 * step[2]
             )
-            trial_cost = _sampson_kernel._derivatives(
+            trial_cost = _derivatives(
                 trial_U, trial_V, basis, x_i, x_j, trial_gradient, trial_normal
             )
             if trial_cost <= cost * (1.0 + 1e-12):
@@ -239,6 +315,8 @@ def _robust_essential(
     kept_count = 0
     solutions = np.empty((_five_point_kernel.MAX_SOLUTIONS, 3, 3))
     picks = np.empty(5, dtype=np.int64)
+    work = np.empty(_five_point_kernel.FLOAT_WORK)
+    index_work = np.empty(_five_point_kernel.INDEX_WORK, dtype=np.int64)
     best_inliers = 0
     needed = max_iterations
     log_failure = math.log(1.0 - confidence)
@@ -246,7 +324,7 @@ def _robust_essential(
     while samples < max(needed, min_iterations) and samples < max_iterations:
         samples += 1
         _sample(count, picks)
-        found = _five_point_kernel._five_point(x_i, x_j, picks, solutions)
+        found = _five_point_kernel._five_point_into(x_i, x_j, picks, solutions, work, index_work)
         for m in range(found):
             E = solutions[m]
             worst = kept_scores[keep - 1] if kept_count == keep else np.inf
@@ -337,6 +415,7 @@ def _robust_essential(
     V_start = V_best.copy()
     # Step 4: final refinement.
     if sigma > 0.0:
+        previous = np.empty(0, dtype=np.int64)
         for _ in range(final_rounds):
             distances = _sampson_kernel._distances(U_best, V_best, x_i, x_j)
             updated = _sampson_kernel._noise_scale(distances, 3.0 * sigma, scale_rounds)
@@ -349,6 +428,9 @@ def _robust_essential(
                 index = np.nonzero(distances < 3.0 * sigma)[0]
             if index.size < 6:
                 break
+            if index.size == previous.size and np.all(index == previous):
+                break  # the same points as the last round: LM would return its result
+            previous = index
             U_best, V_best = _lm(U_best, V_best, basis, x_i[index], x_j[index], 10)
     return U_start, V_start, U_best, V_best, best_score, usable, samples
 
@@ -546,6 +628,7 @@ def _compile() -> dict[str, Callable[..., Any]]:
             "_inlier_count",
             "_factors",
             "_msac",
+            "_derivatives",
             "_lm",
             "_local_optimization",
             "_sample",
