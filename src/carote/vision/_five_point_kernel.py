@@ -311,7 +311,11 @@ def _polish(p: FloatArray, degree: int, low: float, high: float) -> float:
     f_low = _evaluate(p, degree, low)
     if f_low == 0.0:
         return low
-    t = 0.5 * (low + high)
+    # Start at the secant point of the bracket: far closer to the root than its midpoint.
+    f_high = _evaluate(p, degree, high)
+    t = low - f_low * (high - low) / (f_high - f_low) if f_high != f_low else 0.5 * (low + high)
+    if not low < t < high:
+        t = 0.5 * (low + high)
     previous_step = high - low
     for _ in range(200):
         value = p[degree]

@@ -45,6 +45,8 @@ __all__ = [
 SAME_BASIN = 0.98
 #: Levenberg-Marquardt stops after a step that lowers the cost by less than this fraction.
 RELATIVE_GAIN = 1e-6
+#: Levenberg-Marquardt steps of the short local optimization that ranks the kept hypotheses.
+SHORT_LO_ITERATIONS = 3
 _INV_SQRT2 = 1.0 / math.sqrt(2.0)
 
 
@@ -382,13 +384,18 @@ def _robust_essential(
     if usable == 0:
         return U_best, V_best, U_best, V_best, np.inf, 0, samples
     # Step 2: local optimization of every kept hypothesis at tau.
+    # A short optimization (one round, SHORT_LO_ITERATIONS steps) ranks the kept basins, then
+    # the best of them is optimized fully.
     best_score = np.inf
     for h in range(usable):
-        U, V, score = _local_optimization(starts_U[h], starts_V[h], basis, x_i, x_j, tau, 4, 10)
+        U, V, score = _local_optimization(
+            starts_U[h], starts_V[h], basis, x_i, x_j, tau, 1, SHORT_LO_ITERATIONS
+        )
         if score < best_score:
             best_score = score
             U_best = U
             V_best = V
+    U_best, V_best, best_score = _local_optimization(U_best, V_best, basis, x_i, x_j, tau, 4, 10)
     # Step 3: at the data's own scale.
     sigma = _sampson_kernel._noise_scale(
         _sampson_kernel._distances(U_best, V_best, x_i, x_j), tau, scale_rounds

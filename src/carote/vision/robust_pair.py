@@ -282,7 +282,7 @@ def estimate_pair(
     threshold: float = 2.5e-3,
     confidence: float = 0.9999,
     seed: int = 0,
-    keep: int = 1,
+    keep: int = 3,
     runs: int | None = None,
 ) -> RobustPairResult:
     """Robust relative pose from normalized correspondences with outliers (module docstring).
