@@ -35,7 +35,7 @@ __all__ = ["FLOAT_WORK", "INDEX_WORK", "MAX_SOLUTIONS", "five_point_kernel"]
 #: Most essential matrices five correspondences admit (the real roots of a degree-10 polynomial).
 MAX_SOLUTIONS = 10
 #: Scratch space of one solve: float64 and int64 entries (see :func:`_five_point_into`).
-FLOAT_WORK = 800
+FLOAT_WORK = 1024
 INDEX_WORK = 160
 
 
@@ -90,6 +90,8 @@ _ORDER = [
     (0, 0, 0),
 ]
 _LINEAR_PRODUCT, _QUADRATIC_PRODUCT = _monomial_tables()
+#: ``_ORDER`` as an array ``(20, 3)`` for the compiled loops.
+_EXPONENTS = np.array(_ORDER, dtype=np.int64)
 
 
 def _null_space(
@@ -468,6 +470,78 @@ def _real_roots(
     return found
 
 
+def _refine_solution(
+    C0: FloatArray, x: float, y: float, z: float, powers: FloatArray, F: FloatArray, J: FloatArray
+) -> tuple[float, float, float]:
+    """Gauss-Newton on the ten cubic constraints ``C0 m(x, y, z) = 0`` from a root ``(x, y, z)``.
+
+    The elimination and the degree-10 polynomial lose digits when roots cluster; a few steps on
+    the original (unreduced) equations restore them. Nothing is done when the relative
+    residual ``|C0 m| / (|C0| |m|)`` is already below ``1e-13`` (the common case); otherwise up
+    to four steps, stopping once the residual no longer falls. ``powers`` ``(3, 4)``, ``F``
+    (10,) and ``J`` ``(10, 3)`` are scratch space.
+    """
+    best = np.inf
+    for step_count in range(5):
+        for k in range(4):
+            powers[0, k] = x**k
+            powers[1, k] = y**k
+            powers[2, k] = z**k
+        F[:] = 0.0
+        J[:, :] = 0.0
+        magnitude = 0.0
+        for col in range(20):
+            ex = _EXPONENTS[col, 0]
+            ey = _EXPONENTS[col, 1]
+            ez = _EXPONENTS[col, 2]
+            m = powers[0, ex] * powers[1, ey] * powers[2, ez]
+            dx = ex * powers[0, ex - 1] * powers[1, ey] * powers[2, ez] if ex > 0 else 0.0
+            dy = ey * powers[0, ex] * powers[1, ey - 1] * powers[2, ez] if ey > 0 else 0.0
+            dz = ez * powers[0, ex] * powers[1, ey] * powers[2, ez - 1] if ez > 0 else 0.0
+            for r in range(10):
+                c = C0[r, col]
+                F[r] += c * m
+                magnitude += abs(c * m)
+                J[r, 0] += c * dx
+                J[r, 1] += c * dy
+                J[r, 2] += c * dz
+        size = 0.0
+        for r in range(10):
+            size += F[r] * F[r]
+        if step_count == 0 and math.sqrt(size) <= 1e-13 * magnitude:
+            break
+        if size >= best or size == 0.0:
+            break
+        best = size
+        # Normal equations (3 x 3) by Cramer's rule.
+        a00 = a01 = a02 = a11 = a12 = a22 = 0.0
+        g0 = g1 = g2 = 0.0
+        for r in range(10):
+            j0, j1, j2, f = J[r, 0], J[r, 1], J[r, 2], F[r]
+            a00 += j0 * j0
+            a01 += j0 * j1
+            a02 += j0 * j2
+            a11 += j1 * j1
+            a12 += j1 * j2
+            a22 += j2 * j2
+            g0 += j0 * f
+            g1 += j1 * f
+            g2 += j2 * f
+        c00 = a11 * a22 - a12 * a12
+        c01 = a02 * a12 - a01 * a22
+        c02 = a01 * a12 - a02 * a11
+        det = a00 * c00 + a01 * c01 + a02 * c02
+        if det == 0.0 or not math.isfinite(det):
+            break
+        c11 = a00 * a22 - a02 * a02
+        c12 = a01 * a02 - a00 * a12
+        c22 = a00 * a11 - a01 * a01
+        x -= (c00 * g0 + c01 * g1 + c02 * g2) / det
+        y -= (c01 * g0 + c11 * g1 + c12 * g2) / det
+        z -= (c02 * g0 + c12 * g1 + c22 * g2) / det
+    return x, y, z
+
+
 def _five_point(
     x_i: FloatArray, x_j: FloatArray, picks: npt.NDArray[np.int64], out: FloatArray
 ) -> int:
@@ -478,7 +552,7 @@ def _five_point(
     """
     work = np.empty(FLOAT_WORK)
     index_work = np.empty(INDEX_WORK, dtype=np.int64)
-    return _five_point_into(x_i, x_j, picks, out, work, index_work)
+    return _five_point_into(x_i, x_j, picks, out, work, index_work, True)
 
 
 def _five_point_into(
@@ -488,8 +562,13 @@ def _five_point_into(
     out: FloatArray,
     work: FloatArray,
     index_work: npt.NDArray[np.int64],
+    refine: bool,
 ) -> int:
-    """:func:`_five_point` with scratch space ``work`` (:data:`FLOAT_WORK`,) and ``index_work``."""
+    """:func:`_five_point` with scratch space ``work`` (:data:`FLOAT_WORK`,) and ``index_work``.
+
+    ``refine`` applies :func:`_refine_solution` to every root; a sampler whose hypotheses are
+    locally optimized afterwards may skip it (it costs about a third of a solve).
+    """
     A = work[0:45].reshape((5, 9))
     basis = work[45:81].reshape((4, 9))
     entry = work[81:117].reshape((3, 3, 4))
@@ -505,12 +584,17 @@ def _five_point_into(
     chain = work[511:632].reshape((11, 11))
     scratch = work[632:643]
     stack = work[643:771].reshape((2, 64))
+    C0 = work[771:971].reshape((10, 20))
+    powers = work[971:983].reshape((3, 4))
+    F = work[983:993]
+    J = work[993:1023].reshape((10, 3))
     columns = index_work[0:9]
     degrees = index_work[9:20]
     stack_counts = index_work[20:148].reshape((2, 64))
     if not _null_space(x_i, x_j, picks, A, columns, basis):
         return 0
     _constraint_matrix(basis, entry, eet, trace, minor, C)
+    C0[:, :] = C
     if not _reduce(C):
         return 0
     _hidden_z_rows(C, M)
@@ -540,6 +624,10 @@ def _five_point_into(
             continue
         x = vx / vw
         y = vy / vw
+        if refine:
+            x, y, z = _refine_solution(C0, x, y, z, powers, F, J)
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+            continue
         norm = 0.0
         for r in range(3):
             for c in range(3):
@@ -577,6 +665,7 @@ KERNEL_FUNCTIONS = (
     "_polish",
     "_split",
     "_real_roots",
+    "_refine_solution",
     "_five_point_into",
     "_five_point",
 )
