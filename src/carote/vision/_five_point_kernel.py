@@ -305,21 +305,22 @@ def _sign_changes(chain: FloatArray, degrees: npt.NDArray[np.int64], length: int
 
 
 def _polish(p: FloatArray, degree: int, low: float, high: float) -> float:
-    """The root of ``p`` in ``[low, high]`` (a sign change): Newton steps safeguarded by bisection.
+    """The root of ``p`` in ``[low, high]`` (a sign change): Newton safeguarded by the bracket.
 
-    A Newton step is taken only when it stays in the bracket and at least halves the previous
-    step (as in the classic ``rtsafe``); otherwise the bracket is bisected.
+    Every evaluation shrinks the bracket to the side of the sign change. A Newton step is taken
+    when it lands inside the bracket and the last step at least halved ``|p|``; otherwise the
+    bracket is bisected. Starts at the bracket's secant point; stops when a step is below
+    ``1e-14`` of the root or the bracket is that narrow.
     """
     f_low = _evaluate(p, degree, low)
     if f_low == 0.0:
         return low
-    # Start at the secant point of the bracket: far closer to the root than its midpoint.
     f_high = _evaluate(p, degree, high)
     t = low - f_low * (high - low) / (f_high - f_low) if f_high != f_low else 0.5 * (low + high)
     if not low < t < high:
         t = 0.5 * (low + high)
-    previous_step = high - low
-    for _ in range(200):
+    previous = np.inf
+    for _ in range(100):
         value = p[degree]
         slope = 0.0
         for k in range(degree - 1, -1, -1):
@@ -329,15 +330,16 @@ def _polish(p: FloatArray, degree: int, low: float, high: float) -> float:
             return t
         if (value > 0.0) == (f_low > 0.0):
             low = t
-            f_low = value
         else:
             high = t
-        newton = slope != 0.0 and abs(2.0 * value) < abs(previous_step * slope)
-        t_next = t - value / slope if newton else 0.5 * (low + high)
-        if not low < t_next < high:
-            t_next = 0.5 * (low + high)
-        previous_step = t_next - t
-        if abs(previous_step) <= 1e-15 * max(1.0, abs(t)) or high - low <= 1e-15 * max(1.0, abs(t)):
+        t_next = 0.5 * (low + high)
+        if slope != 0.0 and abs(value) <= 0.5 * previous:
+            newton = t - value / slope
+            if low < newton < high:
+                t_next = newton
+        previous = abs(value)
+        tolerance = 1e-14 * abs(t_next)
+        if abs(t_next - t) <= tolerance or high - low <= tolerance:
             return t_next
         t = t_next
     return t

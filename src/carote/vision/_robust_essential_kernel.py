@@ -326,7 +326,9 @@ def _robust_essential(
     while samples < max(needed, min_iterations) and samples < max_iterations:
         samples += 1
         _sample(count, picks)
-        found = _five_point_kernel._five_point_into(x_i, x_j, picks, solutions, work, index_work)
+        found = _five_point_kernel._five_point_into(
+            x_i, x_j, picks, solutions, work, index_work, False
+        )
         for m in range(found):
             E = solutions[m]
             worst = kept_scores[keep - 1] if kept_count == keep else np.inf
