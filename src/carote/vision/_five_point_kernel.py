@@ -34,6 +34,9 @@ __all__ = ["FLOAT_WORK", "INDEX_WORK", "MAX_SOLUTIONS", "five_point_kernel"]
 
 #: Most essential matrices five correspondences admit (the real roots of a degree-10 polynomial).
 MAX_SOLUTIONS = 10
+#: A refined root whose relative residual on the ten cubic constraints stays above this is
+#: dropped: it came from digits lost in the elimination, not from the equations.
+SPURIOUS_RESIDUAL = 1e-9
 #: Scratch space of one solve: float64 and int64 entries (see :func:`_five_point_into`).
 FLOAT_WORK = 1024
 INDEX_WORK = 160
@@ -55,12 +58,12 @@ def _monomial_tables() -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
     linear_product = np.empty((4, 4), dtype=np.int64)
     for a, ma in enumerate(linear):
         for b, mb in enumerate(linear):
-            product = tuple(p + q for p, q in zip(ma, mb, strict=True))
+            product = (ma[0] + mb[0], ma[1] + mb[1], ma[2] + mb[2])
             linear_product[a, b] = quadratic.index(product)
     quadratic_product = np.empty((10, 4), dtype=np.int64)
     for q, mq in enumerate(quadratic):
         for a, ma in enumerate(linear):
-            product = tuple(p + r for p, r in zip(mq, ma, strict=True))
+            product = (mq[0] + ma[0], mq[1] + ma[1], mq[2] + ma[2])
             quadratic_product[q, a] = full.index(product)
     return linear_product, quadratic_product
 
@@ -285,7 +288,7 @@ def _determinant_polynomial(M: FloatArray, minor: FloatArray, out: FloatArray) -
 
 def _evaluate(p: FloatArray, degree: int, t: float) -> float:
     """Horner's rule for the ascending coefficients ``p[: degree + 1]``."""
-    value = p[degree]
+    value: float = p[degree]
     for k in range(degree - 1, -1, -1):
         value = value * t + p[k]
     return value
@@ -474,16 +477,18 @@ def _real_roots(
 
 def _refine_solution(
     C0: FloatArray, x: float, y: float, z: float, powers: FloatArray, F: FloatArray, J: FloatArray
-) -> tuple[float, float, float]:
+) -> tuple[float, float, float, float]:
     """Gauss-Newton on the ten cubic constraints ``C0 m(x, y, z) = 0`` from a root ``(x, y, z)``.
 
     The elimination and the degree-10 polynomial lose digits when roots cluster; a few steps on
     the original (unreduced) equations restore them. Nothing is done when the relative
     residual ``|C0 m| / (|C0| |m|)`` is already below ``1e-13`` (the common case); otherwise up
-    to four steps, stopping once the residual no longer falls. ``powers`` ``(3, 4)``, ``F``
-    (10,) and ``J`` ``(10, 3)`` are scratch space.
+    to four steps, stopping once the residual no longer falls. Returns the refined root and its
+    relative residual before the last step. ``powers`` ``(3, 4)``, ``F`` (10,) and ``J``
+    ``(10, 3)`` are scratch space.
     """
     best = np.inf
+    relative = np.inf
     for step_count in range(5):
         for k in range(4):
             powers[0, k] = x**k
@@ -510,7 +515,8 @@ def _refine_solution(
         size = 0.0
         for r in range(10):
             size += F[r] * F[r]
-        if step_count == 0 and math.sqrt(size) <= 1e-13 * magnitude:
+        relative = math.sqrt(size) / magnitude if magnitude > 0.0 else np.inf
+        if step_count == 0 and relative <= 1e-13:
             break
         if size >= best or size == 0.0:
             break
@@ -541,7 +547,7 @@ def _refine_solution(
         x -= (c00 * g0 + c01 * g1 + c02 * g2) / det
         y -= (c01 * g0 + c11 * g1 + c12 * g2) / det
         z -= (c02 * g0 + c12 * g1 + c22 * g2) / det
-    return x, y, z
+    return x, y, z, relative
 
 
 def _five_point(
@@ -627,7 +633,9 @@ def _five_point_into(
         x = vx / vw
         y = vy / vw
         if refine:
-            x, y, z = _refine_solution(C0, x, y, z, powers, F, J)
+            x, y, z, relative = _refine_solution(C0, x, y, z, powers, F, J)
+            if relative > SPURIOUS_RESIDUAL:
+                continue  # not a root of the original equations (lost in the elimination)
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
             continue
         norm = 0.0

@@ -183,7 +183,7 @@ def _derivatives(
             for m in range(9):
                 acc += TG[k, m] * tangents[c, m]
             normal[k, c] = acc * scale
-    return 0.5 * cost * scale
+    return float(0.5 * cost * scale)
 
 
 def _lm(
@@ -512,13 +512,13 @@ def _plane_polish(
     such points exist); returns it and every correspondence within ``limit`` of it.
     """
     limit2 = limit * limit
-    errors = _homography_kernel._errors_squared(H, np.linalg.inv(H), x_i, x_j)
+    errors = _homography_kernel._errors_squared(H, np.linalg.inv(H), x_i, x_j)  # type: ignore[arg-type]
     index = np.nonzero(e_inliers & (errors < limit2))[0]
     if index.size >= 8:
         H = _homography_kernel._transfer_lm(
             H, np.ascontiguousarray(x_i[index]), np.ascontiguousarray(x_j[index]), iterations
         )
-        errors = _homography_kernel._errors_squared(H, np.linalg.inv(H), x_i, x_j)
+        errors = _homography_kernel._errors_squared(H, np.linalg.inv(H), x_i, x_j)  # type: ignore[arg-type]
     return H, errors < limit2
 
 
@@ -612,7 +612,7 @@ def _pose_and_plane(
     )
     if not found:
         return inliers, pose_index, H, False, h_inliers
-    errors = _homography_kernel._errors_squared(H, np.linalg.inv(H), x_i, x_j)
+    errors = _homography_kernel._errors_squared(H, np.linalg.inv(H), x_i, x_j)  # type: ignore[arg-type]
     limit2 = homography_limit * homography_limit
     for n in range(count):
         h_inliers[n] = errors[n] < limit2
