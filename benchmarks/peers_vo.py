@@ -8,8 +8,9 @@ rotation error; an exact tie, which a method whose result does not depend on the
 produces, goes to the threshold with the lower median time) and at the common threshold
 ``COMMON_PX``:
 
-- CAROTE: :func:`carote.vision.robust_pair.estimate_pair` (OpenCV five-point hypotheses, MSAC
-  score, local optimization, homography model selection, Sampson least squares on the manifold);
+- CAROTE: :func:`carote.vision.robust_pair.estimate_pair` (compiled LO-RANSAC with its own
+  five-point solver, MSAC score and adaptive stopping, local optimization, homography model
+  selection, Sampson least squares on the manifold);
 - PoseLib: ``estimate_relative_pose`` (LO-RANSAC with its five-point solver and bundle refinement)
   at each iteration setting of ``POSELIB_ITERATIONS`` (``min_iterations``, ``max_iterations``;
   its defaults force 1000 samples); "PoseLib best setting" is, per row, the most accurate of all

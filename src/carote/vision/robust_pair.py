@@ -3,38 +3,47 @@
 The pair refinement of :func:`carote.vision.refine_pair` needs a start close to the solution and
 a set of correspondences free of gross outliers. :func:`estimate_pair` provides both:
 
-1. *Hypotheses.* OpenCV's five-point solver inside USAC (``findEssentialMat`` with MSAC scoring
-   and local optimization), run up to :data:`SAMPLER_RUNS` times with different seeds; one run
-   stops at the first model that meets its confidence, which may sit in a wrong basin. The
-   second run is skipped when the first model already explains :data:`CLEAN_INLIER_FRACTION`
-   of the correspondences (nearly outlier-free data: another run lands in the same basin).
-2. *Score and local optimization.* Every distinct hypothesis is scored by the truncated quadratic
-   (MSAC) loss of its Sampson distances, ``sum_k min(d_k^2, tau^2)`` with ``tau`` the inlier
-   threshold; the best few are refined by Levenberg-Marquardt on the Sampson residuals in the
-   chart of eq. 5.11 (retraction eq. 5.15), alternating with inlier re-selection (``d_k < tau``)
-   until the inlier set stops changing; the refined hypothesis of lowest score wins.
+1. *Hypotheses.* LO-RANSAC with CAROTE's own compiled five-point solver (Nistér's method,
+   :mod:`carote.vision._five_point_kernel`): random five-point samples, every solution scored by
+   the truncated quadratic (MSAC) loss of its Sampson distances, ``sum_k min(d_k^2, tau^2)`` with
+   ``tau`` the inlier threshold (abandoned as soon as it exceeds the worst kept score), and the
+   ``keep`` best hypotheses of distinct basins kept. The run stops when ``(1 - w^5)^k <= 1 -
+   confidence`` after ``k`` samples (``w`` the best hypothesis's inlier fraction; at least
+   :data:`MIN_SAMPLER_ITERATIONS`, at most :data:`MAX_SAMPLER_ITERATIONS`), the rule of PoseLib
+   and OpenCV.
+2. *Local optimization.* A short Levenberg-Marquardt run on the Sampson residuals of each kept
+   hypothesis's inliers, in the chart of eq. 5.11 (retraction eq. 5.15), ranks them; the best is
+   then optimized fully: LM alternating with inlier re-selection (``d_k < tau``) until the inlier
+   set stops changing.
 3. *The data's own scale.* The noise level ``sigma`` of the winner's distances is estimated
-   (:func:`noise_scale`, a truncated MAD that does not depend on ``tau``), and step 2 is repeated
-   at ``LO_SIGMAS * sigma`` from the winner and the hypotheses that score better there. The
-   result then hardly depends on the threshold given: ``tau`` only has to admit the inliers.
-   A sampling threshold of several ``sigma`` otherwise lets the local optimization settle on a
-   model that fits a few outliers close to their epipolar lines.
+   (:func:`noise_scale`, a truncated MAD that does not depend on ``tau``), and the local
+   optimization is repeated at ``LO_SIGMAS * sigma`` from the winner and from the kept
+   hypotheses that score better there. The result then hardly depends on the threshold given:
+   ``tau`` only has to admit the inliers. A sampling threshold of several ``sigma`` otherwise
+   lets the local optimization settle on a model that fits a few outliers close to their
+   epipolar lines.
 4. *Final refinement.* Least squares on the Sampson distances of the inliers of ``3 sigma``,
-   ``sigma`` re-estimated and the inliers re-selected each round; when no distance lies beyond
-   :data:`CLEAN_DATA_SIGMAS` ``sigma`` the data look outlier-free and every correspondence is
-   kept (plain least squares, the maximum-likelihood estimate for Gaussian noise).
+   ``sigma`` re-estimated and the inliers re-selected each round (stopping when they repeat);
+   when no distance lies beyond :data:`CLEAN_DATA_SIGMAS` ``sigma`` the data look outlier-free
+   and every correspondence is kept (plain least squares, the maximum-likelihood estimate for
+   Gaussian noise).
 5. *Model selection (planar degeneracy).* A homography is sought among the essential matrix's
-   inliers. When fewer than :data:`PARALLAX_SUPPORT` of them lie off it (little plane-and-parallax
-   support), the scene is planar: an essential matrix then has spare freedom that fits outliers
-   and ignores the planarity, so the pose comes from the homography's decomposition instead, the
-   twin with the most points in front (then the lower MSAC score) being kept.
+   inliers (four-point RANSAC with the usual stopping rule, DLT re-fits). When fewer than
+   :data:`PARALLAX_SUPPORT` of them lie off it (little plane-and-parallax support; the plain DLT
+   fit screens at :data:`PRESCREEN_SUPPORT`, then the fit polished by Levenberg-Marquardt on the
+   transfer error decides), the scene is planar: an essential matrix then has spare freedom that
+   fits outliers and ignores the planarity, so the pose comes from the homography's
+   decomposition instead, the twin with the most points in front (then the lower MSAC score)
+   being kept.
 6. The pose ``(R, t)`` is chosen by chirality on the final inliers.
 
-Speed: the Levenberg-Marquardt iterations, the local optimization loop, the noise scale and the
-homography search run as numba-compiled loops (:mod:`carote.vision._sampson_kernel`,
-:mod:`carote.vision._homography_kernel`; the same iterations as the numpy reference
-:func:`carote.vision.pair.refine_sampson`), so a pair costs about one or two USAC runs of
-OpenCV plus a fraction of a millisecond (see ``docs/vo_peers.md``).
+Speed: steps 1-4 are one compiled call (:mod:`carote.vision._robust_essential_kernel`), and the
+chirality test, the homography search, its polish and the twin choice are compiled too
+(numba, :mod:`carote.vision._homography_kernel`); Python only validates the input, calls
+OpenCV's ``decomposeHomographyMat`` for planar scenes and builds the result. No Python runs per
+hypothesis. The Levenberg-Marquardt iterations are those of the numpy reference
+:func:`carote.vision.pair.refine_sampson`, stopped early once a step gains less than a fraction
+``1e-6`` of the cost. Timings against PoseLib: ``docs/vo_peers.md``.
 """
 
 from __future__ import annotations
@@ -116,7 +125,8 @@ class RobustPairResult:
         score: MSAC score of the winner before the final refinement, at the threshold of the
             last local optimization (``LO_SIGMAS sigma``, or ``tau`` when no scale could be
             estimated) [normalized units squared].
-        hypotheses: Number of hypotheses scored.
+        hypotheses: Number of hypotheses of distinct basins kept from the sampler and locally
+            optimized (at most ``keep``).
         threshold: The inlier threshold ``tau`` [normalized image units].
     """
 
@@ -291,13 +301,16 @@ def estimate_pair(
         x_i: Matched normalized points ``(N, 2)`` (or homogeneous ``(N, 3)``) of view ``i``.
         x_j: The same points in view ``j``; ``x_i^T E x_j = 0``.
         threshold: Inlier threshold ``tau`` on the Sampson distance [normalized image units]
-            (2.5e-3 is 2 px at f = 800) of the samplers, the first local optimization, the
+            (2.5e-3 is 2 px at f = 800) of the sampler, the first local optimization, the
             reported inliers and the model selection; the later stages use the noise level
             estimated from the data.
-        confidence: Success probability asked of the samplers, in ``(0, 1)``.
-        seed: Seed of the samplers (run ``k`` of :data:`SAMPLER_RUNS` uses ``seed * runs + k``).
-        keep: How many of the best-scored hypotheses are locally optimized.
-        runs: Seeded USAC runs that supply the hypotheses (default :data:`SAMPLER_RUNS`).
+        confidence: Success probability asked of the sampler's stopping rule, in ``(0, 1)``.
+        seed: Seed of the five-point sampler and of the homography search.
+        keep: How many hypotheses of distinct basins the sampler keeps for the local
+            optimization (the best-scored ones).
+        runs: Multiplier of the stopping rule's sample count (default :data:`SAMPLER_RUNS`):
+            ``runs`` independent runs' worth of samples, i.e. confidence ``1 - (1 -
+            confidence)^runs``.
 
     Raises:
         DegenerateGeometryError: Fewer than 8 correspondences, collinear points, or no hypothesis.
