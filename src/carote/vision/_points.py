@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 
@@ -22,7 +24,10 @@ def homogeneous(name: str, points: npt.ArrayLike) -> FloatArray:
             raise DegenerateGeometryError(f"{name} has points at infinity (z = 0)")
         array = array / z
     else:
-        array = np.hstack([array, np.ones((array.shape[0], 1))])
+        out = np.empty((array.shape[0], 3))
+        out[:, :2] = array
+        out[:, 2] = 1.0
+        array = out
     return array
 
 
@@ -38,10 +43,11 @@ def pair(x_i: npt.ArrayLike, x_j: npt.ArrayLike, minimum: int) -> tuple[FloatArr
         )
     for name, points in (("x_i", a), ("x_j", b)):
         spread = points[:, :2] - points[:, :2].mean(axis=0)
-        (sxx, sxy), (_, syy) = (spread.T @ spread).tolist()
+        scatter = spread.T @ spread
+        sxx, sxy, syy = float(scatter[0, 0]), float(scatter[0, 1]), float(scatter[1, 1])
         # Smaller eigenvalue of the 2x2 scatter matrix: zero when the points lie on a line.
-        smallest = 0.5 * (sxx + syy) - np.sqrt(0.25 * (sxx - syy) ** 2 + sxy * sxy)
-        if np.sqrt(max(smallest, 0.0) / a.shape[0]) < 1e-9 * (1.0 + np.abs(points).max()):
+        smallest = 0.5 * (sxx + syy) - math.sqrt(0.25 * (sxx - syy) ** 2 + sxy * sxy)
+        if math.sqrt(max(smallest, 0.0) / a.shape[0]) < 1e-9 * (1.0 + float(np.abs(points).max())):
             raise DegenerateGeometryError(
                 f"the points of {name} are all collinear or identical: no epipolar geometry"
             )

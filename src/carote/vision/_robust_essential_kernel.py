@@ -34,6 +34,8 @@ from carote.vision import _five_point_kernel, _homography_kernel, _sampson_kerne
 
 __all__ = [
     "SAME_BASIN",
+    "final_refinement_kernel",
+    "inliers_and_pose_kernel",
     "plane_polish_kernel",
     "pose_and_plane_kernel",
     "pose_scores_kernel",
@@ -301,13 +303,14 @@ def _robust_essential(
     clean_sigmas: float,
     final_rounds: int,
     scale_rounds: int,
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, float, int, int]:
-    """Steps 1-4 of the module docstring.
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, float, int, int, float]:
+    """Steps 1-4 of the module docstring (step 4 skipped when ``final_rounds`` is 0).
 
-    Returns ``(U_start, V_start, U, V, score, hypotheses, samples)``: the winner after local
-    optimization, after the final refinement, its MSAC score at the last local optimization's
-    threshold, how many hypotheses were kept and how many samples were drawn. ``hypotheses`` is
-    0 when no sample gave an essential matrix.
+    Returns ``(U_start, V_start, U, V, score, hypotheses, samples, sigma)``: the winner after
+    local optimization, after the final refinement, its MSAC score at the last local
+    optimization's threshold, how many hypotheses were kept, how many samples were drawn and the
+    noise scale of the winner's distances (``-1`` when undefined). ``hypotheses`` is 0 when no
+    sample gave an essential matrix.
     """
     np.random.seed(seed)  # noqa: NPY002 - numba's own generator, seeded per call
     count = x_i.shape[0]
@@ -373,7 +376,7 @@ def _robust_essential(
     U_best = np.eye(3)
     V_best = np.eye(3)
     if kept_count == 0:
-        return U_best, V_best, U_best, V_best, np.inf, 0, samples
+        return U_best, V_best, U_best, V_best, np.inf, 0, samples, -1.0
     starts_U = np.empty((kept_count, 3, 3))
     starts_V = np.empty((kept_count, 3, 3))
     usable = 0
@@ -384,7 +387,7 @@ def _robust_essential(
             starts_V[usable] = V
             usable += 1
     if usable == 0:
-        return U_best, V_best, U_best, V_best, np.inf, 0, samples
+        return U_best, V_best, U_best, V_best, np.inf, 0, samples, -1.0
     # Step 2: local optimization of every kept hypothesis at tau.
     # A short optimization (one round, SHORT_LO_ITERATIONS steps) ranks the kept basins, then
     # the best of them is optimized fully.
@@ -423,25 +426,59 @@ def _robust_essential(
     U_start = U_best.copy()
     V_start = V_best.copy()
     # Step 4: final refinement.
-    if sigma > 0.0:
-        previous = np.empty(0, dtype=np.int64)
-        for _ in range(final_rounds):
-            distances = _sampson_kernel._distances(U_best, V_best, x_i, x_j)
-            updated = _sampson_kernel._noise_scale(distances, 3.0 * sigma, scale_rounds)
-            if updated <= 0.0:
-                break
-            sigma = updated
-            if distances.max() < clean_sigmas * sigma:
-                index = np.arange(count)
-            else:
-                index = np.nonzero(distances < 3.0 * sigma)[0]
-            if index.size < 6:
-                break
-            if index.size == previous.size and np.all(index == previous):
-                break  # the same points as the last round: LM would return its result
-            previous = index
-            U_best, V_best = _lm(U_best, V_best, basis, x_i[index], x_j[index], 10)
-    return U_start, V_start, U_best, V_best, best_score, usable, samples
+    if sigma > 0.0 and final_rounds > 0:
+        U_best, V_best = _final_refinement(
+            U_best, V_best, basis, x_i, x_j, sigma, clean_sigmas, final_rounds, scale_rounds
+        )
+    return U_start, V_start, U_best, V_best, best_score, usable, samples, sigma
+
+
+def _final_refinement(
+    U: FloatArray,
+    V: FloatArray,
+    basis: FloatArray,
+    x_i: FloatArray,
+    x_j: FloatArray,
+    sigma: float,
+    clean_sigmas: float,
+    final_rounds: int,
+    scale_rounds: int,
+) -> tuple[FloatArray, FloatArray]:
+    """Step 4: least squares on the inliers of ``3 sigma``, ``sigma`` renewed each round.
+
+    Every correspondence is kept when none lies beyond ``clean_sigmas sigma``; the rounds stop
+    early when the inlier set repeats (LM would return its input).
+    """
+    count = x_i.shape[0]
+    previous = np.empty(0, dtype=np.int64)
+    for _ in range(final_rounds):
+        distances = _sampson_kernel._distances(U, V, x_i, x_j)
+        updated = _sampson_kernel._noise_scale(distances, 3.0 * sigma, scale_rounds)
+        if updated <= 0.0:
+            break
+        sigma = updated
+        if distances.max() < clean_sigmas * sigma:
+            index = np.arange(count)
+        else:
+            index = np.nonzero(distances < 3.0 * sigma)[0]
+        if index.size < 6:
+            break
+        if index.size == previous.size and np.all(index == previous):
+            break  # the same points as the last round: LM would return its result
+        previous = index
+        U, V = _lm(U, V, basis, x_i[index], x_j[index], 10)
+    return U, V
+
+
+def _inliers_and_pose(
+    U: FloatArray, V: FloatArray, x_i: FloatArray, x_j: FloatArray, tau: float
+) -> tuple[npt.NDArray[np.bool_], int]:
+    """Sampson inliers (``d < tau``) of ``U E0 V^T`` and :func:`_chirality_index` on them."""
+    inliers = _sampson_kernel._distances(U, V, x_i, x_j) < tau
+    index = np.nonzero(inliers)[0]
+    if index.size > 0:
+        return inliers, _chirality_index(U, V, x_i[index], x_j[index])
+    return inliers, _chirality_index(U, V, x_i, x_j)
 
 
 def _count_in_front(R: FloatArray, t: FloatArray, x_i: FloatArray, x_j: FloatArray) -> int:
@@ -641,10 +678,12 @@ def _compile() -> dict[str, Callable[..., Any]]:
             "_lm",
             "_local_optimization",
             "_sample",
+            "_final_refinement",
             "_robust_essential",
             "_count_in_front",
             "_chirality_index",
             "_pose_and_plane",
+            "_inliers_and_pose",
             "_plane_polish",
             "_pose_scores",
         ):
@@ -686,3 +725,17 @@ def pose_scores_kernel() -> Callable[..., tuple[Any, ...]]:
     ``(points_in_front, msac_scores)``.
     """
     return _compile()["_pose_scores"]
+
+
+def final_refinement_kernel() -> Callable[..., tuple[Any, ...]]:
+    """The compiled :func:`_final_refinement`.
+
+    ``kernel(U, V, TANGENT_BASIS, x_i, x_j, sigma, clean_sigmas, final_rounds, scale_rounds)``
+    returns ``(U, V)``.
+    """
+    return _compile()["_final_refinement"]
+
+
+def inliers_and_pose_kernel() -> Callable[..., tuple[Any, ...]]:
+    """The compiled :func:`_inliers_and_pose`: ``kernel(U, V, x_i, x_j, tau)``."""
+    return _compile()["_inliers_and_pose"]

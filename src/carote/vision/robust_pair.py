@@ -60,6 +60,8 @@ from carote.validation import FloatArray
 from carote.vision import _points
 from carote.vision._homography_kernel import homography_kernel, transfer_lm_kernel
 from carote.vision._robust_essential_kernel import (
+    final_refinement_kernel,
+    inliers_and_pose_kernel,
     plane_polish_kernel,
     pose_and_plane_kernel,
     pose_scores_kernel,
@@ -322,7 +324,8 @@ def estimate_pair(
     count = int(check.scalar("keep", keep, minimum=1))
     a, b = _points.pair(x_i, x_j, 8)
     sampler_runs = SAMPLER_RUNS if runs is None else int(check.scalar("runs", runs, minimum=1))
-    U_start, V_start, U, V, score, hypotheses, _ = robust_essential_kernel()(
+    # Steps 1-3 here; the final refinement (step 4) only once the scene is known not to be planar.
+    U, V, _, _, score, hypotheses, _, sigma = robust_essential_kernel()(
         a,
         b,
         TANGENT_BASIS,
@@ -334,20 +337,17 @@ def estimate_pair(
         MAX_SAMPLER_ITERATIONS,
         LO_SIGMAS,
         CLEAN_DATA_SIGMAS,
-        FINAL_ROUNDS,
+        0,
         SCALE_ROUNDS,
     )
     if hypotheses == 0:
         raise DegenerateGeometryError("no essential matrix explains the correspondences x_i, x_j")
-    start = EssentialFactors(U_start, V_start)
-    factors = EssentialFactors(U, V)
+    start = EssentialFactors(U, V)
     score = float(score)
     limit = HOMOGRAPHY_THRESHOLD_RATIO * tau
-    inliers, pose_index, H, found, h_inliers = pose_and_plane_kernel()(
+    inliers, _, H, found, h_inliers = pose_and_plane_kernel()(
         U, V, a, b, tau, limit, int(seed), HOMOGRAPHY_ITERATIONS, HOMOGRAPHY_REFITS
     )
-    R, t = decompose(factors)[int(pose_index)]
-    model: Model = "essential"
     support = max(int(inliers.sum()), 1)
     # The DLT fit screens (with a margin); the polished homography decides, as it did alone.
     if found and np.count_nonzero(inliers & ~h_inliers) < PRESCREEN_SUPPORT * support:
@@ -358,9 +358,17 @@ def estimate_pair(
             if twin is not None:
                 R, t = twin
                 factors = project_to_essential(essential_from_pose(R, t))
-                start = factors
-                inliers = h_inliers
-                model = "homography"
+                return RobustPairResult(
+                    factors.E, R, t, factors, h_inliers, "homography", factors, score,
+                    int(hypotheses), tau,
+                )  # fmt: skip
+    if sigma > 0.0:
+        U, V = final_refinement_kernel()(
+            U, V, TANGENT_BASIS, a, b, sigma, CLEAN_DATA_SIGMAS, FINAL_ROUNDS, SCALE_ROUNDS
+        )
+    factors = EssentialFactors(U, V)
+    inliers, pose_index = inliers_and_pose_kernel()(U, V, a, b, tau)
+    R, t = decompose(factors)[int(pose_index)]
     return RobustPairResult(
-        factors.E, R, t, factors, inliers, model, start, score, int(hypotheses), tau
+        factors.E, R, t, factors, inliers, "essential", start, score, int(hypotheses), tau
     )
