@@ -37,6 +37,18 @@ CAMERA = {"model": "PINHOLE", "width": 640, "height": 480, "params": [800.0, 800
 pixels_i, pixels_j = outlier_i * 800.0 + [320.0, 240.0], outlier_j * 800.0 + [320.0, 240.0]
 
 
+_five_i = np.column_stack([outlier_i, np.ones(len(outlier_i))])
+_five_j = np.column_stack([outlier_j, np.ones(len(outlier_j))])
+_five_out = np.zeros((10, 3, 3))
+
+
+def five_point() -> object:
+    """One five-point solve (with the root polish) on the first five correspondences."""
+    from carote.vision._five_point_kernel import five_point_kernel
+
+    return five_point_kernel()(_five_i, _five_j, np.arange(5, dtype=np.int64), _five_out)
+
+
 def poselib_pair(min_iterations: int = 1000) -> object:
     """PoseLib's LO-RANSAC and refinement at 3 px (x2 = view i, x1 = view j).
 
@@ -73,6 +85,7 @@ CASES = [
         "vision: PoseLib estimate_relative_pose min_iterations 20, 20 % outliers, 3 px",
         lambda: poselib_pair(20),
     ),
+    Case("vision: five-point solve (compiled, one sample)", five_point),
     Case(
         "vision: estimate_pair, 20 % outliers, 3 px",
         lambda: estimate_pair(outlier_i, outlier_j, threshold=3.0 / 800.0),
