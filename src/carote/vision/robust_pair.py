@@ -3,38 +3,47 @@
 The pair refinement of :func:`carote.vision.refine_pair` needs a start close to the solution and
 a set of correspondences free of gross outliers. :func:`estimate_pair` provides both:
 
-1. *Hypotheses.* OpenCV's five-point solver inside USAC (``findEssentialMat`` with MSAC scoring
-   and local optimization), run up to :data:`SAMPLER_RUNS` times with different seeds; one run
-   stops at the first model that meets its confidence, which may sit in a wrong basin. The
-   second run is skipped when the first model already explains :data:`CLEAN_INLIER_FRACTION`
-   of the correspondences (nearly outlier-free data: another run lands in the same basin).
-2. *Score and local optimization.* Every distinct hypothesis is scored by the truncated quadratic
-   (MSAC) loss of its Sampson distances, ``sum_k min(d_k^2, tau^2)`` with ``tau`` the inlier
-   threshold; the best few are refined by Levenberg-Marquardt on the Sampson residuals in the
-   chart of eq. 5.11 (retraction eq. 5.15), alternating with inlier re-selection (``d_k < tau``)
-   until the inlier set stops changing; the refined hypothesis of lowest score wins.
+1. *Hypotheses.* LO-RANSAC with CAROTE's own compiled five-point solver (Nistér's method,
+   :mod:`carote.vision._five_point_kernel`): random five-point samples, every solution scored by
+   the truncated quadratic (MSAC) loss of its Sampson distances, ``sum_k min(d_k^2, tau^2)`` with
+   ``tau`` the inlier threshold (abandoned as soon as it exceeds the worst kept score), and the
+   ``keep`` best hypotheses of distinct basins kept. The run stops when ``(1 - w^5)^k <= 1 -
+   confidence`` after ``k`` samples (``w`` the best hypothesis's inlier fraction; at least
+   :data:`MIN_SAMPLER_ITERATIONS`, at most :data:`MAX_SAMPLER_ITERATIONS`), the rule of PoseLib
+   and OpenCV.
+2. *Local optimization.* A short Levenberg-Marquardt run on the Sampson residuals of each kept
+   hypothesis's inliers, in the chart of eq. 5.11 (retraction eq. 5.15), ranks them; the best is
+   then optimized fully: LM alternating with inlier re-selection (``d_k < tau``) until the inlier
+   set stops changing.
 3. *The data's own scale.* The noise level ``sigma`` of the winner's distances is estimated
-   (:func:`noise_scale`, a truncated MAD that does not depend on ``tau``), and step 2 is repeated
-   at ``LO_SIGMAS * sigma`` from the winner and the hypotheses that score better there. The
-   result then hardly depends on the threshold given: ``tau`` only has to admit the inliers.
-   A sampling threshold of several ``sigma`` otherwise lets the local optimization settle on a
-   model that fits a few outliers close to their epipolar lines.
+   (:func:`noise_scale`, a truncated MAD that does not depend on ``tau``), and the local
+   optimization is repeated at ``LO_SIGMAS * sigma`` from the winner and from the kept
+   hypotheses that score better there. The result then hardly depends on the threshold given:
+   ``tau`` only has to admit the inliers. A sampling threshold of several ``sigma`` otherwise
+   lets the local optimization settle on a model that fits a few outliers close to their
+   epipolar lines.
 4. *Final refinement.* Least squares on the Sampson distances of the inliers of ``3 sigma``,
-   ``sigma`` re-estimated and the inliers re-selected each round; when no distance lies beyond
-   :data:`CLEAN_DATA_SIGMAS` ``sigma`` the data look outlier-free and every correspondence is
-   kept (plain least squares, the maximum-likelihood estimate for Gaussian noise).
+   ``sigma`` re-estimated and the inliers re-selected each round (stopping when they repeat);
+   when no distance lies beyond :data:`CLEAN_DATA_SIGMAS` ``sigma`` the data look outlier-free
+   and every correspondence is kept (plain least squares, the maximum-likelihood estimate for
+   Gaussian noise).
 5. *Model selection (planar degeneracy).* A homography is sought among the essential matrix's
-   inliers. When fewer than :data:`PARALLAX_SUPPORT` of them lie off it (little plane-and-parallax
-   support), the scene is planar: an essential matrix then has spare freedom that fits outliers
-   and ignores the planarity, so the pose comes from the homography's decomposition instead, the
-   twin with the most points in front (then the lower MSAC score) being kept.
+   inliers (four-point RANSAC with the usual stopping rule, DLT re-fits). When fewer than
+   :data:`PARALLAX_SUPPORT` of them lie off it (little plane-and-parallax support; the plain DLT
+   fit screens at :data:`PRESCREEN_SUPPORT`, then the fit polished by Levenberg-Marquardt on the
+   transfer error decides), the scene is planar: an essential matrix then has spare freedom that
+   fits outliers and ignores the planarity, so the pose comes from the homography's
+   decomposition instead, the twin with the most points in front (then the lower MSAC score)
+   being kept.
 6. The pose ``(R, t)`` is chosen by chirality on the final inliers.
 
-Speed: the Levenberg-Marquardt iterations, the local optimization loop, the noise scale and the
-homography search run as numba-compiled loops (:mod:`carote.vision._sampson_kernel`,
-:mod:`carote.vision._homography_kernel`; the same iterations as the numpy reference
-:func:`carote.vision.pair.refine_sampson`), so a pair costs about one or two USAC runs of
-OpenCV plus a fraction of a millisecond (see ``docs/vo_peers.md``).
+Speed: steps 1-4 are one compiled call (:mod:`carote.vision._robust_essential_kernel`), and the
+chirality test, the homography search, its polish and the twin choice are compiled too
+(numba, :mod:`carote.vision._homography_kernel`); Python only validates the input, calls
+OpenCV's ``decomposeHomographyMat`` for planar scenes and builds the result. No Python runs per
+hypothesis. The Levenberg-Marquardt iterations are those of the numpy reference
+:func:`carote.vision.pair.refine_sampson`, stopped early once a step gains less than a fraction
+``1e-6`` of the cost. Timings against PoseLib: ``docs/vo_peers.md``.
 """
 
 from __future__ import annotations
@@ -49,20 +58,23 @@ from carote import validation as check
 from carote.errors import ConfigurationError, DegenerateGeometryError
 from carote.validation import FloatArray
 from carote.vision import _points
-from carote.vision._homography_kernel import homography_kernel
-from carote.vision._sampson_kernel import (
-    local_optimization_kernel,
-    noise_scale_kernel,
-    sampson_lm_kernel,
+from carote.vision._homography_kernel import homography_kernel, transfer_lm_kernel
+from carote.vision._robust_essential_kernel import (
+    final_refinement_kernel,
+    inliers_and_pose_kernel,
+    plane_polish_kernel,
+    pose_and_plane_kernel,
+    pose_scores_kernel,
+    robust_essential_kernel,
 )
+from carote.vision._sampson_kernel import noise_scale_kernel
 from carote.vision.essential import (
     TANGENT_BASIS,
     EssentialFactors,
+    decompose,
     essential_from_pose,
     project_to_essential,
-    triangulate_depths,
 )
-from carote.vision.pair import choose_pose, sampson_distances
 
 __all__ = ["RobustPairResult", "estimate_pair", "msac_score", "noise_scale"]
 
@@ -74,6 +86,9 @@ HOMOGRAPHY_THRESHOLD_RATIO = 1.25
 #: The scene is taken as planar when fewer than this fraction of the essential matrix's inliers
 #: lie off the homography (the plane-and-parallax support).
 PARALLAX_SUPPORT = 0.25
+#: The compiled search's plain-DLT homography screens scenes first: only when fewer than this
+#: fraction of the inliers lie off it is the homography polished and the test above applied.
+PRESCREEN_SUPPORT = 0.5
 #: Cap on the four-point samples of the homography search (see :func:`_homography`).
 HOMOGRAPHY_ITERATIONS = 30
 #: Inlier re-selections and re-fits (DLT + LM) after the homography's RANSAC.
@@ -86,16 +101,13 @@ SCALE_ROUNDS = 3
 LO_SIGMAS = 2.0
 #: The final refinement keeps every correspondence when none lies this many ``sigma`` out.
 CLEAN_DATA_SIGMAS = 5.0
-#: Independently seeded USAC runs whose essential matrices are the hypotheses: one run stops at
-#: the first model that meets the confidence, which may be a wrong local optimum.
-SAMPLER_RUNS = 2
-#: OpenCV's local optimization inside the USAC run (``cv2.LOCAL_OPTIM_*`` name): CAROTE's own
-#: local optimization follows on the hypotheses, so the sampler only has to land in the basin.
-SAMPLER_LOCAL_OPTIMIZATION = "LOCAL_OPTIM_INNER_AND_ITER_LO"
-#: Further USAC runs are skipped once a hypothesis has at least this fraction of inliers: with
-#: so few outliers nearly every sample is outlier-free, and another run finds the same basin.
-CLEAN_INLIER_FRACTION = 0.9
-#: Cap on the iterations of one USAC run.
+#: Multiplier of the sampler's adaptive sample count (the stopping rule's count times this), as
+#: PoseLib's ``dyn_num_trials_mult``: 1 stops as soon as the confidence is met.
+SAMPLER_RUNS = 1
+#: Fewest samples of the five-point sampler, whatever the stopping rule says: the best of a few
+#: samples is rarely in the basin of the best fit when the inlier fraction is first misjudged.
+MIN_SAMPLER_ITERATIONS = 10
+#: Cap on the samples of the five-point sampler.
 MAX_SAMPLER_ITERATIONS = 5000
 
 
@@ -115,7 +127,8 @@ class RobustPairResult:
         score: MSAC score of the winner before the final refinement, at the threshold of the
             last local optimization (``LO_SIGMAS sigma``, or ``tau`` when no scale could be
             estimated) [normalized units squared].
-        hypotheses: Number of hypotheses scored.
+        hypotheses: Number of hypotheses of distinct basins kept from the sampler and locally
+            optimized (at most ``keep``).
         threshold: The inlier threshold ``tau`` [normalized image units].
     """
 
@@ -141,66 +154,6 @@ def msac_score(distances: FloatArray, threshold: float) -> float:
     return float(np.minimum(distances * distances, threshold * threshold).sum())
 
 
-def _inlier_fraction(
-    stack: FloatArray, x_i: FloatArray, x_j: FloatArray, threshold: float
-) -> float:
-    """Largest fraction of Sampson distances below ``threshold`` over stacked 3 x 3 matrices."""
-    best = 0.0
-    for k in range(stack.shape[0] // 3):
-        try:
-            candidate = project_to_essential(stack[3 * k : 3 * k + 3])
-        except DegenerateGeometryError:
-            continue
-        best = max(best, float(np.mean(sampson_distances(candidate, x_i, x_j) < threshold)))
-    return best
-
-
-def _essential_hypotheses(
-    x_i: FloatArray, x_j: FloatArray, threshold: float, confidence: float, seed: int, runs: int
-) -> list[EssentialFactors]:
-    """Distinct essential matrices of up to ``runs`` independently seeded USAC runs (five-point, MSAC).
-
-    The runs stop early once a hypothesis explains :data:`CLEAN_INLIER_FRACTION` of the points.
-    """
-    import cv2
-
-    # OpenCV: p2^T E p1 = 0; ours: x_i^T E x_j = 0, so p1 = x_j and p2 = x_i.
-    source = np.ascontiguousarray(x_j[:, :2])
-    target = np.ascontiguousarray(x_i[:, :2])
-    params = cv2.UsacParams()
-    params.threshold = threshold
-    params.confidence = confidence
-    params.score = cv2.SCORE_METHOD_MSAC
-    params.loMethod = getattr(cv2, SAMPLER_LOCAL_OPTIMIZATION)
-    params.maxIterations = MAX_SAMPLER_ITERATIONS
-    no_distortion = np.zeros((1, 5))
-    stacks: list[FloatArray] = []
-    for run in range(runs):
-        params.randomGeneratorState = seed * runs + run
-        found, _ = cv2.findEssentialMat(
-            source, target, np.eye(3), np.eye(3), no_distortion, no_distortion, params
-        )
-        if found is not None:
-            stacks.append(np.asarray(found, dtype=np.float64))
-            if run + 1 < runs and _inlier_fraction(stacks[-1], x_i, x_j, threshold) >= (
-                CLEAN_INLIER_FRACTION
-            ):
-                break
-    hypotheses: list[EssentialFactors] = []
-    if not stacks:
-        return hypotheses
-    matrices = np.vstack(stacks)
-    for k in range(matrices.shape[0] // 3):
-        try:
-            candidate = project_to_essential(matrices[3 * k : 3 * k + 3])
-        except DegenerateGeometryError:
-            continue
-        # Samplers often agree: keep one copy of each essential matrix (up to sign).
-        if all(abs(float(np.sum(candidate.E * h.E))) < 2.0 - 1e-6 for h in hypotheses):
-            hypotheses.append(candidate)
-    return hypotheses
-
-
 def _homography(
     x_i: FloatArray, x_j: FloatArray, threshold: float, seed: int = 0
 ) -> FloatArray | None:
@@ -215,8 +168,6 @@ def _homography(
     :mod:`carote.vision._homography_kernel`) and polished once by OpenCV's DLT + LM on the
     final inliers. ``None`` when no sample is usable.
     """
-    import cv2
-
     draws = np.random.default_rng(seed).random((HOMOGRAPHY_ITERATIONS, x_i.shape[0]))
     samples = np.ascontiguousarray(np.argsort(draws, axis=1)[:, :4], dtype=np.int64)
     H, found = homography_kernel()(
@@ -228,21 +179,25 @@ def _homography(
     )
     if not found:
         return None
-    H = np.asarray(H)
-    # Polish: OpenCV's DLT + Levenberg-Marquardt on the transfer error of the final inliers (the
-    # decomposition's pose is only as good as H; the plain DLT is not the best fit).
+    return _polish_homography(np.asarray(H), x_i, x_j, threshold)
+
+
+def _polish_homography(
+    H: FloatArray, x_i: FloatArray, x_j: FloatArray, threshold: float
+) -> FloatArray:
+    """Levenberg-Marquardt on the transfer error of the inliers of ``H`` (compiled).
+
+    The decomposition's pose is only as good as ``H``; the plain DLT is not the best fit. The
+    inliers are those within ``HOMOGRAPHY_THRESHOLD_RATIO threshold``; with fewer than 8, ``H``
+    is returned unchanged. (The refinement OpenCV's ``findHomography`` applies after its DLT.)
+    """
     inliers = _homography_errors(H, x_i, x_j) < HOMOGRAPHY_THRESHOLD_RATIO * threshold
-    if inliers.sum() >= 8:
-        scale = 1.0 / threshold  # pixel-like units for OpenCV
-        refit, _ = cv2.findHomography(
-            np.ascontiguousarray(x_j[inliers, :2] * scale),
-            np.ascontiguousarray(x_i[inliers, :2] * scale),
-            0,
-        )
-        if refit is not None:
-            unscale = np.diag([scale, scale, 1.0])
-            H = np.linalg.inv(unscale) @ np.asarray(refit, dtype=np.float64) @ unscale
-    return H
+    if inliers.sum() < 8:
+        return H
+    refined: FloatArray = transfer_lm_kernel()(
+        H, np.ascontiguousarray(x_i[inliers]), np.ascontiguousarray(x_j[inliers]), 20
+    )
+    return refined
 
 
 def _homography_errors(H: FloatArray, x_i: FloatArray, x_j: FloatArray) -> FloatArray:
@@ -260,64 +215,61 @@ def _homography_poses(
     H: FloatArray, x_i: FloatArray, x_j: FloatArray
 ) -> list[tuple[int, FloatArray, FloatArray]]:
     """``(points in front, R, t)`` of each decomposition of ``H`` with the scene in front of ``j``."""
+    decomposition = _decompose_homography(H)
+    if decomposition is None:
+        return []
+    rotations, translations, normals = decomposition
+    fronts, _ = pose_scores_kernel()(
+        rotations, translations, normals, x_i, x_j, np.ones(x_i.shape[0], dtype=bool), 1.0
+    )
+    return [
+        (int(fronts[k]), rotations[k], translations[k])
+        for k in range(fronts.shape[0])
+        if fronts[k] >= 0
+    ]
+
+
+def _decompose_homography(H: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray] | None:
+    """OpenCV's decomposition of ``H``: rotations, unit translations, normals (zero baselines out)."""
     import cv2
 
     count, rotations, translations, normals = cv2.decomposeHomographyMat(H, np.eye(3))
-    poses = []
+    keep = []
     for k in range(count):
-        t = np.asarray(translations[k], dtype=np.float64).ravel()
-        n = np.asarray(normals[k], dtype=np.float64).ravel()
-        R = np.asarray(rotations[k], dtype=np.float64)
-        norm = float(np.linalg.norm(t))
-        if norm < 1e-9 or np.mean(x_j @ n > 0.0) < 0.5:
-            continue
-        lam_i, lam_j = triangulate_depths(R, t / norm, x_i, x_j)
-        poses.append((int(np.count_nonzero((lam_i > 0.0) & (lam_j > 0.0))), R, t / norm))
-    return poses
-
-
-def _refine(
-    factors: EssentialFactors, x_i: FloatArray, x_j: FloatArray, iterations: int
-) -> EssentialFactors:
-    """Least squares on the Sampson residuals of the given correspondences (compiled LM).
-
-    The iteration of :func:`carote.vision.pair.refine_sampson` (gradient tolerance 1e-12).
-    """
-    U, V, _ = sampson_lm_kernel()(
-        factors.U,
-        factors.V,
-        TANGENT_BASIS,
-        np.ascontiguousarray(x_i),
-        np.ascontiguousarray(x_j),
-        1e-12,
-        iterations,
+        norm = float(np.linalg.norm(translations[k]))
+        if norm >= 1e-9:
+            keep.append((rotations[k], np.asarray(translations[k]).ravel() / norm, normals[k]))
+    if not keep:
+        return None
+    return (
+        np.ascontiguousarray([np.asarray(r, dtype=np.float64) for r, _, _ in keep]),
+        np.ascontiguousarray([t for _, t, _ in keep], dtype=np.float64),
+        np.ascontiguousarray([np.asarray(n, dtype=np.float64).ravel() for _, _, n in keep]),
     )
-    return EssentialFactors(U, V)
 
 
-def _local_optimization(
-    start: EssentialFactors,
-    x_i: FloatArray,
-    x_j: FloatArray,
-    threshold: float,
-    rounds: int,
-    iterations: int,
-) -> tuple[float, EssentialFactors]:
-    """Alternate inlier selection (``d < tau``) and least-squares Sampson refinement (compiled).
+def _homography_twin(
+    H: FloatArray, x_i: FloatArray, x_j: FloatArray, h_inliers: npt.NDArray[np.bool_], tau: float
+) -> tuple[FloatArray, FloatArray] | None:
+    """The pose of ``H``'s decomposition: most homography inliers in front, then lowest MSAC.
 
-    Returns the MSAC score at ``tau`` of the result and the result.
+    Decompositions within ``max(1, front // 20)`` points of the most in front count as tied;
+    among those the one whose essential matrix ``[t]_x R`` scores lowest (MSAC at ``tau`` over
+    every correspondence) wins. ``None`` when no decomposition has the plane facing view ``j``.
     """
-    U, V, score = local_optimization_kernel()(
-        start.U,
-        start.V,
-        TANGENT_BASIS,
-        np.ascontiguousarray(x_i),
-        np.ascontiguousarray(x_j),
-        threshold,
-        rounds,
-        iterations,
+    decomposition = _decompose_homography(H)
+    if decomposition is None:
+        return None
+    rotations, translations, normals = decomposition
+    fronts, scores = pose_scores_kernel()(
+        rotations, translations, normals, x_i, x_j, h_inliers, tau
     )
-    return float(score), EssentialFactors(U, V)
+    if fronts.max() < 0:
+        return None
+    front = int(fronts.max())
+    tied = np.nonzero(fronts >= front - max(1, front // 20))[0]
+    best = int(tied[np.argmin(scores[tied])])
+    return rotations[best], translations[best]
 
 
 def noise_scale(distances: FloatArray, threshold: float) -> float | None:
@@ -336,46 +288,6 @@ def noise_scale(distances: FloatArray, threshold: float) -> float | None:
     return sigma if sigma > 0.0 else None
 
 
-def _final_refinement(
-    factors: EssentialFactors, x_i: FloatArray, x_j: FloatArray, sigma: float
-) -> EssentialFactors:
-    """Least squares on the inliers of ``3 sigma``; ``sigma`` and the inliers renewed each round.
-
-    When no distance exceeds :data:`CLEAN_DATA_SIGMAS` ``sigma`` the data look free of outliers
-    (for 100 Gaussian distances the chance of one beyond 5 sigma is about 6e-5) and every
-    correspondence is kept: trimming the tail of clean data only discards information, plain
-    least squares being the maximum-likelihood estimate there.
-    """
-    for _ in range(FINAL_ROUNDS):
-        distances = sampson_distances(factors, x_i, x_j)
-        updated = noise_scale(distances, 3.0 * sigma)
-        if updated is None:
-            break
-        sigma = updated
-        if float(distances.max()) < CLEAN_DATA_SIGMAS * sigma:
-            inliers = np.ones(distances.shape[0], dtype=bool)
-        else:
-            inliers = distances < 3.0 * sigma
-        if inliers.sum() < 6:
-            break
-        factors = _refine(factors, x_i[inliers], x_j[inliers], 10)
-    return factors
-
-
-def _best_locally_optimized(
-    hypotheses: list[EssentialFactors], x_i: FloatArray, x_j: FloatArray, tau: float, keep: int
-) -> tuple[float, EssentialFactors]:
-    """The ``keep`` best-scored hypotheses optimized locally at ``tau``; lowest MSAC score wins."""
-    ranked = sorted(hypotheses, key=lambda h: msac_score(sampson_distances(h, x_i, x_j), tau))
-    best: tuple[float, EssentialFactors] | None = None
-    for start in ranked[:keep]:
-        score, refined = _local_optimization(start, x_i, x_j, tau, rounds=4, iterations=10)
-        if best is None or score < best[0]:
-            best = (score, refined)
-    assert best is not None
-    return best
-
-
 def estimate_pair(
     x_i: npt.ArrayLike,
     x_j: npt.ArrayLike,
@@ -391,13 +303,16 @@ def estimate_pair(
         x_i: Matched normalized points ``(N, 2)`` (or homogeneous ``(N, 3)``) of view ``i``.
         x_j: The same points in view ``j``; ``x_i^T E x_j = 0``.
         threshold: Inlier threshold ``tau`` on the Sampson distance [normalized image units]
-            (2.5e-3 is 2 px at f = 800) of the samplers, the first local optimization, the
+            (2.5e-3 is 2 px at f = 800) of the sampler, the first local optimization, the
             reported inliers and the model selection; the later stages use the noise level
             estimated from the data.
-        confidence: Success probability asked of the samplers, in ``(0, 1)``.
-        seed: Seed of the samplers (run ``k`` of :data:`SAMPLER_RUNS` uses ``seed * runs + k``).
-        keep: How many of the best-scored hypotheses are locally optimized.
-        runs: Seeded USAC runs that supply the hypotheses (default :data:`SAMPLER_RUNS`).
+        confidence: Success probability asked of the sampler's stopping rule, in ``(0, 1)``.
+        seed: Seed of the five-point sampler and of the homography search.
+        keep: How many hypotheses of distinct basins the sampler keeps for the local
+            optimization (the best-scored ones).
+        runs: Multiplier of the stopping rule's sample count (default :data:`SAMPLER_RUNS`):
+            ``runs`` independent runs' worth of samples, i.e. confidence ``1 - (1 -
+            confidence)^runs``.
 
     Raises:
         DegenerateGeometryError: Fewer than 8 correspondences, collinear points, or no hypothesis.
@@ -409,49 +324,51 @@ def estimate_pair(
     count = int(check.scalar("keep", keep, minimum=1))
     a, b = _points.pair(x_i, x_j, 8)
     sampler_runs = SAMPLER_RUNS if runs is None else int(check.scalar("runs", runs, minimum=1))
-    hypotheses = _essential_hypotheses(a, b, tau, prob, int(seed), sampler_runs)
-    if not hypotheses:
-        raise DegenerateGeometryError("no essential matrix explains the correspondences x_i, x_j")
-    score, factors = _best_locally_optimized(hypotheses, a, b, tau, count)
-    # Second stage at the data's own scale: the sampling threshold only has to be large enough.
-    sigma = noise_scale(sampson_distances(factors, a, b), tau)
-    if sigma is not None:
-        tau_data = LO_SIGMAS * sigma
-        # Only hypotheses that already score better there than the first winner can beat it.
-        first = msac_score(sampson_distances(factors, a, b), tau_data)
-        rivals = [h for h in hypotheses if msac_score(sampson_distances(h, a, b), tau_data) < first]
-        score, factors = _best_locally_optimized([factors, *rivals], a, b, tau_data, count)
-    start = factors
-    if sigma is not None:
-        factors = _final_refinement(factors, a, b, sigma)
-    distances = sampson_distances(factors, a, b)
-    inliers = distances < tau
-    model: Model = "essential"
-    homography = _homography(a[inliers], b[inliers], tau, int(seed)) if inliers.sum() >= 8 else None
-    R, t = (
-        choose_pose(factors, a[inliers], b[inliers])
-        if inliers.sum()
-        else choose_pose(factors, a, b)
+    # Steps 1-3 here; the final refinement (step 4) only once the scene is known not to be planar.
+    U, V, _, _, score, hypotheses, _, sigma = robust_essential_kernel()(
+        a,
+        b,
+        TANGENT_BASIS,
+        tau,
+        1.0 - (1.0 - prob) ** sampler_runs,
+        int(seed),
+        count,
+        MIN_SAMPLER_ITERATIONS,
+        MAX_SAMPLER_ITERATIONS,
+        LO_SIGMAS,
+        CLEAN_DATA_SIGMAS,
+        0,
+        SCALE_ROUNDS,
     )
-    if homography is not None:
-        H = homography
-        h_inliers = _homography_errors(H, a, b) < HOMOGRAPHY_THRESHOLD_RATIO * tau
+    if hypotheses == 0:
+        raise DegenerateGeometryError("no essential matrix explains the correspondences x_i, x_j")
+    start = EssentialFactors(U, V)
+    score = float(score)
+    limit = HOMOGRAPHY_THRESHOLD_RATIO * tau
+    inliers, _, H, found, h_inliers = pose_and_plane_kernel()(
+        U, V, a, b, tau, limit, int(seed), HOMOGRAPHY_ITERATIONS, HOMOGRAPHY_REFITS
+    )
+    support = max(int(inliers.sum()), 1)
+    # The DLT fit screens (with a margin); the polished homography decides, as it did alone.
+    if found and np.count_nonzero(inliers & ~h_inliers) < PRESCREEN_SUPPORT * support:
+        H, h_inliers = plane_polish_kernel()(np.asarray(H), a, b, inliers, limit, 20)
         parallax = int(np.count_nonzero(inliers & ~h_inliers))
-        if parallax < PARALLAX_SUPPORT * max(int(inliers.sum()), 1):
-            poses = _homography_poses(H, a[h_inliers], b[h_inliers])
-            if poses:
-                front = max(p[0] for p in poses)
-                candidates = [p for p in poses if p[0] >= front - max(1, front // 20)]
-
-                def e_score(pose: tuple[int, FloatArray, FloatArray]) -> float:
-                    f = project_to_essential(essential_from_pose(pose[1], pose[2]))
-                    return msac_score(sampson_distances(f, a, b), tau)
-
-                _, R, t = min(candidates, key=e_score)
+        if parallax < PARALLAX_SUPPORT * support:
+            twin = _homography_twin(np.asarray(H), a, b, h_inliers, tau)
+            if twin is not None:
+                R, t = twin
                 factors = project_to_essential(essential_from_pose(R, t))
-                start = factors
-                inliers = h_inliers
-                model = "homography"
+                return RobustPairResult(
+                    factors.E, R, t, factors, h_inliers, "homography", factors, score,
+                    int(hypotheses), tau,
+                )  # fmt: skip
+    if sigma > 0.0:
+        U, V = final_refinement_kernel()(
+            U, V, TANGENT_BASIS, a, b, sigma, CLEAN_DATA_SIGMAS, FINAL_ROUNDS, SCALE_ROUNDS
+        )
+    factors = EssentialFactors(U, V)
+    inliers, pose_index = inliers_and_pose_kernel()(U, V, a, b, tau)
+    R, t = decompose(factors)[int(pose_index)]
     return RobustPairResult(
-        factors.E, R, t, factors, inliers, model, start, score, len(hypotheses), tau
+        factors.E, R, t, factors, inliers, "essential", start, score, int(hypotheses), tau
     )
