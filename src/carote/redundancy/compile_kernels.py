@@ -98,16 +98,9 @@ def _compile_vision_kernels() -> None:
         estimate_pair(x_i, x_j)
     # The five-point solver's public entry (with its root polish), which the estimator's sampler
     # calls without the polish: the LO-RANSAC kernel above compiled only that variant's callers.
-    from carote.vision._five_point_kernel import MAX_SOLUTIONS, five_point_kernel
+    from carote.vision.kernels import warm_five_point_solver
 
-    homogeneous = np.column_stack([x_i, np.ones(len(x_i))])
-    moved_homogeneous = np.column_stack([x_j, np.ones(len(x_j))])
-    five_point_kernel()(
-        homogeneous,
-        moved_homogeneous,
-        np.arange(5, dtype=np.int64),
-        np.zeros((MAX_SOLUTIONS, 3, 3)),
-    )
+    warm_five_point_solver(x_i, x_j)
 
 
 def main() -> int:
