@@ -19,7 +19,6 @@ friction (and an observer's model built on it), and saves to and loads from JSON
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +32,11 @@ from carote.dynamics.inverse_dynamics_model import InverseDynamics
 from carote.errors import ModelError
 from carote.identification.base_parameters import BaseParameters
 from carote.identification.errors import ModelFileError
+from carote.identification.model_document import (
+    DocumentReader,
+    base_parameters_document,
+    read_base_parameters,
+)
 from carote.identification.regressor import JointTorqueRegressor, RowSelection
 from carote.identification.result import IdentificationResult
 from carote.robots.joint_friction import JointFriction
@@ -280,13 +284,7 @@ class IdentifiedModel:
             "rows": self.regressor.rows,
             "offset": self.regressor.offset,
             "method": self.method,
-            "standard_names": list(self.regressor.parameter_names),
-            "independent": self.base.independent.tolist(),
-            "dependent": self.base.dependent.tolist(),
-            "dependency": self.base.dependency.tolist(),
-            "base_names": list(self.base.names),
-            "tolerance": self.base.tolerance,
-            "rank_margin": None if math.isinf(self.base.rank_margin) else self.base.rank_margin,
+            **base_parameters_document(self.base),
             "base_parameters": self.base_parameters.tolist(),
             "standard_parameters": None
             if self.standard_parameters is None
@@ -315,91 +313,34 @@ class IdentifiedModel:
             raise ModelFileError(where, "", f"cannot read the file ({exc.strerror})") from exc
         except ValueError as exc:
             raise ModelFileError(where, "", f"not valid JSON ({exc})") from exc
-        if not isinstance(document, dict):
-            raise ModelFileError(where, "", "the top level must be a JSON object")
-        return cls._from_document(document, robot, where)
+        return cls._from_document(DocumentReader(document, where), robot)
 
     @classmethod
-    def _from_document(
-        cls, document: dict[str, Any], robot: MobileManipulator, where: str
-    ) -> IdentifiedModel:
-        def get(key: str, kind: type | tuple[type, ...]) -> Any:
-            if key not in document:
-                raise ModelFileError(where, key, "missing")
-            value = document[key]
-            if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):
-                names = (
-                    kind.__name__
-                    if isinstance(kind, type)
-                    else " or ".join(k.__name__ for k in kind)
-                )
-                raise ModelFileError(where, key, f"must be a {names}, got {type(value).__name__}")
-            return value
-
-        def array(key: str, shape: tuple[int, ...], integer: bool = False) -> np.ndarray:
-            value = get(key, list)
-            try:
-                data = np.array(value, dtype=np.intp if integer else np.float64)
-            except (TypeError, ValueError) as exc:
-                raise ModelFileError(where, key, f"must be numbers ({exc})") from exc
-            if data.shape != shape and not (data.size == 0 and int(np.prod(shape)) == 0):
-                raise ModelFileError(where, key, f"must have shape {shape}, got {data.shape}")
-            if not np.all(np.isfinite(data)):
-                raise ModelFileError(where, key, "must be finite")
-            return data.reshape(shape)
-
+    def _from_document(cls, reader: DocumentReader, robot: MobileManipulator) -> IdentifiedModel:
+        get = reader.get
         if get("format", str) != FILE_FORMAT:
-            raise ModelFileError(
-                where, "format", f"must be {FILE_FORMAT!r}, got {document['format']!r}"
+            raise reader.error(
+                "format", f"must be {FILE_FORMAT!r}, got {reader.document['format']!r}"
             )
         if get("joint_names", list) != list(robot.joint_names):
-            raise ModelFileError(
-                where,
+            raise reader.error(
                 "joint_names",
-                f"the model is for joints {document['joint_names']}, the robot has "
+                f"the model is for joints {reader.document['joint_names']}, the robot has "
                 f"{list(robot.joint_names)}",
             )
         rows = get("rows", str)
         if rows not in ("arm", "all"):
-            raise ModelFileError(where, "rows", f"must be 'arm' or 'all', got {rows!r}")
+            raise reader.error("rows", f"must be 'arm' or 'all', got {rows!r}")
         selection: RowSelection = "arm" if rows == "arm" else "all"
         regressor = JointTorqueRegressor(robot, selection, bool(get("offset", bool)))
-        if get("standard_names", list) != list(regressor.parameter_names):
-            raise ModelFileError(
-                where, "standard_names", "the parameters do not match this robot's regressor"
-            )
-        p = regressor.n_parameters
-        independent = array("independent", (len(document["independent"]),), integer=True)
-        r = independent.size
-        dependent = array("dependent", (p - r,), integer=True)
-        if sorted(np.concatenate([independent, dependent]).tolist()) != list(range(p)):
-            raise ModelFileError(
-                where, "independent", f"independent and dependent must partition 0..{p - 1}"
-            )
-        dependency = array("dependency", (r, p - r))
-        names = get("base_names", list)
-        if len(names) != r or not all(isinstance(n, str) for n in names):
-            raise ModelFileError(where, "base_names", f"must be {r} strings")
-        tolerance = float(get("tolerance", (int, float)))
-        margin_value = document.get("rank_margin")
-        margin = math.inf if margin_value is None else float(margin_value)
-        base = BaseParameters(
-            regressor.parameter_names,
-            independent,
-            dependent,
-            dependency,
-            tuple(names),
-            tolerance,
-            margin,
-        )
-        beta = array("base_parameters", (r,))
+        base = read_base_parameters(reader, regressor.parameter_names)
+        p, r = regressor.n_parameters, base.count
+        beta = reader.array("base_parameters", (r,))
         standard = None
-        if document.get("standard_parameters") is not None:
-            standard = array("standard_parameters", (p,))
-        completed = array("completed_parameters", (p,))
+        if reader.document.get("standard_parameters") is not None:
+            standard = reader.array("standard_parameters", (p,))
+        completed = reader.array("completed_parameters", (p,))
         if not np.allclose(base.matrix() @ completed, beta, rtol=1e-9, atol=1e-12):
-            raise ModelFileError(
-                where, "completed_parameters", "B pi_hat must equal base_parameters"
-            )
+            raise reader.error("completed_parameters", "B pi_hat must equal base_parameters")
         prior = completed if standard is None else None
         return cls(regressor, base, beta, standard, str(get("method", str)), prior)

@@ -44,6 +44,11 @@ from carote.dynamics import FloatingBaseDynamics
 from carote.errors import ConfigurationError, ModelError
 from carote.identification.base_parameters import BaseParameters
 from carote.identification.errors import ModelFileError
+from carote.identification.model_document import (
+    DocumentReader,
+    base_parameters_document,
+    read_base_parameters,
+)
 from carote.identification.pseudo_inertia import PSEUDO_INERTIA_BASIS
 from carote.vehicles.body_tree import flipper_names
 from carote.vehicles.cad_error import cad_error_model
@@ -264,12 +269,7 @@ class IdentifiedVehicleModel:
             "prior": self.prior,
             "method": self.method,
             "completion": self.completion,
-            "standard_names": list(self.regressor.parameter_names),
-            "independent": self.base.independent.tolist(),
-            "dependent": self.base.dependent.tolist(),
-            "dependency": self.base.dependency.tolist(),
-            "base_names": list(self.base.names),
-            "tolerance": self.base.tolerance,
+            **base_parameters_document(self.base),
             "base_parameters": self.base_parameters.tolist(),
             "completed_parameters": self.completed_parameters.tolist(),
         }
@@ -321,79 +321,21 @@ class IdentifiedVehicleModel:
             document = json.loads(text)
         except ValueError as exc:
             raise ModelFileError(where, "", f"not valid JSON ({exc})") from exc
-        if not isinstance(document, dict):
-            raise ModelFileError(where, "", "the top level must be a JSON object")
-
-        def get(key: str) -> Any:
-            if key not in document:
-                raise ModelFileError(where, key, "missing")
-            return document[key]
-
+        reader = DocumentReader(document, where)
+        get = reader.get
         if get("format") != VEHICLE_MODEL_FORMAT:
-            raise ModelFileError(
-                where, "format", f"must be {VEHICLE_MODEL_FORMAT!r}, got {get('format')!r}"
-            )
+            raise reader.error("format", f"must be {VEHICLE_MODEL_FORMAT!r}, got {get('format')!r}")
         prior = get("prior")
         if prior not in PRIORS:
-            raise ModelFileError(
-                where, "prior", f"must be one of {', '.join(PRIORS)}, got {prior!r}"
-            )
+            raise reader.error("prior", f"must be one of {', '.join(PRIORS)}, got {prior!r}")
         regressor = FlipperRegressor(prior_model(prior, params))
         if get("vehicle") != str(regressor.model.name):
-            raise ModelFileError(
-                where, "vehicle", f"must be {regressor.model.name!r}, got {get('vehicle')!r}"
+            raise reader.error(
+                "vehicle", f"must be {regressor.model.name!r}, got {get('vehicle')!r}"
             )
-        names = get("standard_names")
-        if names != list(regressor.parameter_names):
-            raise ModelFileError(
-                where, "standard_names", "the parameters are not this vehicle's flipper columns"
-            )
-        p = regressor.n_parameters
-
-        def array(key: str, shape: tuple[int, ...], integer: bool = False) -> np.ndarray:
-            raw = get(key)
-            try:
-                value = np.array(raw, dtype=np.float64)
-            except (TypeError, ValueError) as exc:
-                raise ModelFileError(where, key, f"must be an array of numbers ({exc})") from exc
-            if value.shape != shape or not np.all(np.isfinite(value)):
-                raise ModelFileError(
-                    where, key, f"must be a finite array of shape {shape}, got {value.shape}"
-                )
-            if not integer:
-                return value
-            fractional = np.flatnonzero(value != np.round(value))
-            if fractional.size or any(isinstance(x, bool) for x in np.ravel(np.array(raw, object))):
-                shown = value[fractional[0]] if fractional.size else "a boolean"
-                raise ModelFileError(where, key, f"indices must be whole numbers, got {shown}")
-            if value.size and (value.min() < 0 or value.max() >= p):
-                raise ModelFileError(where, key, f"indices must lie in 0..{p - 1}")
-            return value.astype(np.intp)
-
-        base_names = get("base_names")
-        if not isinstance(base_names, list):
-            raise ModelFileError(where, "base_names", "must be a list of names")
-        r = len(base_names)
-        independent = array("independent", (r,), integer=True)
-        dependent = array("dependent", (p - r,), integer=True)
-        dependency = array("dependency", (r, p - r))
-        counts = np.bincount(np.concatenate([independent, dependent]), minlength=p)
-        if np.any(counts != 1):
-            column = int(np.flatnonzero(counts != 1)[0])
-            raise ModelFileError(
-                where,
-                "independent",
-                f"with 'dependent' must list each of the {p} columns exactly once; column "
-                f"{column} ({names[column]}) appears {int(counts[column])} times",
-            )
-        tolerance = get("tolerance")
-        if not isinstance(tolerance, float) or not 0.0 < tolerance < 1.0:
-            raise ModelFileError(
-                where, "tolerance", f"must be a number in (0, 1), got {tolerance!r}"
-            )
-        base = BaseParameters(
-            tuple(names), independent, dependent, dependency, tuple(base_names), tolerance, np.inf
-        )
+        base = read_base_parameters(reader, regressor.parameter_names)
+        p, r = regressor.n_parameters, base.count
+        base_names = base.names
         method = get("method")
         if not isinstance(method, str):
             raise ModelFileError(where, "method", "must be a string")
@@ -402,8 +344,8 @@ class IdentifiedVehicleModel:
             raise ModelFileError(
                 where, "completion", f"must be one of {', '.join(COMPLETIONS)}, got {completion!r}"
             )
-        beta = array("base_parameters", (r,))
-        completed = array("completed_parameters", (p,))
+        beta = reader.array("base_parameters", (r,))
+        completed = reader.array("completed_parameters", (p,))
         mismatch = np.abs(base.matrix() @ completed - beta)
         bound = REPRODUCTION_TOLERANCE * (1.0 + np.abs(beta))
         if np.any(mismatch > bound):
