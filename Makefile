@@ -6,7 +6,7 @@ STAMP_RUN := $(VENV)/.installed-run
 STAMP_DEV := $(VENV)/.installed-dev
 STAMP_BENCH := $(VENV)/.installed-bench
 # numba compiles the SNS kernel on first use (seconds) and caches it on disk: do it at install time.
-COMPILE_KERNELS := $(BIN)/python -m carote.redundancy.compile_kernels
+COMPILE_KERNELS := $(BIN)/python -m carote.compile_kernels
 
 .PHONY: run test lint typecheck pytest bench clean
 

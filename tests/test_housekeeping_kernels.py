@@ -6,8 +6,8 @@ import math
 import subprocess
 import sys
 
+from carote.compile_kernels import compile_kernels
 from carote.redundancy._sns_kernel import sns_stack_kernel
-from carote.redundancy.compile_kernels import compile_kernels
 
 
 def test_compile_kernels_compiles_the_sns_kernel_and_returns_the_seconds_spent() -> None:
@@ -21,7 +21,7 @@ def test_compile_kernels_compiles_the_sns_kernel_and_returns_the_seconds_spent()
 
 def test_compile_kernels_runs_as_a_module() -> None:
     done = subprocess.run(
-        [sys.executable, "-m", "carote.redundancy.compile_kernels"],
+        [sys.executable, "-m", "carote.compile_kernels"],
         capture_output=True,
         text=True,
         check=True,

@@ -5,7 +5,7 @@ An episode's step runs three compiled loops: the flipper contact truth
 (:meth:`~carote.vehicles.simulation.VehicleSimulation.step`) and the MuJoCo-to-Pinocchio state
 (:func:`~carote.vehicles.pinocchio_model.mujoco_to_pinocchio_state`). numba compiles each on its
 first call (seconds) and caches the machine code on disk; :func:`compile_vehicle_kernels`, which
-``python -m carote.redundancy.compile_kernels`` calls, moves that cost out of the first episode.
+``python -m carote.compile_kernels`` calls, moves that cost out of the first episode.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ equations and by SVD; the smallest singular value of a task), the manipulability
 (:mod:`carote.vision.robust_pair`) and the tracked vehicle's step loops
 (:mod:`carote.vehicles.kernels`) are compiled by numba on their first
 call, which takes seconds, and the machine code is cached on disk (``cache=True``). Running
-``python -m carote.redundancy.compile_kernels`` once after installing, as ``make run`` and
+``python -m carote.compile_kernels`` once after installing, as ``make run`` and
 ``make test`` do, moves that cost out of the first controller step: later processes load the
 cached code in milliseconds.
 """
