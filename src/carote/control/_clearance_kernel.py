@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from carote.numba_kernels import jit_in_place
 from carote.validation import FloatArray
 
 __all__ = ["lower_bounds_kernel"]
@@ -91,8 +92,4 @@ _COMPILED: dict[str, Callable[..., Any]] = {}
 
 def lower_bounds_kernel() -> Callable[..., Any]:
     """The compiled :func:`_lower_bounds` (compiled, or loaded from numba's cache, on first call)."""
-    if not _COMPILED:
-        import numba
-
-        _COMPILED["_lower_bounds"] = numba.njit(cache=True, nogil=True)(_lower_bounds)
-    return _COMPILED["_lower_bounds"]
+    return jit_in_place(globals(), ("_lower_bounds",), _COMPILED)["_lower_bounds"]

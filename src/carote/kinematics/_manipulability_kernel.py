@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from carote.numba_kernels import jit_in_place
 from carote.validation import FloatArray
 
 __all__ = ["manipulability_gradient_kernel"]
@@ -103,14 +104,7 @@ _COMPILED: dict[str, Callable[..., Any]] = {}
 
 def _compile() -> dict[str, Callable[..., Any]]:
     """Compile the loop (or load it from numba's cache) once per process."""
-    if not _COMPILED:
-        import numba
-
-        jit = numba.njit(cache=True, nogil=True)
-        module = globals()
-        for name in ("_adjugate_and_det", "_manipulability_gradient"):
-            module[name] = _COMPILED[name] = jit(module[name])
-    return _COMPILED
+    return jit_in_place(globals(), ("_adjugate_and_det", "_manipulability_gradient"), _COMPILED)
 
 
 def manipulability_gradient_kernel() -> Callable[..., float]:

@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from carote.numba_kernels import jit_in_place
 from carote.validation import FloatArray
 
 __all__ = [
@@ -621,14 +622,11 @@ _COMPILED: dict[str, Callable[..., Any]] = {}
 
 def _compile() -> dict[str, Callable[..., Any]]:
     """Compile the loops (or load them from numba's cache) once per process."""
-    if not _COMPILED:
-        import numba
-
-        # Each function is compiled and bound in place of its Python version, so the ones
-        # compiled after it call it as a compiled function.
-        jit = numba.njit(cache=True, nogil=True)
-        module = globals()
-        for name in (
+    # Each function is compiled and bound in place of its Python version, so the ones
+    # compiled after it call it as a compiled function.
+    return jit_in_place(
+        globals(),
+        (
             "_matmul",
             "_matvec",
             "_norm",
@@ -641,9 +639,9 @@ def _compile() -> dict[str, Callable[..., Any]]:
             "_level",
             "_svd_level",
             "_stack",
-        ):
-            module[name] = _COMPILED[name] = jit(module[name])
-    return _COMPILED
+        ),
+        _COMPILED,
+    )
 
 
 def sns_level_kernel() -> Callable[..., tuple[int, FloatArray, float, Any, int]]:

@@ -22,12 +22,13 @@ of every sum is the reference's, so the results are bit for bit its results:
 from __future__ import annotations
 
 import math
-import threading
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+
+from carote.numba_kernels import jit_in_place
 
 __all__ = ["FALLBACK", "MAX_FLIPPER_CONTACTS", "flipper_contact_kernel"]
 
@@ -133,8 +134,6 @@ def _flipper_contact(
 
 
 _COMPILED: dict[str, Callable[..., Any]] = {}
-#: Held while compiling, so that two threads of one worker never see a half-filled cache.
-_COMPILE_LOCK = threading.Lock()
 
 
 def flipper_contact_kernel() -> Callable[..., float]:
@@ -143,9 +142,4 @@ def flipper_contact_kernel() -> Callable[..., float]:
     Call it as ``kernel(count, dist, geom1, geom2, efc_address, dim, frame, efc_force,
     flipper_of_geom, floor_n, force_world_n, normal_force_n, touching)``.
     """
-    with _COMPILE_LOCK:
-        if not _COMPILED:
-            import numba
-
-            _COMPILED["_flipper_contact"] = numba.njit(cache=True, nogil=True)(_flipper_contact)
-        return _COMPILED["_flipper_contact"]
+    return jit_in_place(globals(), ("_flipper_contact",), _COMPILED)["_flipper_contact"]

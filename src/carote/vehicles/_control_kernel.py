@@ -11,12 +11,13 @@ smaller or larger), so even the sign of a zero is the same.
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+
+from carote.numba_kernels import jit_in_place
 
 __all__ = ["flipper_control_kernel"]
 
@@ -104,8 +105,6 @@ def _flipper_control(
 
 
 _COMPILED: dict[str, Callable[..., Any]] = {}
-#: Held while compiling, so that two threads of one worker never see a half-filled cache.
-_COMPILE_LOCK = threading.Lock()
 
 
 def flipper_control_kernel() -> Callable[..., Any]:
@@ -113,12 +112,5 @@ def flipper_control_kernel() -> Callable[..., Any]:
 
     Call it with the arguments of :func:`_flipper_control` (C-contiguous arrays, floats).
     """
-    with _COMPILE_LOCK:
-        if not _COMPILED:
-            import numba
-
-            jit = numba.njit(cache=True, nogil=True)
-            module = globals()
-            for name in ("_py_max", "_py_min", "_flipper_control"):
-                module[name] = _COMPILED[name] = jit(module[name])
-        return _COMPILED["_flipper_control"]
+    names = ("_py_max", "_py_min", "_flipper_control")
+    return jit_in_place(globals(), names, _COMPILED)["_flipper_control"]

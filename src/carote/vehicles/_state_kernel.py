@@ -9,12 +9,13 @@ when the folder is writable).
 from __future__ import annotations
 
 import math
-import threading
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+
+from carote.numba_kernels import jit_in_place
 
 __all__ = ["pinocchio_state_kernel"]
 
@@ -46,8 +47,6 @@ def _pinocchio_state(qpos: FloatArray, qvel: FloatArray) -> tuple[FloatArray, Fl
 
 
 _COMPILED: dict[str, Callable[..., Any]] = {}
-#: Held while compiling, so that two threads of one worker never see a half-filled cache.
-_COMPILE_LOCK = threading.Lock()
 
 
 def pinocchio_state_kernel() -> Callable[..., tuple[FloatArray, FloatArray, bool]]:
@@ -55,9 +54,4 @@ def pinocchio_state_kernel() -> Callable[..., tuple[FloatArray, FloatArray, bool
 
     Call it as ``kernel(qpos, qvel)`` with C-contiguous float64 vectors, ``qvel`` one shorter.
     """
-    with _COMPILE_LOCK:
-        if not _COMPILED:
-            import numba
-
-            _COMPILED["_pinocchio_state"] = numba.njit(cache=True, nogil=True)(_pinocchio_state)
-        return _COMPILED["_pinocchio_state"]
+    return jit_in_place(globals(), ("_pinocchio_state",), _COMPILED)["_pinocchio_state"]

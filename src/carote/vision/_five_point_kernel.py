@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from carote.numba_kernels import jit_in_place
 from carote.validation import FloatArray
 
 __all__ = ["FLOAT_WORK", "INDEX_WORK", "MAX_SOLUTIONS", "five_point_kernel"]
@@ -683,14 +684,7 @@ KERNEL_FUNCTIONS = (
 
 def compile_five_point() -> dict[str, Callable[..., Any]]:
     """Compile the solver's loops (or load them from numba's cache) once per process."""
-    if not _COMPILED:
-        import numba
-
-        jit = numba.njit(cache=True, nogil=True)
-        module = globals()
-        for name in KERNEL_FUNCTIONS:
-            module[name] = _COMPILED[name] = jit(module[name])
-    return _COMPILED
+    return jit_in_place(globals(), KERNEL_FUNCTIONS, _COMPILED)
 
 
 def five_point_kernel() -> Callable[..., int]:

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from carote.numba_kernels import jit_in_place
 from carote.validation import FloatArray
 
 __all__ = ["MISS_PROBABILITY", "homography_kernel", "transfer_lm_kernel"]
@@ -290,21 +291,18 @@ _COMPILED: dict[str, Callable[..., Any]] = {}
 
 def _compile() -> dict[str, Callable[..., Any]]:
     """Compile the loops (or load them from numba's cache) once per process."""
-    if not _COMPILED:
-        import numba
-
-        jit = numba.njit(cache=True, nogil=True)
-        module = globals()
-        for name in (
+    return jit_in_place(
+        globals(),
+        (
             "_conditioning",
             "_errors_squared",
             "_solve8",
             "_homography_ransac",
             "_transfer_cost",
             "_transfer_lm",
-        ):
-            module[name] = _COMPILED[name] = jit(module[name])
-    return _COMPILED
+        ),
+        _COMPILED,
+    )
 
 
 def homography_kernel() -> Callable[..., tuple[FloatArray, bool]]:

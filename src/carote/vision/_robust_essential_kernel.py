@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from carote.numba_kernels import jit_in_place
 from carote.validation import FloatArray
 from carote.vision import _five_point_kernel, _homography_kernel, _sampson_kernel
 
@@ -661,15 +662,13 @@ _COMPILED: dict[str, Callable[..., Any]] = {}
 
 def _compile() -> dict[str, Callable[..., Any]]:
     """Compile the loops (or load them from numba's cache) once per process."""
-    if not _COMPILED:
-        import numba
-
+    if not _COMPILED:  # the kernels these loops call, compiled first
         _sampson_kernel.local_optimization_kernel()
         _five_point_kernel.compile_five_point()
         _homography_kernel.homography_kernel()
-        jit = numba.njit(cache=True, nogil=True)
-        module = globals()
-        for name in (
+    return jit_in_place(
+        globals(),
+        (
             "_msac_bounded",
             "_inlier_count",
             "_factors",
@@ -686,9 +685,9 @@ def _compile() -> dict[str, Callable[..., Any]]:
             "_inliers_and_pose",
             "_plane_polish",
             "_pose_scores",
-        ):
-            module[name] = _COMPILED[name] = jit(module[name])
-    return _COMPILED
+        ),
+        _COMPILED,
+    )
 
 
 def robust_essential_kernel() -> Callable[..., tuple[Any, ...]]:

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from carote.numba_kernels import jit_in_place
 from carote.validation import FloatArray
 
 __all__ = ["local_optimization_kernel", "noise_scale_kernel", "sampson_lm_kernel"]
@@ -262,12 +263,9 @@ _COMPILED: dict[str, Callable[..., Any]] = {}
 
 def _compile() -> dict[str, Callable[..., Any]]:
     """Compile the loops (or load them from numba's cache) once per process."""
-    if not _COMPILED:
-        import numba
-
-        jit = numba.njit(cache=True, nogil=True)
-        module = globals()
-        for name in (
+    return jit_in_place(
+        globals(),
+        (
             "_essential",
             "_so3_exp",
             "_derivatives",
@@ -276,9 +274,9 @@ def _compile() -> dict[str, Callable[..., Any]]:
             "_noise_scale",
             "_distances",
             "_local_optimization",
-        ):
-            module[name] = _COMPILED[name] = jit(module[name])
-    return _COMPILED
+        ),
+        _COMPILED,
+    )
 
 
 def sampson_lm_kernel() -> Callable[..., tuple[FloatArray, FloatArray, int]]:
