@@ -61,13 +61,7 @@ def _msac_bounded(
     for n in range(x_i.shape[0]):
         p0, p1, p2 = x_i[n, 0], x_i[n, 1], x_i[n, 2]
         q0, q1, q2 = x_j[n, 0], x_j[n, 1], x_j[n, 2]
-        a0 = E[0, 0] * q0 + E[0, 1] * q1 + E[0, 2] * q2
-        a1 = E[1, 0] * q0 + E[1, 1] * q1 + E[1, 2] * q2
-        a2 = E[2, 0] * q0 + E[2, 1] * q1 + E[2, 2] * q2
-        b0 = E[0, 0] * p0 + E[1, 0] * p1 + E[2, 0] * p2
-        b1 = E[0, 1] * p0 + E[1, 1] * p1 + E[2, 1] * p2
-        r = p0 * a0 + p1 * a1 + p2 * a2
-        s = a0 * a0 + a1 * a1 + b0 * b0 + b1 * b1
+        _, _, _, _, _, r, s = _sampson_kernel._epipolar(E, p0, p1, p2, q0, q1, q2)
         d2 = r * r / s if s > 0.0 else tau2
         score += d2 if d2 < tau2 else tau2
         if score > bound:
@@ -81,13 +75,7 @@ def _inlier_count(E: FloatArray, x_i: FloatArray, x_j: FloatArray, tau2: float) 
     for n in range(x_i.shape[0]):
         p0, p1, p2 = x_i[n, 0], x_i[n, 1], x_i[n, 2]
         q0, q1, q2 = x_j[n, 0], x_j[n, 1], x_j[n, 2]
-        a0 = E[0, 0] * q0 + E[0, 1] * q1 + E[0, 2] * q2
-        a1 = E[1, 0] * q0 + E[1, 1] * q1 + E[1, 2] * q2
-        a2 = E[2, 0] * q0 + E[2, 1] * q1 + E[2, 2] * q2
-        b0 = E[0, 0] * p0 + E[1, 0] * p1 + E[2, 0] * p2
-        b1 = E[0, 1] * p0 + E[1, 1] * p1 + E[2, 1] * p2
-        r = p0 * a0 + p1 * a1 + p2 * a2
-        s = a0 * a0 + a1 * a1 + b0 * b0 + b1 * b1
+        _, _, _, _, _, r, s = _sampson_kernel._epipolar(E, p0, p1, p2, q0, q1, q2)
         if s > 0.0 and r * r < tau2 * s:
             count += 1
     return count
@@ -133,9 +121,9 @@ def _derivatives(
     tangents = np.empty((5, 9))
     for k in range(5):
         T = U @ basis[k] @ Vt
-        for r in range(3):
+        for row in range(3):
             for c in range(3):
-                tangents[k, 3 * r + c] = T[r, c]
+                tangents[k, 3 * row + c] = T[row, c]
     g_sum = np.zeros(9)
     G = np.zeros((9, 9))
     g = np.empty(9)
@@ -144,13 +132,7 @@ def _derivatives(
     for n in range(count):
         p0, p1, p2 = x_i[n, 0], x_i[n, 1], x_i[n, 2]
         q0, q1, q2 = x_j[n, 0], x_j[n, 1], x_j[n, 2]
-        a0 = E[0, 0] * q0 + E[0, 1] * q1 + E[0, 2] * q2
-        a1 = E[1, 0] * q0 + E[1, 1] * q1 + E[1, 2] * q2
-        a2 = E[2, 0] * q0 + E[2, 1] * q1 + E[2, 2] * q2
-        b0 = E[0, 0] * p0 + E[1, 0] * p1 + E[2, 0] * p2
-        b1 = E[0, 1] * p0 + E[1, 1] * p1 + E[2, 1] * p2
-        r = p0 * a0 + p1 * a1 + p2 * a2
-        s = a0 * a0 + a1 * a1 + b0 * b0 + b1 * b1
+        a0, a1, _, b0, b1, r, s = _sampson_kernel._epipolar(E, p0, p1, p2, q0, q1, q2)
         root = math.sqrt(s)
         rho = r / root
         inv = 1.0 / root

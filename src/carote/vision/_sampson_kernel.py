@@ -37,6 +37,24 @@ def _essential(U: FloatArray, V: FloatArray) -> FloatArray:
     return E
 
 
+def _epipolar(
+    E: FloatArray, p0: float, p1: float, p2: float, q0: float, q1: float, q2: float
+) -> tuple[float, float, float, float, float, float, float]:
+    """``a = E x_j``, ``b_1, b_2`` of ``b = E^T x_i``, ``r = x_i^T a`` and ``s`` of one correspondence.
+
+    ``x_i = (p0, p1, p2)``, ``x_j = (q0, q1, q2)``; ``s = a_1^2 + a_2^2 + b_1^2 + b_2^2``, so the
+    Sampson residual is ``r / sqrt(s)`` (module docstring). Every Sampson loop of the vision
+    kernels evaluates it here, in this order of operations.
+    """
+    a0 = E[0, 0] * q0 + E[0, 1] * q1 + E[0, 2] * q2
+    a1 = E[1, 0] * q0 + E[1, 1] * q1 + E[1, 2] * q2
+    a2 = E[2, 0] * q0 + E[2, 1] * q1 + E[2, 2] * q2
+    b0 = E[0, 0] * p0 + E[1, 0] * p1 + E[2, 0] * p2
+    b1 = E[0, 1] * p0 + E[1, 1] * p1 + E[2, 1] * p2
+    r = p0 * a0 + p1 * a1 + p2 * a2
+    return a0, a1, a2, b0, b1, r, a0 * a0 + a1 * a1 + b0 * b0 + b1 * b1
+
+
 def _so3_exp(x: float, y: float, z: float) -> FloatArray:
     """Rodrigues' formula (series near zero), as :func:`carote.vision.essential.so3_exp`."""
     theta2 = x * x + y * y + z * z
@@ -83,13 +101,7 @@ def _derivatives(
     for n in range(count):
         p0, p1, p2 = x_i[n, 0], x_i[n, 1], x_i[n, 2]
         q0, q1, q2 = x_j[n, 0], x_j[n, 1], x_j[n, 2]
-        a0 = E[0, 0] * q0 + E[0, 1] * q1 + E[0, 2] * q2
-        a1 = E[1, 0] * q0 + E[1, 1] * q1 + E[1, 2] * q2
-        a2 = E[2, 0] * q0 + E[2, 1] * q1 + E[2, 2] * q2
-        b0 = E[0, 0] * p0 + E[1, 0] * p1 + E[2, 0] * p2
-        b1 = E[0, 1] * p0 + E[1, 1] * p1 + E[2, 1] * p2
-        r = p0 * a0 + p1 * a1 + p2 * a2
-        s = a0 * a0 + a1 * a1 + b0 * b0 + b1 * b1
+        a0, a1, _, b0, b1, r, s = _epipolar(E, p0, p1, p2, q0, q1, q2)
         root = math.sqrt(s)
         rho = r / root
         factor = 0.5 * r / (s * root)
@@ -203,13 +215,8 @@ def _distances(U: FloatArray, V: FloatArray, x_i: FloatArray, x_j: FloatArray) -
     for n in range(count):
         p0, p1, p2 = x_i[n, 0], x_i[n, 1], x_i[n, 2]
         q0, q1, q2 = x_j[n, 0], x_j[n, 1], x_j[n, 2]
-        a0 = E[0, 0] * q0 + E[0, 1] * q1 + E[0, 2] * q2
-        a1 = E[1, 0] * q0 + E[1, 1] * q1 + E[1, 2] * q2
-        a2 = E[2, 0] * q0 + E[2, 1] * q1 + E[2, 2] * q2
-        b0 = E[0, 0] * p0 + E[1, 0] * p1 + E[2, 0] * p2
-        b1 = E[0, 1] * p0 + E[1, 1] * p1 + E[2, 1] * p2
-        r = p0 * a0 + p1 * a1 + p2 * a2
-        out[n] = abs(r) / math.sqrt(a0 * a0 + a1 * a1 + b0 * b0 + b1 * b1)
+        _, _, _, _, _, r, s = _epipolar(E, p0, p1, p2, q0, q1, q2)
+        out[n] = abs(r) / math.sqrt(s)
     return out
 
 
@@ -267,6 +274,7 @@ def _compile() -> dict[str, Callable[..., Any]]:
         globals(),
         (
             "_essential",
+            "_epipolar",
             "_so3_exp",
             "_derivatives",
             "_solve",
