@@ -77,12 +77,12 @@ def test_the_sampler_stops_by_the_confidence_rule() -> None:
     for outliers in (0.0, 0.4):
         scene = random_scene(100, 0.0, outliers, False, seed=23)
         a, b = (np.column_stack([x, np.ones(len(x))]) for x in scene.matches(0, 1))
-        result = kernel(a, b, TANGENT_BASIS, 2.5e-3, 0.9999, 0, 3, 1, 5000, 2.0, 5.0, 3, 3)
-        samples[outliers] = int(result[6])
-        assert int(result[5]) >= 1
+        result = kernel(a, b, TANGENT_BASIS, 2.5e-3, 0.9999, 0, 3, 1, 5000, 2.0, 3)
+        samples[outliers] = int(result[4])
+        assert int(result[3]) >= 1
         R, t = relative_pose(scene.views[0], scene.views[1])
         E = essential_from_pose(R, t)
-        found = EssentialFactors(result[2], result[3]).E
+        found = EssentialFactors(result[0], result[1]).E
         assert min(np.abs(found - E).max(), np.abs(found + E).max()) < 1e-7
         w = float(np.mean(np.abs(np.einsum("ni,ij,nj->n", a, E, b)) < 1e-9))
         if outliers > 0.0:

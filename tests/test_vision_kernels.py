@@ -61,7 +61,7 @@ def test_compiled_homography_recovers_the_plane_exactly(outliers: float) -> None
     from carote.vision._homography_kernel import homography_kernel
 
     samples = np.argsort(rng.random((30, 80)), axis=1)[:, :4].astype(np.int64)
-    exact, found = homography_kernel()(x_i, x_j, 1.25 * 2.5e-3, samples, 2)
+    exact, found = homography_kernel()(x_i, x_j, 1.25 * 2.5e-3, samples, 2, 0.0)
     assert found
     np.testing.assert_allclose(exact / exact[2, 2], H_true, atol=1e-10)
     # After OpenCV's polish (LM with its own stopping tolerance).

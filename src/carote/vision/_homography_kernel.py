@@ -52,6 +52,81 @@ def _conditioning(points: FloatArray) -> FloatArray:
     return T
 
 
+def _product3(A: FloatArray, B: FloatArray) -> FloatArray:
+    """``A B`` of two 3 x 3 matrices, written out (a library call costs more than its flops)."""
+    out = np.empty((3, 3))
+    for r in range(3):
+        for c in range(3):
+            out[r, c] = A[r, 0] * B[0, c] + A[r, 1] * B[1, c] + A[r, 2] * B[2, c]
+    return out
+
+
+def _inverse3(H: FloatArray) -> tuple[FloatArray, float]:
+    """``(H^-1, det H)`` by the adjugate; the inverse is meaningless when ``det H`` is 0."""
+    c00 = H[1, 1] * H[2, 2] - H[1, 2] * H[2, 1]
+    c01 = H[1, 2] * H[2, 0] - H[1, 0] * H[2, 2]
+    c02 = H[1, 0] * H[2, 1] - H[1, 1] * H[2, 0]
+    det = H[0, 0] * c00 + H[0, 1] * c01 + H[0, 2] * c02
+    out = np.empty((3, 3))
+    inv = 1.0 / det if det != 0.0 else 0.0
+    out[0, 0] = c00 * inv
+    out[1, 0] = c01 * inv
+    out[2, 0] = c02 * inv
+    out[0, 1] = (H[0, 2] * H[2, 1] - H[0, 1] * H[2, 2]) * inv
+    out[1, 1] = (H[0, 0] * H[2, 2] - H[0, 2] * H[2, 0]) * inv
+    out[2, 1] = (H[0, 1] * H[2, 0] - H[0, 0] * H[2, 1]) * inv
+    out[0, 2] = (H[0, 1] * H[1, 2] - H[0, 2] * H[1, 1]) * inv
+    out[1, 2] = (H[0, 2] * H[1, 0] - H[0, 0] * H[1, 2]) * inv
+    out[2, 2] = (H[0, 0] * H[1, 1] - H[0, 1] * H[1, 0]) * inv
+    return out, det
+
+
+def _error_squared(
+    H: FloatArray, H_inv: FloatArray, x_i: FloatArray, x_j: FloatArray, n: int
+) -> float:
+    """Correspondence ``n``'s squared approximate geometric distance (see :func:`_errors_squared`)."""
+    fx = H[0, 0] * x_j[n, 0] + H[0, 1] * x_j[n, 1] + H[0, 2]
+    fy = H[1, 0] * x_j[n, 0] + H[1, 1] * x_j[n, 1] + H[1, 2]
+    fz = H[2, 0] * x_j[n, 0] + H[2, 1] * x_j[n, 1] + H[2, 2]
+    bx = H_inv[0, 0] * x_i[n, 0] + H_inv[0, 1] * x_i[n, 1] + H_inv[0, 2]
+    by = H_inv[1, 0] * x_i[n, 0] + H_inv[1, 1] * x_i[n, 1] + H_inv[1, 2]
+    bz = H_inv[2, 0] * x_i[n, 0] + H_inv[2, 1] * x_i[n, 1] + H_inv[2, 2]
+    if fz == 0.0 or bz == 0.0:
+        return np.inf
+    value = (
+        (fx / fz - x_i[n, 0]) ** 2
+        + (fy / fz - x_i[n, 1]) ** 2
+        + (bx / bz - x_j[n, 0]) ** 2
+        + (by / bz - x_j[n, 1]) ** 2
+    )
+    return 0.25 * value if math.isfinite(value) else np.inf
+
+
+def _within_limit(
+    H: FloatArray, H_inv: FloatArray, x_i: FloatArray, x_j: FloatArray, n: int, limit2: float
+) -> bool:
+    """``_error_squared(...) < limit2``, the backward transfer skipped when the forward one fails.
+
+    The same decision as the full sum: adding the backward terms (non-negative) cannot bring a
+    rounded sum back below the limit.
+    """
+    fx = H[0, 0] * x_j[n, 0] + H[0, 1] * x_j[n, 1] + H[0, 2]
+    fy = H[1, 0] * x_j[n, 0] + H[1, 1] * x_j[n, 1] + H[1, 2]
+    fz = H[2, 0] * x_j[n, 0] + H[2, 1] * x_j[n, 1] + H[2, 2]
+    if fz == 0.0:
+        return False
+    forward = (fx / fz - x_i[n, 0]) ** 2 + (fy / fz - x_i[n, 1]) ** 2
+    if not 0.25 * forward < limit2:
+        return False
+    bx = H_inv[0, 0] * x_i[n, 0] + H_inv[0, 1] * x_i[n, 1] + H_inv[0, 2]
+    by = H_inv[1, 0] * x_i[n, 0] + H_inv[1, 1] * x_i[n, 1] + H_inv[1, 2]
+    bz = H_inv[2, 0] * x_i[n, 0] + H_inv[2, 1] * x_i[n, 1] + H_inv[2, 2]
+    if bz == 0.0:
+        return False
+    value = forward + (bx / bz - x_j[n, 0]) ** 2 + (by / bz - x_j[n, 1]) ** 2
+    return math.isfinite(value) and 0.25 * value < limit2
+
+
 def _errors_squared(
     H: FloatArray, H_inv: FloatArray, x_i: FloatArray, x_j: FloatArray
 ) -> FloatArray:
@@ -59,22 +134,7 @@ def _errors_squared(
     count = x_i.shape[0]
     out = np.empty(count)
     for n in range(count):
-        fx = H[0, 0] * x_j[n, 0] + H[0, 1] * x_j[n, 1] + H[0, 2]
-        fy = H[1, 0] * x_j[n, 0] + H[1, 1] * x_j[n, 1] + H[1, 2]
-        fz = H[2, 0] * x_j[n, 0] + H[2, 1] * x_j[n, 1] + H[2, 2]
-        bx = H_inv[0, 0] * x_i[n, 0] + H_inv[0, 1] * x_i[n, 1] + H_inv[0, 2]
-        by = H_inv[1, 0] * x_i[n, 0] + H_inv[1, 1] * x_i[n, 1] + H_inv[1, 2]
-        bz = H_inv[2, 0] * x_i[n, 0] + H_inv[2, 1] * x_i[n, 1] + H_inv[2, 2]
-        if fz == 0.0 or bz == 0.0:
-            out[n] = np.inf
-            continue
-        value = (
-            (fx / fz - x_i[n, 0]) ** 2
-            + (fy / fz - x_i[n, 1]) ** 2
-            + (bx / bz - x_j[n, 0]) ** 2
-            + (by / bz - x_j[n, 1]) ** 2
-        )
-        out[n] = 0.25 * value if math.isfinite(value) else np.inf
+        out[n] = _error_squared(H, H_inv, x_i, x_j, n)
     return out
 
 
@@ -108,16 +168,24 @@ def _solve8(A: FloatArray, b: FloatArray) -> tuple[FloatArray, bool]:
 
 
 def _homography_ransac(
-    x_i: FloatArray, x_j: FloatArray, limit: float, samples: npt.NDArray[np.int64], refits: int
+    x_i: FloatArray,
+    x_j: FloatArray,
+    limit: float,
+    samples: npt.NDArray[np.int64],
+    refits: int,
+    refit_fraction: float,
 ) -> tuple[FloatArray, bool]:
     """RANSAC over the four-point ``samples`` ``(S, 4)``, then ``refits`` DLT re-fits on the inliers.
 
     The samples are tried in order until the stopping rule of :data:`MISS_PROBABILITY` holds.
+    The re-fits are skipped when the best sample holds fewer than ``refit_fraction`` of the
+    points (0 re-fits always): a caller that only asks whether a plane holds most points need
+    not polish one that holds few.
     """
     count = x_i.shape[0]
     T_i = _conditioning(x_i)
     T_j = _conditioning(x_j)
-    T_i_inv = np.linalg.inv(T_i)
+    T_i_inv = np.asarray(np.linalg.inv(T_i), dtype=np.float64)
     a = x_i @ T_i.T
     b = x_j @ T_j.T
     limit2 = limit * limit
@@ -155,15 +223,21 @@ def _homography_ransac(
         Hn = np.ones((3, 3))
         for k in range(8):
             Hn[k // 3, k % 3] = h[k]
-        H = T_i_inv @ Hn @ T_j
-        det = np.linalg.det(H)
+        H = _product3(_product3(T_i_inv, Hn), T_j)
+        H_inv, det = _inverse3(H)
         if not math.isfinite(det) or abs(det) < 1e-12:
             continue
-        errors = _errors_squared(H, np.linalg.inv(H), x_i, x_j)  # type: ignore[arg-type]
+        # Counted until the sample can no longer beat the best (exact: the same best wins).
         support = 0
+        misses = 0
+        allowed = count - best_support - 1
         for n in range(count):
-            if errors[n] < limit2:
+            if _within_limit(H, H_inv, x_i, x_j, n, limit2):
                 support += 1
+            else:
+                misses += 1
+                if misses > allowed:
+                    break
         if support > best_support:
             best_support = support
             best = H
@@ -175,6 +249,8 @@ def _homography_ransac(
     if best_support < 0:
         return best, False
     H = best
+    if best_support < refit_fraction * count:
+        return H, True
     for _ in range(refits):
         det = np.linalg.det(H)
         if not math.isfinite(det) or abs(det) < 1e-12:
@@ -295,6 +371,10 @@ def _compile() -> dict[str, Callable[..., Any]]:
         globals(),
         (
             "_conditioning",
+            "_product3",
+            "_inverse3",
+            "_error_squared",
+            "_within_limit",
             "_errors_squared",
             "_solve8",
             "_homography_ransac",
@@ -308,9 +388,9 @@ def _compile() -> dict[str, Callable[..., Any]]:
 def homography_kernel() -> Callable[..., tuple[FloatArray, bool]]:
     """The compiled :func:`_homography_ransac` (compiled, or loaded from numba's cache, first).
 
-    Call it as ``kernel(x_i, x_j, limit, samples, refits)`` with C-contiguous float64
-    homogeneous points and distinct indices ``(S, 4)`` per sample; it returns ``(H, found)``
-    with ``x_i ~ H x_j``.
+    Call it as ``kernel(x_i, x_j, limit, samples, refits, refit_fraction)`` with C-contiguous
+    float64 homogeneous points and distinct indices ``(S, 4)`` per sample; it returns
+    ``(H, found)`` with ``x_i ~ H x_j``.
     """
     return _compile()["_homography_ransac"]
 

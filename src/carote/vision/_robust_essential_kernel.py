@@ -34,7 +34,11 @@ from carote.validation import FloatArray
 from carote.vision import _five_point_kernel, _homography_kernel, _sampson_kernel
 
 __all__ = [
+    "ESSENTIAL",
+    "NO_HYPOTHESIS",
+    "PLANE_CANDIDATE",
     "SAME_BASIN",
+    "estimate_kernel",
     "final_refinement_kernel",
     "inliers_and_pose_kernel",
     "plane_polish_kernel",
@@ -101,6 +105,52 @@ def _msac(U: FloatArray, V: FloatArray, x_i: FloatArray, x_j: FloatArray, tau: f
     return _msac_bounded(E, x_i, x_j, tau * tau, np.inf)
 
 
+def _tangent_rows(U: FloatArray, V: FloatArray, basis: FloatArray, out: FloatArray) -> None:
+    """``out[l] = vec(U B_l V^T)`` ``(5, 9)``: the chart's tangents ``dE/dx_l`` (eq. 5.11), row-major.
+
+    Written out (no matrix-product calls): at 3 x 3 a library call costs more than its flops.
+    """
+    for k in range(5):
+        for r in range(3):
+            ub0 = U[r, 0] * basis[k, 0, 0] + U[r, 1] * basis[k, 1, 0] + U[r, 2] * basis[k, 2, 0]
+            ub1 = U[r, 0] * basis[k, 0, 1] + U[r, 1] * basis[k, 1, 1] + U[r, 2] * basis[k, 2, 1]
+            ub2 = U[r, 0] * basis[k, 0, 2] + U[r, 1] * basis[k, 1, 2] + U[r, 2] * basis[k, 2, 2]
+            for c in range(3):
+                out[k, 3 * r + c] = ub0 * V[c, 0] + ub1 * V[c, 1] + ub2 * V[c, 2]
+
+
+def _entry_rows(E: FloatArray, x_i: FloatArray, x_j: FloatArray, rows: FloatArray) -> None:
+    """Per correspondence ``n``: ``rows[n, :9] = d rho_n / d vec(E)`` and ``rows[n, 9] = rho_n``.
+
+    With ``a = E x_j``, ``b = E^T x_i``, ``r = x_i^T a``, ``s = a_1^2 + a_2^2 + b_1^2 + b_2^2``
+    and ``rho = r / sqrt(s)``, the derivative is the rank-two matrix
+    ``d rho / dE = u x_j^T - x_i w^T`` with ``u = x_i / sqrt(s) - (rho / s) (a_1, a_2, 0)`` and
+    ``w = (rho / s) (b_1, b_2, 0)``.
+    """
+    for n in range(x_i.shape[0]):
+        p0, p1, p2 = x_i[n, 0], x_i[n, 1], x_i[n, 2]
+        q0, q1, q2 = x_j[n, 0], x_j[n, 1], x_j[n, 2]
+        a0, a1, _, b0, b1, r, s = _sampson_kernel._epipolar(E, p0, p1, p2, q0, q1, q2)
+        inv = 1.0 / math.sqrt(s)
+        rho = r * inv
+        f2 = rho * inv * inv
+        u0 = p0 * inv - f2 * a0
+        u1 = p1 * inv - f2 * a1
+        u2 = p2 * inv
+        w0 = f2 * b0
+        w1 = f2 * b1
+        rows[n, 0] = u0 * q0 - w0 * p0
+        rows[n, 1] = u0 * q1 - w1 * p0
+        rows[n, 2] = u0 * q2
+        rows[n, 3] = u1 * q0 - w0 * p1
+        rows[n, 4] = u1 * q1 - w1 * p1
+        rows[n, 5] = u1 * q2
+        rows[n, 6] = u2 * q0 - w0 * p2
+        rows[n, 7] = u2 * q1 - w1 * p2
+        rows[n, 8] = u2 * q2
+        rows[n, 9] = rho
+
+
 def _derivatives(
     U: FloatArray,
     V: FloatArray,
@@ -113,62 +163,37 @@ def _derivatives(
     """As :func:`carote.vision._sampson_kernel._derivatives`, accumulated in the entries of ``E``.
 
     Per correspondence the derivative ``g = d rho / d vec(E)`` (9,) is cheaper than the five chart
-    derivatives; ``sum g rho`` and ``sum g g^T`` are accumulated and mapped to the chart once,
-    ``J = T g`` with the rows ``T_l = vec(U B_l V^T)`` of the tangent basis ``B_l``.
+    derivatives (:func:`_entry_rows`); with ``rho`` as a tenth column, one matrix product of the
+    ``(N, 10)`` rows with themselves gives ``sum g g^T``, ``sum g rho`` and ``sum rho^2`` at
+    once, and they are mapped to the chart, ``J = T g`` with the rows ``T_l = vec(U B_l V^T)``
+    of the tangent basis ``B_l`` (:func:`_tangent_rows`).
     """
     E = _sampson_kernel._essential(U, V)
-    Vt = np.ascontiguousarray(V.T)
     tangents = np.empty((5, 9))
-    for k in range(5):
-        T = U @ basis[k] @ Vt
-        for row in range(3):
-            for c in range(3):
-                tangents[k, 3 * row + c] = T[row, c]
-    g_sum = np.zeros(9)
-    G = np.zeros((9, 9))
-    g = np.empty(9)
-    cost = 0.0
+    _tangent_rows(U, V, basis, tangents)
     count = x_i.shape[0]
-    for n in range(count):
-        p0, p1, p2 = x_i[n, 0], x_i[n, 1], x_i[n, 2]
-        q0, q1, q2 = x_j[n, 0], x_j[n, 1], x_j[n, 2]
-        a0, a1, _, b0, b1, r, s = _sampson_kernel._epipolar(E, p0, p1, p2, q0, q1, q2)
-        root = math.sqrt(s)
-        rho = r / root
-        inv = 1.0 / root
-        f2 = r / (s * root)
-        # d rho / d E[r, c] = p_r q_c / root - f2 (a_r q_c [r < 2] + b_c p_r [c < 2]).
-        g[0] = p0 * q0 * inv - f2 * (a0 * q0 + b0 * p0)
-        g[1] = p0 * q1 * inv - f2 * (a0 * q1 + b1 * p0)
-        g[2] = p0 * q2 * inv - f2 * (a0 * q2)
-        g[3] = p1 * q0 * inv - f2 * (a1 * q0 + b0 * p1)
-        g[4] = p1 * q1 * inv - f2 * (a1 * q1 + b1 * p1)
-        g[5] = p1 * q2 * inv - f2 * (a1 * q2)
-        g[6] = p2 * q0 * inv - f2 * (b0 * p2)
-        g[7] = p2 * q1 * inv - f2 * (b1 * p2)
-        g[8] = p2 * q2 * inv
-        cost += rho * rho
-        for k in range(9):
-            g_sum[k] += g[k] * rho
-            gk = g[k]
-            for m in range(k, 9):
-                G[k, m] += gk * g[m]
-    for k in range(9):
-        for m in range(k):
-            G[k, m] = G[m, k]
+    rows = np.empty((count, 10))
+    _entry_rows(E, x_i, x_j, rows)
+    moments = np.dot(rows.T, rows)  # (10, 10)
     scale = 1.0 / count
-    TG = tangents @ G  # (5, 9)
+    TG = np.zeros((5, 9))
+    for k in range(5):
+        for m in range(9):
+            acc = 0.0
+            for c in range(9):
+                acc += tangents[k, c] * moments[c, m]
+            TG[k, m] = acc
     for k in range(5):
         total = 0.0
         for m in range(9):
-            total += tangents[k, m] * g_sum[m]
+            total += tangents[k, m] * moments[m, 9]
         gradient[k] = total * scale
         for c in range(5):
             acc = 0.0
             for m in range(9):
                 acc += TG[k, m] * tangents[c, m]
             normal[k, c] = acc * scale
-    return float(0.5 * cost * scale)
+    return float(0.5 * moments[9, 9] * scale)
 
 
 def _lm(
@@ -283,17 +308,14 @@ def _robust_essential(
     min_iterations: int,
     max_iterations: int,
     lo_sigmas: float,
-    clean_sigmas: float,
-    final_rounds: int,
     scale_rounds: int,
-) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, float, int, int, float]:
-    """Steps 1-4 of the module docstring (step 4 skipped when ``final_rounds`` is 0).
+) -> tuple[FloatArray, FloatArray, float, int, int, float]:
+    """Steps 1-3 of the module docstring.
 
-    Returns ``(U_start, V_start, U, V, score, hypotheses, samples, sigma)``: the winner after
-    local optimization, after the final refinement, its MSAC score at the last local
-    optimization's threshold, how many hypotheses were kept, how many samples were drawn and the
-    noise scale of the winner's distances (``-1`` when undefined). ``hypotheses`` is 0 when no
-    sample gave an essential matrix.
+    Returns ``(U, V, score, hypotheses, samples, sigma)``: the winner after local optimization,
+    its MSAC score at the last local optimization's threshold, how many hypotheses were kept,
+    how many samples were drawn and the noise scale of the winner's distances (``-1`` when
+    undefined). ``hypotheses`` is 0 when no sample gave an essential matrix.
     """
     np.random.seed(seed)  # noqa: NPY002 - numba's own generator, seeded per call
     count = x_i.shape[0]
@@ -359,7 +381,7 @@ def _robust_essential(
     U_best = np.eye(3)
     V_best = np.eye(3)
     if kept_count == 0:
-        return U_best, V_best, U_best, V_best, np.inf, 0, samples, -1.0
+        return U_best, V_best, np.inf, 0, samples, -1.0
     starts_U = np.empty((kept_count, 3, 3))
     starts_V = np.empty((kept_count, 3, 3))
     usable = 0
@@ -370,7 +392,7 @@ def _robust_essential(
             starts_V[usable] = V
             usable += 1
     if usable == 0:
-        return U_best, V_best, U_best, V_best, np.inf, 0, samples, -1.0
+        return U_best, V_best, np.inf, 0, samples, -1.0
     # Step 2: local optimization of every kept hypothesis at tau.
     # A short optimization (one round, SHORT_LO_ITERATIONS steps) ranks the kept basins, then
     # the best of them is optimized fully.
@@ -406,14 +428,57 @@ def _robust_essential(
                     best_score = score
                     U_best = U
                     V_best = V
-    U_start = U_best.copy()
-    V_start = V_best.copy()
-    # Step 4: final refinement.
-    if sigma > 0.0 and final_rounds > 0:
-        U_best, V_best = _final_refinement(
-            U_best, V_best, basis, x_i, x_j, sigma, clean_sigmas, final_rounds, scale_rounds
-        )
-    return U_start, V_start, U_best, V_best, best_score, usable, samples, sigma
+    return U_best, V_best, best_score, usable, samples, sigma
+
+
+def _cook_distances(
+    U: FloatArray, V: FloatArray, basis: FloatArray, x_i: FloatArray, x_j: FloatArray
+) -> FloatArray:
+    """Cook's distance of each correspondence in the Sampson least squares at ``(U, V)``.
+
+    ``D_k = rho_k^2 / (p s^2) h_k / (1 - h_k)^2`` with ``p = 5`` chart coordinates, the residual
+    variance ``s^2 = sum rho^2 / (N - p)`` and the leverage ``h_k = J_k (J^T J)^-1 J_k^T`` of
+    the chart Jacobian's row ``J_k = T g_k`` (:func:`_entry_rows`, :func:`_tangent_rows`): how
+    far the fit would move, in units of its own uncertainty, without that point (Cook 1977).
+    ``N > p`` points are expected; a point of leverage 1 gets an infinite distance.
+    """
+    count = x_i.shape[0]
+    E = _sampson_kernel._essential(U, V)
+    tangents = np.empty((5, 9))
+    _tangent_rows(U, V, basis, tangents)
+    rows = np.empty((count, 10))
+    _entry_rows(E, x_i, x_j, rows)
+    J = np.empty((count, 5))
+    for n in range(count):
+        for k in range(5):
+            acc = 0.0
+            for m in range(9):
+                acc += tangents[k, m] * rows[n, m]
+            J[n, k] = acc
+    normal = np.dot(J.T, J)
+    inverse = np.empty((5, 5))
+    unit = np.zeros(5)
+    for k in range(5):
+        unit[:] = 0.0
+        unit[k] = 1.0
+        inverse[:, k] = _sampson_kernel._solve(normal, unit)
+    variance = 0.0
+    for n in range(count):
+        variance += rows[n, 9] * rows[n, 9]
+    variance /= max(count - 5, 1)
+    out = np.empty(count)
+    for n in range(count):
+        h = 0.0
+        for k in range(5):
+            acc = 0.0
+            for m in range(5):
+                acc += inverse[k, m] * J[n, m]
+            h += J[n, k] * acc
+        if h >= 1.0 or variance <= 0.0:
+            out[n] = np.inf
+            continue
+        out[n] = rows[n, 9] * rows[n, 9] / (5.0 * variance) * h / ((1.0 - h) * (1.0 - h))
+    return out
 
 
 def _final_refinement(
@@ -426,30 +491,48 @@ def _final_refinement(
     clean_sigmas: float,
     final_rounds: int,
     scale_rounds: int,
+    cook_cutoff: float,
 ) -> tuple[FloatArray, FloatArray]:
-    """Step 4: least squares on the inliers of ``3 sigma``, ``sigma`` renewed each round.
+    """Step 4: least squares on the inliers of ``3 sigma`` in front of both views, then influence.
 
-    Every correspondence is kept when none lies beyond ``clean_sigmas sigma``; the rounds stop
-    early when the inlier set repeats (LM would return its input).
+    Each round renews ``sigma``, selects the correspondences within ``3 sigma`` (every one when
+    none lies beyond ``clean_sigmas sigma``) that triangulate in front of both cameras for the
+    present pose (a point behind a camera is no inlier, however close to its epipolar line),
+    and refits; the rounds stop early when the selection repeats (LM would return its input).
+    Then the points whose Cook's distance exceeds ``cook_cutoff`` (:func:`_cook_distances`) are
+    dropped and the fit repeated once: an outlier that happens to lie near its epipolar line
+    passes every distance test but pulls the fit far more than an inlier would.
     """
     count = x_i.shape[0]
     previous = np.empty(0, dtype=np.int64)
+    selected = np.zeros(count, dtype=np.bool_)
     for _ in range(final_rounds):
         distances = _sampson_kernel._distances(U, V, x_i, x_j)
         updated = _sampson_kernel._noise_scale(distances, 3.0 * sigma, scale_rounds)
         if updated <= 0.0:
             break
         sigma = updated
-        if distances.max() < clean_sigmas * sigma:
-            index = np.arange(count)
-        else:
-            index = np.nonzero(distances < 3.0 * sigma)[0]
+        clean = distances.max() < clean_sigmas * sigma
+        for n in range(count):
+            selected[n] = clean or distances[n] < 3.0 * sigma
+        chosen = np.nonzero(selected)[0]
+        R, t = _pose(U, V, _chirality_index(U, V, x_i[chosen], x_j[chosen]))
+        for n in range(count):
+            selected[n] = selected[n] and _in_front(R, t, x_i, x_j, n)
+        index = np.nonzero(selected)[0]
         if index.size < 6:
             break
         if index.size == previous.size and np.all(index == previous):
             break  # the same points as the last round: LM would return its result
         previous = index
         U, V = _lm(U, V, basis, x_i[index], x_j[index], 10)
+    if previous.size > 10:
+        a = np.ascontiguousarray(x_i[previous])
+        b = np.ascontiguousarray(x_j[previous])
+        influence = _cook_distances(U, V, basis, a, b)
+        keep = np.nonzero(influence <= cook_cutoff)[0]
+        if 6 <= keep.size < previous.size:
+            U, V = _lm(U, V, basis, a[keep], b[keep], 10)
     return U, V
 
 
@@ -464,54 +547,63 @@ def _inliers_and_pose(
     return inliers, _chirality_index(U, V, x_i, x_j)
 
 
-def _count_in_front(R: FloatArray, t: FloatArray, x_i: FloatArray, x_j: FloatArray) -> int:
-    """Points with positive depths in both views for ``X_i = R X_j + t``.
+def _in_front(R: FloatArray, t: FloatArray, x_i: FloatArray, x_j: FloatArray, n: int) -> bool:
+    """Whether correspondence ``n`` triangulates with positive depths in both views.
 
     Depths as :func:`carote.vision.essential.triangulate_depths`: ``lambda_i x_i ~= lambda_j
-    R x_j + t`` by the 2 x 2 normal equations of each point.
+    R x_j + t`` by the 2 x 2 normal equations of the point (``X_i = R X_j + t``).
     """
-    t0, t1, t2 = t[0], t[1], t[2]
+    p0, p1, p2 = x_i[n, 0], x_i[n, 1], x_i[n, 2]
+    r0 = R[0, 0] * x_j[n, 0] + R[0, 1] * x_j[n, 1] + R[0, 2] * x_j[n, 2]
+    r1 = R[1, 0] * x_j[n, 0] + R[1, 1] * x_j[n, 1] + R[1, 2] * x_j[n, 2]
+    r2 = R[2, 0] * x_j[n, 0] + R[2, 1] * x_j[n, 1] + R[2, 2] * x_j[n, 2]
+    a11 = p0 * p0 + p1 * p1 + p2 * p2
+    a12 = -(p0 * r0 + p1 * r1 + p2 * r2)
+    a22 = r0 * r0 + r1 * r1 + r2 * r2
+    b1 = p0 * t[0] + p1 * t[1] + p2 * t[2]
+    b2 = -(r0 * t[0] + r1 * t[1] + r2 * t[2])
+    det = a11 * a22 - a12 * a12
+    if det == 0.0:
+        return False
+    return bool((a22 * b1 - a12 * b2) / det > 0.0 and (a11 * b2 - a12 * b1) / det > 0.0)
+
+
+def _count_in_front(R: FloatArray, t: FloatArray, x_i: FloatArray, x_j: FloatArray) -> int:
+    """Points with positive depths in both views for ``X_i = R X_j + t`` (:func:`_in_front`)."""
     front = 0
     for n in range(x_i.shape[0]):
-        p0, p1, p2 = x_i[n, 0], x_i[n, 1], x_i[n, 2]
-        r0 = R[0, 0] * x_j[n, 0] + R[0, 1] * x_j[n, 1] + R[0, 2] * x_j[n, 2]
-        r1 = R[1, 0] * x_j[n, 0] + R[1, 1] * x_j[n, 1] + R[1, 2] * x_j[n, 2]
-        r2 = R[2, 0] * x_j[n, 0] + R[2, 1] * x_j[n, 1] + R[2, 2] * x_j[n, 2]
-        a11 = p0 * p0 + p1 * p1 + p2 * p2
-        a12 = -(p0 * r0 + p1 * r1 + p2 * r2)
-        a22 = r0 * r0 + r1 * r1 + r2 * r2
-        b1 = p0 * t0 + p1 * t1 + p2 * t2
-        b2 = -(r0 * t0 + r1 * t1 + r2 * t2)
-        det = a11 * a22 - a12 * a12
-        if det == 0.0:
-            continue
-        if (a22 * b1 - a12 * b2) / det > 0.0 and (a11 * b2 - a12 * b1) / det > 0.0:
+        if _in_front(R, t, x_i, x_j, n):
             front += 1
     return front
 
 
-def _chirality_index(U: FloatArray, V: FloatArray, x_i: FloatArray, x_j: FloatArray) -> int:
-    """Index in :func:`carote.vision.essential.decompose` of the pose with most points in front.
+def _pose(U: FloatArray, V: FloatArray, index: int) -> tuple[FloatArray, FloatArray]:
+    """Pose ``index`` of :func:`carote.vision.essential.decompose` (``R``, unit ``t``).
 
-    The four poses are ``(R_a, t), (R_a, -t), (R_b, t), (R_b, -t)`` with ``t = U e_3``,
-    ``R_a = U W^T V^T`` and ``R_b = U W V^T``.
+    The four are ``(R_a, t), (R_a, -t), (R_b, t), (R_b, -t)`` with ``t = U e_3``,
+    ``R_a = U W^T V^T`` and ``R_b = U W V^T``, ``W`` the rotation by +90 deg about z.
     """
-    W = np.zeros((3, 3))
-    W[0, 1] = -1.0
-    W[1, 0] = 1.0
-    W[2, 2] = 1.0
-    Vt = np.ascontiguousarray(V.T)
-    rotations = np.empty((2, 3, 3))
-    rotations[0] = U @ np.ascontiguousarray(W.T) @ Vt
-    rotations[1] = U @ W @ Vt
+    sign = 1.0 if index < 2 else -1.0  # R_a: U W^T = (-u_2, u_1, u_3); R_b: (u_2, -u_1, u_3)
+    R = np.empty((3, 3))
+    for r in range(3):
+        w0 = -sign * U[r, 1]
+        w1 = sign * U[r, 0]
+        for c in range(3):
+            R[r, c] = w0 * V[c, 0] + w1 * V[c, 1] + U[r, 2] * V[c, 2]
     t = np.empty(3)
+    direction = 1.0 if index % 2 == 0 else -1.0
+    for r in range(3):
+        t[r] = direction * U[r, 2]
+    return R, t
+
+
+def _chirality_index(U: FloatArray, V: FloatArray, x_i: FloatArray, x_j: FloatArray) -> int:
+    """Index in :func:`carote.vision.essential.decompose` of the pose with most points in front."""
     best = 0
     best_count = -1
     for k in range(4):
-        sign = 1.0 if k % 2 == 0 else -1.0
-        for r in range(3):
-            t[r] = sign * U[r, 2]
-        front = _count_in_front(rotations[k // 2], t, x_i, x_j)
+        R, t = _pose(U, V, k)
+        front = _count_in_front(R, t, x_i, x_j)
         if front > best_count:
             best_count = front
             best = k
@@ -592,6 +684,7 @@ def _pose_and_plane(
     seed: int,
     homography_iterations: int,
     homography_refits: int,
+    refit_fraction: float,
 ) -> tuple[npt.NDArray[np.bool_], int, FloatArray, bool, npt.NDArray[np.bool_]]:
     """Inliers of ``U E0 V^T``, its chirality index, and a homography among those inliers.
 
@@ -628,7 +721,7 @@ def _pose_and_plane(
     a = np.ascontiguousarray(x_i[index])
     b = np.ascontiguousarray(x_j[index])
     H, found = _homography_kernel._homography_ransac(
-        a, b, homography_limit, samples, homography_refits
+        a, b, homography_limit, samples, homography_refits, refit_fraction
     )
     if not found:
         return inliers, pose_index, H, False, h_inliers
@@ -637,6 +730,104 @@ def _pose_and_plane(
     for n in range(count):
         h_inliers[n] = errors[n] < limit2
     return inliers, pose_index, H, True, h_inliers
+
+
+#: :func:`_estimate`'s outcomes.
+NO_HYPOTHESIS = 0
+ESSENTIAL = 1
+PLANE_CANDIDATE = 2
+
+
+def _estimate(
+    x_i: FloatArray,
+    x_j: FloatArray,
+    basis: FloatArray,
+    tau: float,
+    confidence: float,
+    seed: int,
+    keep: int,
+    min_iterations: int,
+    max_iterations: int,
+    lo_sigmas: float,
+    clean_sigmas: float,
+    final_rounds: int,
+    scale_rounds: int,
+    cook_cutoff: float,
+    homography_limit: float,
+    homography_iterations: int,
+    homography_refits: int,
+    prescreen_support: float,
+) -> tuple[
+    int,
+    FloatArray,
+    FloatArray,
+    FloatArray,
+    FloatArray,
+    FloatArray,
+    FloatArray,
+    npt.NDArray[np.bool_],
+    float,
+    int,
+    float,
+    FloatArray,
+    npt.NDArray[np.bool_],
+]:
+    """Steps 1-4 and 6 of :mod:`carote.vision.robust_pair` in one call, up to the plane test.
+
+    Steps 1-3 (:func:`_robust_essential`), then the plane screen (:func:`_pose_and_plane`,
+    re-fitting the best homography only when it holds half of what the screen asks). When
+    fewer than ``prescreen_support`` of the inliers lie off the homography the scene may be
+    planar and the outcome is :data:`PLANE_CANDIDATE` (the caller polishes the homography and
+    decides); otherwise the final refinement (:func:`_final_refinement`) and the chirality
+    test follow and the outcome is :data:`ESSENTIAL`.
+
+    Returns ``(outcome, U_start, V_start, U, V, R, t, inliers, score, hypotheses, sigma, H,
+    homography_inliers)``: the locally optimized winner, the refined factors, the pose and the
+    ``tau`` inliers of the refined model (for a plane candidate the start's, with ``R, t``
+    undefined), the winner's MSAC score, the kept hypotheses, the noise scale, the homography
+    and its inliers.
+    """
+    count = x_i.shape[0]
+    U_start, V_start, score, hypotheses, _, sigma = _robust_essential(
+        x_i, x_j, basis, tau, confidence, seed, keep, min_iterations, max_iterations,
+        lo_sigmas, scale_rounds,
+    )  # fmt: skip
+    R = np.eye(3)
+    t = np.zeros(3)
+    if hypotheses == 0:
+        empty = np.zeros(count, dtype=np.bool_)
+        return (
+            NO_HYPOTHESIS, U_start, V_start, U_start, V_start, R, t, empty, score, 0, sigma,
+            np.eye(3), empty,
+        )  # fmt: skip
+    inliers, _, H, found, h_inliers = _pose_and_plane(
+        U_start, V_start, x_i, x_j, tau, homography_limit, seed, homography_iterations,
+        homography_refits, 0.5 * (1.0 - prescreen_support),
+    )  # fmt: skip
+    support = 0
+    parallax = 0
+    for n in range(count):
+        if inliers[n]:
+            support += 1
+            if not h_inliers[n]:
+                parallax += 1
+    if found and parallax < prescreen_support * max(support, 1):
+        return (
+            PLANE_CANDIDATE, U_start, V_start, U_start, V_start, R, t, inliers, score,
+            hypotheses, sigma, H, h_inliers,
+        )  # fmt: skip
+    U = U_start
+    V = V_start
+    if sigma > 0.0:
+        U, V = _final_refinement(
+            U, V, basis, x_i, x_j, sigma, clean_sigmas, final_rounds, scale_rounds, cook_cutoff
+        )
+    inliers, index = _inliers_and_pose(U, V, x_i, x_j, tau)
+    R, t = _pose(U, V, index)
+    return (
+        ESSENTIAL, U_start, V_start, U, V, R, t, inliers, score, hypotheses, sigma, H,
+        h_inliers,
+    )  # fmt: skip
 
 
 _COMPILED: dict[str, Callable[..., Any]] = {}
@@ -655,16 +846,22 @@ def _compile() -> dict[str, Callable[..., Any]]:
             "_inlier_count",
             "_factors",
             "_msac",
+            "_tangent_rows",
+            "_entry_rows",
             "_derivatives",
             "_lm",
             "_local_optimization",
             "_sample",
-            "_final_refinement",
             "_robust_essential",
+            "_in_front",
             "_count_in_front",
+            "_pose",
             "_chirality_index",
+            "_cook_distances",
+            "_final_refinement",
             "_pose_and_plane",
             "_inliers_and_pose",
+            "_estimate",
             "_plane_polish",
             "_pose_scores",
         ),
@@ -676,17 +873,23 @@ def robust_essential_kernel() -> Callable[..., tuple[Any, ...]]:
     """The compiled :func:`_robust_essential` (compiled, or loaded from numba's cache, first).
 
     Call it as ``kernel(x_i, x_j, TANGENT_BASIS, tau, confidence, seed, keep, min_iterations,
-    max_iterations, lo_sigmas, clean_sigmas, final_rounds, scale_rounds)`` with C-contiguous
-    float64 homogeneous points ``(N, 3)``.
+    max_iterations, lo_sigmas, scale_rounds)`` with C-contiguous float64 homogeneous points
+    ``(N, 3)``.
     """
     return _compile()["_robust_essential"]
+
+
+def estimate_kernel() -> Callable[..., tuple[Any, ...]]:
+    """The compiled :func:`_estimate`, arguments and results as documented there."""
+    return _compile()["_estimate"]
 
 
 def pose_and_plane_kernel() -> Callable[..., tuple[Any, ...]]:
     """The compiled :func:`_pose_and_plane`.
 
     ``kernel(U, V, x_i, x_j, tau, homography_limit, seed, homography_iterations,
-    homography_refits)`` returns ``(inliers, pose_index, H, found, homography_inliers)``.
+    homography_refits, refit_fraction)`` returns ``(inliers, pose_index, H, found,
+    homography_inliers)``.
     """
     return _compile()["_pose_and_plane"]
 
@@ -711,8 +914,8 @@ def pose_scores_kernel() -> Callable[..., tuple[Any, ...]]:
 def final_refinement_kernel() -> Callable[..., tuple[Any, ...]]:
     """The compiled :func:`_final_refinement`.
 
-    ``kernel(U, V, TANGENT_BASIS, x_i, x_j, sigma, clean_sigmas, final_rounds, scale_rounds)``
-    returns ``(U, V)``.
+    ``kernel(U, V, TANGENT_BASIS, x_i, x_j, sigma, clean_sigmas, final_rounds, scale_rounds,
+    cook_cutoff)`` returns ``(U, V)``.
     """
     return _compile()["_final_refinement"]
 

@@ -60,12 +60,13 @@ from carote.validation import FloatArray
 from carote.vision import _points
 from carote.vision._homography_kernel import homography_kernel, transfer_lm_kernel
 from carote.vision._robust_essential_kernel import (
+    ESSENTIAL,
+    NO_HYPOTHESIS,
+    estimate_kernel,
     final_refinement_kernel,
     inliers_and_pose_kernel,
     plane_polish_kernel,
-    pose_and_plane_kernel,
     pose_scores_kernel,
-    robust_essential_kernel,
 )
 from carote.vision._sampson_kernel import noise_scale_kernel
 from carote.vision.essential import (
@@ -101,6 +102,9 @@ SCALE_ROUNDS = 3
 LO_SIGMAS = 2.0
 #: The final refinement keeps every correspondence when none lies this many ``sigma`` out.
 CLEAN_DATA_SIGMAS = 5.0
+#: After the final least squares, points whose Cook's distance exceeds this are dropped and the
+#: fit repeated (1 is the customary cut for an influential observation).
+COOK_CUTOFF = 1.0
 #: Multiplier of the sampler's adaptive sample count (the stopping rule's count times this), as
 #: PoseLib's ``dyn_num_trials_mult``: 1 stops as soon as the confidence is met.
 SAMPLER_RUNS = 1
@@ -176,6 +180,7 @@ def _homography(
         HOMOGRAPHY_THRESHOLD_RATIO * threshold,
         samples,
         HOMOGRAPHY_REFITS,
+        0.0,
     )
     if not found:
         return None
@@ -324,48 +329,43 @@ def estimate_pair(
     count = int(check.scalar("keep", keep, minimum=1))
     a, b = _points.pair(x_i, x_j, 8)
     sampler_runs = SAMPLER_RUNS if runs is None else int(check.scalar("runs", runs, minimum=1))
-    # Steps 1-3 here; the final refinement (step 4) only once the scene is known not to be planar.
-    U, V, _, _, score, hypotheses, _, sigma = robust_essential_kernel()(
-        a,
-        b,
-        TANGENT_BASIS,
-        tau,
-        1.0 - (1.0 - prob) ** sampler_runs,
-        int(seed),
-        count,
-        MIN_SAMPLER_ITERATIONS,
-        MAX_SAMPLER_ITERATIONS,
-        LO_SIGMAS,
-        CLEAN_DATA_SIGMAS,
-        0,
-        SCALE_ROUNDS,
-    )
-    if hypotheses == 0:
-        raise DegenerateGeometryError("no essential matrix explains the correspondences x_i, x_j")
-    start = EssentialFactors(U, V)
-    score = float(score)
     limit = HOMOGRAPHY_THRESHOLD_RATIO * tau
-    inliers, _, H, found, h_inliers = pose_and_plane_kernel()(
-        U, V, a, b, tau, limit, int(seed), HOMOGRAPHY_ITERATIONS, HOMOGRAPHY_REFITS
-    )
+    # Steps 1-4 and 6 in one compiled call, unless the scene may be planar (step 5 here then).
+    (outcome, U_start, V_start, U, V, R, t, inliers, score, hypotheses, sigma, H,
+     h_inliers) = estimate_kernel()(
+        a, b, TANGENT_BASIS, tau, 1.0 - (1.0 - prob) ** sampler_runs, int(seed), count,
+        MIN_SAMPLER_ITERATIONS, MAX_SAMPLER_ITERATIONS, LO_SIGMAS, CLEAN_DATA_SIGMAS,
+        FINAL_ROUNDS, SCALE_ROUNDS, COOK_CUTOFF, limit, HOMOGRAPHY_ITERATIONS,
+        HOMOGRAPHY_REFITS, PRESCREEN_SUPPORT,
+    )  # fmt: skip
+    if outcome == NO_HYPOTHESIS:
+        raise DegenerateGeometryError("no essential matrix explains the correspondences x_i, x_j")
+    start = EssentialFactors(U_start, V_start)
+    score = float(score)
+    if outcome == ESSENTIAL:
+        factors = EssentialFactors(U, V)
+        return RobustPairResult(
+            factors.E, R, t, factors, inliers, "essential", start, score, int(hypotheses), tau
+        )
+    # A plane candidate: the polished homography decides (the plain DLT fit only screened).
     support = max(int(inliers.sum()), 1)
-    # The DLT fit screens (with a margin); the polished homography decides, as it did alone.
-    if found and np.count_nonzero(inliers & ~h_inliers) < PRESCREEN_SUPPORT * support:
-        H, h_inliers = plane_polish_kernel()(np.asarray(H), a, b, inliers, limit, 20)
-        parallax = int(np.count_nonzero(inliers & ~h_inliers))
-        if parallax < PARALLAX_SUPPORT * support:
-            twin = _homography_twin(np.asarray(H), a, b, h_inliers, tau)
-            if twin is not None:
-                R, t = twin
-                factors = project_to_essential(essential_from_pose(R, t))
-                return RobustPairResult(
-                    factors.E, R, t, factors, h_inliers, "homography", factors, score,
-                    int(hypotheses), tau,
-                )  # fmt: skip
+    H, h_inliers = plane_polish_kernel()(np.asarray(H), a, b, inliers, limit, 20)
+    parallax = int(np.count_nonzero(inliers & ~h_inliers))
+    if parallax < PARALLAX_SUPPORT * support:
+        twin = _homography_twin(np.asarray(H), a, b, h_inliers, tau)
+        if twin is not None:
+            R, t = twin
+            factors = project_to_essential(essential_from_pose(R, t))
+            return RobustPairResult(
+                factors.E, R, t, factors, h_inliers, "homography", factors, score,
+                int(hypotheses), tau,
+            )  # fmt: skip
+    U, V = U_start, V_start
     if sigma > 0.0:
         U, V = final_refinement_kernel()(
-            U, V, TANGENT_BASIS, a, b, sigma, CLEAN_DATA_SIGMAS, FINAL_ROUNDS, SCALE_ROUNDS
-        )
+            U, V, TANGENT_BASIS, a, b, sigma, CLEAN_DATA_SIGMAS, FINAL_ROUNDS, SCALE_ROUNDS,
+            COOK_CUTOFF,
+        )  # fmt: skip
     factors = EssentialFactors(U, V)
     inliers, pose_index = inliers_and_pose_kernel()(U, V, a, b, tau)
     R, t = decompose(factors)[int(pose_index)]
