@@ -26,7 +26,13 @@ a set of correspondences free of gross outliers. :func:`estimate_pair` provides 
    ``sigma`` re-estimated and the inliers re-selected each round (stopping when they repeat);
    when no distance lies beyond :data:`CLEAN_DATA_SIGMAS` ``sigma`` the data look outlier-free
    and every correspondence is kept (plain least squares, the maximum-likelihood estimate for
-   Gaussian noise).
+   Gaussian noise). Two tests no distance can make follow: a correspondence that triangulates
+   behind either camera for the present pose is left out (an outlier can lie on its epipolar
+   line by chance, but then it is as likely behind a camera as in front), and after the rounds
+   the points whose Cook's distance (the fit's displacement without the point, in units of the
+   fit's own uncertainty) exceeds :data:`COOK_CUTOFF` are dropped and the fit repeated. A
+   random outlier within ``3 sigma`` of its line is rare (under one a pair at 20 % outliers),
+   but one far from the other points can move the translation direction by degrees.
 5. *Model selection (planar degeneracy).* A homography is sought among the essential matrix's
    inliers (four-point RANSAC with the usual stopping rule, DLT re-fits). When fewer than
    :data:`PARALLAX_SUPPORT` of them lie off it (little plane-and-parallax support; the plain DLT
@@ -37,11 +43,12 @@ a set of correspondences free of gross outliers. :func:`estimate_pair` provides 
    being kept.
 6. The pose ``(R, t)`` is chosen by chirality on the final inliers.
 
-Speed: steps 1-4 are one compiled call (:mod:`carote.vision._robust_essential_kernel`), and the
-chirality test, the homography search, its polish and the twin choice are compiled too
-(numba, :mod:`carote.vision._homography_kernel`); Python only validates the input, calls
-OpenCV's ``decomposeHomographyMat`` for planar scenes and builds the result. No Python runs per
-hypothesis. The Levenberg-Marquardt iterations are those of the numpy reference
+Speed: for a scene that is not nearly planar, steps 1-4 and 6 are one compiled call
+(:func:`carote.vision._robust_essential_kernel.estimate_kernel`; numba): no Python runs per
+hypothesis, and Python only validates the input and builds the result. A plane candidate's
+homography polish, twin choice and (if it is no plane after all) final refinement are compiled
+too (:mod:`carote.vision._homography_kernel`), around OpenCV's ``decomposeHomographyMat``. The
+Levenberg-Marquardt iterations are those of the numpy reference
 :func:`carote.vision.pair.refine_sampson`, stopped early once a step gains less than a fraction
 ``1e-6`` of the cost. Timings against PoseLib: ``docs/vo_peers.md``.
 """
