@@ -161,7 +161,8 @@ def test_an_influential_outlier_near_its_epipolar_line_is_dropped() -> None:
     direction = np.array([-normal[1], normal[0]])
     foot = -line[2] * normal / np.hypot(line[0], line[1])
     p = np.array([*(foot + 0.35 * direction - 2.5e-3 * normal), 1.0])
-    assert abs(p[0]) < 0.4 and abs(p[1]) < 0.3
+    assert abs(p[0]) < 0.4
+    assert abs(p[1]) < 0.3
     planted_a = np.vstack([a, p])
     planted_b = np.vstack([b, q])
     kept = _final(truth, a, b)
