@@ -27,9 +27,13 @@ def _homogeneous(x: np.ndarray) -> np.ndarray:
 
 
 def _kernels() -> dict:
-    from carote.vision import _homography_kernel, _robust_essential_kernel
+    from carote.vision import _homography_kernel, _matrix3_kernel, _robust_essential_kernel
 
-    return {**_homography_kernel._compile(), **_robust_essential_kernel._compile()}
+    return {
+        **_matrix3_kernel.compile_matrix3(),
+        **_homography_kernel._compile(),
+        **_robust_essential_kernel._compile(),
+    }
 
 
 def _rotation(rng: np.random.Generator) -> np.ndarray:
@@ -43,7 +47,7 @@ def test_compiled_poses_are_those_of_decompose(seed: int) -> None:
     factors = EssentialFactors(_rotation(rng), _rotation(rng))
     pose = _kernels()["_pose"]
     for index, (R, t) in enumerate(decompose(factors)):
-        R_k, t_k = pose(factors.U, factors.V, index)
+        R_k, t_k = pose(np.ascontiguousarray(factors.U), np.ascontiguousarray(factors.V), index)
         np.testing.assert_allclose(R_k, R, atol=1e-14)
         np.testing.assert_allclose(t_k, t, atol=1e-15)
 
@@ -99,16 +103,16 @@ def test_cook_distances_match_the_definition_on_a_finite_difference_jacobian() -
     h = np.einsum("nk,kl,nl->n", J, np.linalg.inv(J.T @ J), J)
     s2 = float(rho @ rho) / (len(rho) - 5)
     expected = rho**2 / (5.0 * s2) * h / (1.0 - h) ** 2
-    found = _kernels()["_cook_distances"](factors.U, factors.V, TANGENT_BASIS, a, b)
+    U, V = (np.ascontiguousarray(m) for m in (factors.U, factors.V))
+    found = _kernels()["_cook_distances"](U, V, TANGENT_BASIS, a, b)
     np.testing.assert_allclose(found, expected, rtol=1e-6)
 
 
 def _final(factors: EssentialFactors, a: np.ndarray, b: np.ndarray, cutoff: float = 1.0) -> tuple:
     from carote.vision._robust_essential_kernel import final_refinement_kernel
 
-    return final_refinement_kernel()(
-        factors.U, factors.V, TANGENT_BASIS, a, b, 1.25e-3, 5.0, 3, 3, cutoff
-    )
+    U, V = (np.ascontiguousarray(m) for m in (factors.U, factors.V))
+    return final_refinement_kernel()(U, V, TANGENT_BASIS, a, b, 1.25e-3, 5.0, 3, 3, cutoff)
 
 
 def test_a_point_behind_the_cameras_is_left_out_however_well_it_fits() -> None:

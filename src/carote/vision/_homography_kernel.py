@@ -20,6 +20,7 @@ import numpy.typing as npt
 
 from carote.numba_kernels import jit_in_place
 from carote.validation import FloatArray
+from carote.vision import _matrix3_kernel
 
 __all__ = ["MISS_PROBABILITY", "homography_kernel", "transfer_lm_kernel"]
 
@@ -50,35 +51,6 @@ def _conditioning(points: FloatArray) -> FloatArray:
     T[1, 2] = -scale * cy
     T[2, 2] = 1.0
     return T
-
-
-def _product3(A: FloatArray, B: FloatArray) -> FloatArray:
-    """``A B`` of two 3 x 3 matrices, written out (a library call costs more than its flops)."""
-    out = np.empty((3, 3))
-    for r in range(3):
-        for c in range(3):
-            out[r, c] = A[r, 0] * B[0, c] + A[r, 1] * B[1, c] + A[r, 2] * B[2, c]
-    return out
-
-
-def _inverse3(H: FloatArray) -> tuple[FloatArray, float]:
-    """``(H^-1, det H)`` by the adjugate; the inverse is meaningless when ``det H`` is 0."""
-    c00 = H[1, 1] * H[2, 2] - H[1, 2] * H[2, 1]
-    c01 = H[1, 2] * H[2, 0] - H[1, 0] * H[2, 2]
-    c02 = H[1, 0] * H[2, 1] - H[1, 1] * H[2, 0]
-    det = H[0, 0] * c00 + H[0, 1] * c01 + H[0, 2] * c02
-    out = np.empty((3, 3))
-    inv = 1.0 / det if det != 0.0 else 0.0
-    out[0, 0] = c00 * inv
-    out[1, 0] = c01 * inv
-    out[2, 0] = c02 * inv
-    out[0, 1] = (H[0, 2] * H[2, 1] - H[0, 1] * H[2, 2]) * inv
-    out[1, 1] = (H[0, 0] * H[2, 2] - H[0, 2] * H[2, 0]) * inv
-    out[2, 1] = (H[0, 1] * H[2, 0] - H[0, 0] * H[2, 1]) * inv
-    out[0, 2] = (H[0, 1] * H[1, 2] - H[0, 2] * H[1, 1]) * inv
-    out[1, 2] = (H[0, 2] * H[1, 0] - H[0, 0] * H[1, 2]) * inv
-    out[2, 2] = (H[0, 0] * H[1, 1] - H[0, 1] * H[1, 0]) * inv
-    return out, det
 
 
 def _error_squared(
@@ -223,8 +195,8 @@ def _homography_ransac(
         Hn = np.ones((3, 3))
         for k in range(8):
             Hn[k // 3, k % 3] = h[k]
-        H = _product3(_product3(T_i_inv, Hn), T_j)
-        H_inv, det = _inverse3(H)
+        H = _matrix3_kernel._product3(_matrix3_kernel._product3(T_i_inv, Hn), T_j)
+        H_inv, det = _matrix3_kernel._inverse3(H)
         if not math.isfinite(det) or abs(det) < 1e-12:
             continue
         # Counted until the sample can no longer beat the best (exact: the same best wins).
@@ -367,12 +339,12 @@ _COMPILED: dict[str, Callable[..., Any]] = {}
 
 def _compile() -> dict[str, Callable[..., Any]]:
     """Compile the loops (or load them from numba's cache) once per process."""
+    if not _COMPILED:  # the kernels these loops call, compiled first
+        _matrix3_kernel.compile_matrix3()
     return jit_in_place(
         globals(),
         (
             "_conditioning",
-            "_product3",
-            "_inverse3",
             "_error_squared",
             "_within_limit",
             "_errors_squared",

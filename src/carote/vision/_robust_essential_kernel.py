@@ -12,12 +12,13 @@ runs per hypothesis:
    stays). The run stops when ``(1 - w^5)^k <= 1 - confidence`` after ``k`` samples, with ``w``
    the inlier fraction of the best hypothesis (at least ``min_iterations``, at most
    ``max_iterations`` samples), as in PoseLib and OpenCV.
-2. *Local optimization at ``tau``* of each kept hypothesis (inlier selection alternating with
-   Levenberg-Marquardt on the Sampson residuals, :mod:`carote.vision._sampson_kernel`).
-3. *Local optimization at the data's scale* ``LO_SIGMAS sigma`` from the winner and the kept
-   hypotheses that score better there.
+2. *Ranking* of the kept hypotheses by a short local optimization at ``tau`` (inlier selection
+   and Levenberg-Marquardt on the Sampson residuals, :mod:`carote.vision._sampson_kernel`).
+3. *Local optimization at the data's scale* ``LO_SIGMAS sigma`` (``sigma`` from the best ranked
+   hypothesis's distances) from it and the kept hypotheses that score better there.
 4. *Final refinement*: least squares on the inliers of ``3 sigma`` (every point when none lies
-   beyond ``CLEAN_DATA_SIGMAS sigma``), ``sigma`` renewed each round.
+   beyond ``CLEAN_DATA_SIGMAS sigma``) in front of both cameras, ``sigma`` renewed each round,
+   then without the points of Cook's distance above a cut.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ import numpy.typing as npt
 
 from carote.numba_kernels import jit_in_place
 from carote.validation import FloatArray
-from carote.vision import _five_point_kernel, _homography_kernel, _sampson_kernel
+from carote.vision import _five_point_kernel, _homography_kernel, _matrix3_kernel, _sampson_kernel
 
 __all__ = [
     "ESSENTIAL",
@@ -229,12 +230,14 @@ def _lm(
             for k in range(5):
                 damped[k, k] += damping * scale
             step = _sampson_kernel._solve(damped, -gradient)
-            trial_U = U @ _sampson_kernel._so3_exp(
+            turn_U = _sampson_kernel._so3_exp(
                 step[0] * _INV_SQRT2, step[1] * _INV_SQRT2, 0.5 * step[2]
             )
-            trial_V = V @ _sampson_kernel._so3_exp(
+            turn_V = _sampson_kernel._so3_exp(
                 step[3] * _INV_SQRT2, step[4] * _INV_SQRT2, -0.5 * step[2]
             )
+            trial_U = _matrix3_kernel._product3(U, turn_U)
+            trial_V = _matrix3_kernel._product3(V, turn_V)
             trial_cost = _derivatives(
                 trial_U, trial_V, basis, x_i, x_j, trial_gradient, trial_normal
             )
@@ -393,9 +396,8 @@ def _robust_essential(
             usable += 1
     if usable == 0:
         return U_best, V_best, np.inf, 0, samples, -1.0
-    # Step 2: local optimization of every kept hypothesis at tau.
-    # A short optimization (one round, SHORT_LO_ITERATIONS steps) ranks the kept basins, then
-    # the best of them is optimized fully.
+    # Step 2: a short local optimization at tau (one round, SHORT_LO_ITERATIONS steps) ranks
+    # the kept basins; the best one's distances give the noise scale.
     best_score = np.inf
     for h in range(usable):
         U, V, score = _local_optimization(
@@ -405,12 +407,15 @@ def _robust_essential(
             best_score = score
             U_best = U
             V_best = V
-    U_best, V_best, best_score = _local_optimization(U_best, V_best, basis, x_i, x_j, tau, 4, 10)
-    # Step 3: at the data's own scale.
+    # Step 3: the full local optimization at the data's own scale.
     sigma = _sampson_kernel._noise_scale(
         _sampson_kernel._distances(U_best, V_best, x_i, x_j), tau, scale_rounds
     )
-    if sigma > 0.0:
+    if sigma <= 0.0:  # too few points within tau for a scale: at tau itself
+        U_best, V_best, best_score = _local_optimization(
+            U_best, V_best, basis, x_i, x_j, tau, 4, 10
+        )
+    else:
         tau_data = lo_sigmas * sigma
         first = _msac(U_best, V_best, x_i, x_j, tau_data)
         U_first = U_best.copy()

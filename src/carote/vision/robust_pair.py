@@ -11,17 +11,16 @@ a set of correspondences free of gross outliers. :func:`estimate_pair` provides 
    confidence`` after ``k`` samples (``w`` the best hypothesis's inlier fraction; at least
    :data:`MIN_SAMPLER_ITERATIONS`, at most :data:`MAX_SAMPLER_ITERATIONS`), the rule of PoseLib
    and OpenCV.
-2. *Local optimization.* A short Levenberg-Marquardt run on the Sampson residuals of each kept
-   hypothesis's inliers, in the chart of eq. 5.11 (retraction eq. 5.15), ranks them; the best is
-   then optimized fully: LM alternating with inlier re-selection (``d_k < tau``) until the inlier
-   set stops changing.
-3. *The data's own scale.* The noise level ``sigma`` of the winner's distances is estimated
-   (:func:`noise_scale`, a truncated MAD that does not depend on ``tau``), and the local
-   optimization is repeated at ``LO_SIGMAS * sigma`` from the winner and from the kept
-   hypotheses that score better there. The result then hardly depends on the threshold given:
-   ``tau`` only has to admit the inliers. A sampling threshold of several ``sigma`` otherwise
-   lets the local optimization settle on a model that fits a few outliers close to their
-   epipolar lines.
+2. *Ranking.* A short Levenberg-Marquardt run on the Sampson residuals of each kept
+   hypothesis's inliers at ``tau``, in the chart of eq. 5.11 (retraction eq. 5.15), ranks them.
+3. *Local optimization at the data's own scale.* The noise level ``sigma`` of the best ranked
+   hypothesis's distances is estimated (:func:`noise_scale`, a truncated MAD that does not
+   depend on ``tau``), and the full local optimization (LM alternating with inlier re-selection,
+   ``d_k < LO_SIGMAS sigma``, until the inlier set stops changing) runs from it and from the
+   kept hypotheses that score better at that threshold (at ``tau`` itself when too few points
+   give a scale). The result then hardly depends on the threshold given: ``tau`` only has to
+   admit the inliers. A sampling threshold of several ``sigma`` otherwise lets the local
+   optimization settle on a model that fits a few outliers close to their epipolar lines.
 4. *Final refinement.* Least squares on the Sampson distances of the inliers of ``3 sigma``,
    ``sigma`` re-estimated and the inliers re-selected each round (stopping when they repeat);
    when no distance lies beyond :data:`CLEAN_DATA_SIGMAS` ``sigma`` the data look outlier-free
