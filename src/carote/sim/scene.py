@@ -3,7 +3,8 @@
 :func:`build_youbot_scene` adds to the robot: joint-level velocity servos on the arm (forces within
 the joints' effort limits), velocity servos on the planar base joints (x, y, yaw), an eye-in-hand
 camera whose optical axis is the end effector's z axis, a target carrying a fiducial frame and an
-AprilTag 36h11 on its face towards ``-x`` (:data:`TARGET_T_TAG`), and any number of obstacles.
+AprilTag 36h11 on its face towards ``-x`` (:data:`TARGET_T_TAG`), visual-only textured surroundings
+(:mod:`carote.sim.surroundings`) and any number of obstacles.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from carote.errors import ConfigurationError
 from carote.robots.youbot import youbot_mjcf_path
 from carote.robots.youbot_description import ARM_JOINTS
 from carote.sim.gl_platform import choose_gl_platform
+from carote.sim.surroundings import add_surroundings
 
 __all__ = [
     "TAG_ID",
@@ -95,6 +97,7 @@ def build_youbot_scene(
     target_position: npt.ArrayLike = (1.1, 0.0, 0.3),
     physics_dt: float = 0.002,
     arm_collisions: bool = False,
+    surroundings: bool = True,
 ) -> object:
     """Compile the youBot scene; returns a ``mujoco.MjModel``.
 
@@ -105,6 +108,10 @@ def build_youbot_scene(
         arm_collisions: Let the arm links' capsules collide with the obstacles (and nothing else:
             not the floor, the target or each other). Off by default, where the robot's geoms are
             visual only.
+        surroundings: Texture the floor and put a stand and three low crates, all textured,
+            around the target (:func:`carote.sim.surroundings.add_surroundings`): visual only,
+            so the physics is the same; the eye-in-hand camera then sees features at many
+            depths, not only on the tag's plane.
     """
     choose_gl_platform()  # MuJoCo reads MUJOCO_GL on its first import: a strip may be rendered
     import mujoco
@@ -137,6 +144,8 @@ def build_youbot_scene(
     )
     body.add_site(name="target", size=np.array([0.01, 0.01, 0.01]))
     _add_tag_plate(spec, body)
+    if surroundings:
+        add_surroundings(spec, target, TARGET_HALF_SIDE_M)
     kinds = {
         "box": mujoco.mjtGeom.mjGEOM_BOX,
         "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
