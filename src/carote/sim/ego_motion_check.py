@@ -4,7 +4,8 @@
 and compares every estimated relative pose with the one of the simulator's camera poses
 (:func:`carote.vision.ego_motion.relative_pose`): the rotation error [deg] and the angle between
 the translation directions [deg], for the pairwise estimates and, on the same pairs of frames,
-for the hard-constrained triplets.
+for the hard-constrained triplets. The pairs are consecutive frames, or keyframes at least
+``min_keyframe_parallax_px`` of feature motion apart.
 """
 
 from __future__ import annotations
@@ -24,14 +25,26 @@ __all__ = ["EgoMotionCheck"]
 class EgoMotionCheck:
     """Errors of the ego-motion estimated from the camera's frames."""
 
-    def __init__(self, K: npt.ArrayLike) -> None:
-        """Start a tracker for the camera matrix ``K`` ``(3, 3)`` [px]."""
+    def __init__(self, K: npt.ArrayLike, min_keyframe_parallax_px: float = 0.0) -> None:
+        """Start a tracker for the camera matrix ``K`` ``(3, 3)`` [px].
+
+        Args:
+            K: Camera matrix [px].
+            min_keyframe_parallax_px: Keyframe spacing of the tracker [px]
+                (:class:`carote.vision.ego_motion.EgoMotionTracker`); 0: consecutive frames.
+
+        Raises:
+            ConfigurationError: ``min_keyframe_parallax_px`` outside its range.
+        """
         from carote.vision.ego_motion import EgoMotionTracker
 
-        self.tracker = EgoMotionTracker(K)
-        self._poses: list[FloatArray] = []
-        #: ``(rotation error, translation error, true rotation)`` [deg] of each pair.
-        self.pairs: list[tuple[float, float, float]] = []
+        self.tracker = EgoMotionTracker(K, min_keyframe_parallax_px=min_keyframe_parallax_px)
+        self._frames = 0
+        #: Simulator's camera poses of the last two keyframes (the latest last).
+        self._keyframes: list[FloatArray] = []
+        #: ``(rotation error, translation error, true rotation, true baseline [m], frames
+        #: apart)`` [deg] of each pair.
+        self.pairs: list[tuple[float, float, float, float, int]] = []
         #: Per triplet pair: ``(pairwise rotation error, triplet rotation error, pairwise
         #: translation error, triplet translation error)`` [deg].
         self.triplets: list[tuple[float, float, float, float]] = []
@@ -54,13 +67,17 @@ class EgoMotionCheck:
         from carote.vision.ego_motion import relative_pose
         from carote.vision.metrics import rotation_error_deg, translation_error_deg
 
-        self._poses.append(world_T_camera)
+        self._frames += 1
         step = self.tracker.step(
-            cv2.cvtColor(image, cv2.COLOR_RGB2GRAY), len(self._poses), plane_normal
+            cv2.cvtColor(image, cv2.COLOR_RGB2GRAY), self._frames, plane_normal
         )
         if step is None:
+            if not self._keyframes:
+                self._keyframes.append(world_T_camera)
             return
-        R_true, t_true = relative_pose(self._poses[-2], self._poses[-1])
+        keyframe = self._keyframes[-1]
+        R_true, t_true = relative_pose(keyframe, world_T_camera)
+        baseline = float(np.linalg.norm(world_T_camera[:3, 3] - keyframe[:3, 3]))
         self._last_pairs.append(step.pair)
         if step.pair is None:
             self.frames_without_pose += 1
@@ -71,12 +88,16 @@ class EgoMotionCheck:
                     rotation_error_deg(R, R_true),
                     translation_error_deg(t, t_true),
                     rotation_error_deg(np.eye(3), R_true),
+                    baseline,
+                    step.frames_apart,
                 )
             )
-        if step.triplet is None or len(self._poses) < 3 or len(self._last_pairs) < 2:
+        before = self._keyframes[-2] if len(self._keyframes) >= 2 else None
+        self._keyframes = [keyframe, world_T_camera]
+        if step.triplet is None or before is None or len(self._last_pairs) < 2:
             return
         R12, t12, R23, t23 = step.triplet
-        truths = (relative_pose(self._poses[-3], self._poses[-2]), (R_true, t_true))
+        truths = (relative_pose(before, keyframe), (R_true, t_true))
         for (R, t), pairwise, (Rt, tt) in zip(
             ((R12, t12), (R23, t23)), self._last_pairs[-2:], truths, strict=True
         ):
@@ -92,22 +113,32 @@ class EgoMotionCheck:
             )
 
     def summary(self) -> dict[str, Any]:
-        """Medians of the errors [deg] and the counts of pairs, triplets and failures."""
+        """Medians of the errors [deg], of the true motions, and the counts of pairs and failures.
 
-        def median(values: list[float]) -> float | None:
-            return float(np.median(values)) if values else None
+        The ``*_p90_deg`` entries are 90th percentiles; ``true_baseline_median_m`` is the median
+        distance between a pair's camera centres [m], ``frames_apart_median`` the median
+        number of frames between them.
+        """
 
-        pairs = np.array(self.pairs).reshape(-1, 3)
+        def median(values: Any, q: float = 50.0) -> float | None:
+            return float(np.percentile(values, q)) if len(values) else None
+
+        pairs = np.array(self.pairs, dtype=np.float64).reshape(-1, 5)
         triplets = np.array(self.triplets).reshape(-1, 4)
         return {
+            "min_keyframe_parallax_px": self.tracker.min_keyframe_parallax_px,
             "pairs": len(pairs),
             "pairs_without_pose": self.frames_without_pose,
-            "true_rotation_median_deg": median(list(pairs[:, 2])),
-            "pair_rotation_error_median_deg": median(list(pairs[:, 0])),
-            "pair_translation_error_median_deg": median(list(pairs[:, 1])),
+            "frames_apart_median": median(pairs[:, 4]),
+            "true_rotation_median_deg": median(pairs[:, 2]),
+            "true_baseline_median_m": median(pairs[:, 3]),
+            "pair_rotation_error_median_deg": median(pairs[:, 0]),
+            "pair_rotation_error_p90_deg": median(pairs[:, 0], 90.0),
+            "pair_translation_error_median_deg": median(pairs[:, 1]),
+            "pair_translation_error_p90_deg": median(pairs[:, 1], 90.0),
             "triplet_pairs": len(triplets),
-            "triplet_pairwise_rotation_error_median_deg": median(list(triplets[:, 0])),
-            "triplet_hard_rotation_error_median_deg": median(list(triplets[:, 1])),
-            "triplet_pairwise_translation_error_median_deg": median(list(triplets[:, 2])),
-            "triplet_hard_translation_error_median_deg": median(list(triplets[:, 3])),
+            "triplet_pairwise_rotation_error_median_deg": median(triplets[:, 0]),
+            "triplet_hard_rotation_error_median_deg": median(triplets[:, 1]),
+            "triplet_pairwise_translation_error_median_deg": median(triplets[:, 2]),
+            "triplet_hard_translation_error_median_deg": median(triplets[:, 3]),
         }
