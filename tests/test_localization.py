@@ -214,43 +214,135 @@ def test_relative_pose_maps_points_of_camera_j_into_camera_i() -> None:
     assert np.isclose(np.linalg.norm(t), 1.0)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 16: from the pose the orbit run converges to with the servo guard (issue 13), "
-    "the pair rotation error is 1.13 deg for a true 1.0 deg step: no better than taking the "
-    "camera for still (few features, all on the tag's plane, 2 cm baselines)",
-)
-def test_ego_motion_of_sideways_steps_is_close_to_the_truth(converged: dict[str, Any]) -> None:
-    """Three frames, the base stepping 2 cm sideways and turning 1 deg each: every pair is
-    estimated from the features tracked on the tag, or counted as without a pose; the estimates'
-    errors against the simulator's camera poses are reported (loosely bounded: a 48 mm tag at
-    0.5 m gives few features on one plane)."""
-    plant = converged["localizer"].plant
+def _sideways_steps(
+    plant: YoubotPlant, settings: CameraSettings, frames: int, step_m: float, turn_deg: float
+) -> tuple[dict[str, Any], list[np.ndarray]]:
+    """Frames with the base stepping ``step_m`` sideways and turning ``turn_deg`` each, from
+    the plant's configuration; the localization summary and the frames' grey images."""
     try:
-        localizer = CameraLocalizer(
-            plant, CameraSettings(width_px=640, height_px=480, ego_motion=True), TARGET, 0.01
-        )
+        localizer = CameraLocalizer(plant, settings, TARGET, 0.01)
     except RenderingError as exc:
         pytest.skip(f"offscreen rendering is unavailable here: {exc}")
     q = plant.state().q.copy()
     robot = plant.robot
-    for k in range(3):
-        shifted = q.copy()
-        shifted[robot.n_a + 1] += 0.02 * k
-        shifted[robot.n_a + 2] += np.deg2rad(1.0) * k
-        state = plant.reset(shifted)
-        localizer.localize(k * localizer.steps_per_frame, state)
-    localizer.close()
-    check = localizer.summary()["ego_motion"]
+    images = []
+    try:
+        for k in range(frames):
+            shifted = q.copy()
+            shifted[robot.n_a + 1] += step_m * k
+            shifted[robot.n_a + 2] += np.deg2rad(turn_deg) * k
+            localizer.localize(k * localizer.steps_per_frame, plant.reset(shifted))
+            assert localizer.last_image is not None
+            images.append(cv2.cvtColor(localizer.last_image, cv2.COLOR_RGB2GRAY))
+    finally:
+        localizer.close()
+        plant.reset(q)
+    return localizer.summary(), images
+
+
+def test_ego_motion_of_sideways_steps_is_close_to_the_truth(converged: dict[str, Any]) -> None:
+    """Three frames, the base stepping 2 cm sideways and turning 1 deg each, in the textured
+    scene (floor, backdrop, stand, crates: features at many depths): each pair's rotation is
+    estimated to a small fraction of the true one, its translation direction to a degree or
+    two, and the tag gives a fix in every frame (the textures decode as no tag).
+
+    Measured here (Mesa EGL): pair rotation error 0.002 deg, translation 0.08 deg; the hard
+    triplet of the same pairs is *worse* (0.013 deg, 0.6 deg), bounded but not asserted better.
+    """
+    plant = converged["localizer"].plant
+    settings = CameraSettings(width_px=640, height_px=480, ego_motion=True)
+    summary, images = _sideways_steps(plant, settings, 3, 0.02, 1.0)
+    assert summary["fixes"] == 3
+    detector = cv2.aruco.ArucoDetector(
+        cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11)
+    )
+    for image in images:  # no false tag of any id in the textures
+        _, ids, _ = detector.detectMarkers(image)
+        assert ids is not None
+        assert ids.reshape(-1).tolist() == [TAG_ID]
+    check = summary["ego_motion"]
     assert check["pairs"] == 2
     assert check["pairs_without_pose"] == 0
     assert check["true_rotation_median_deg"] == pytest.approx(1.0, abs=1e-6)
-    assert check["pair_rotation_error_median_deg"] < 2.0
-    # Better than taking the camera for still (whose error would be the true rotation).
-    assert check["pair_rotation_error_median_deg"] < check["true_rotation_median_deg"]
-    assert check["pair_translation_error_median_deg"] < 20.0
+    # A tenth of the true rotation: far better than taking the camera for still.
+    assert check["pair_rotation_error_median_deg"] < 0.1 * check["true_rotation_median_deg"]
+    assert check["pair_translation_error_median_deg"] < 2.0
     assert check["triplet_pairs"] == 2  # the third frame closes one triplet: its two pairs
-    assert check["triplet_hard_rotation_error_median_deg"] < 2.0
+    assert check["triplet_hard_rotation_error_median_deg"] < 0.1
+    assert check["triplet_hard_translation_error_median_deg"] < 5.0
+
+
+def test_keyframes_lengthen_the_baseline_and_sharpen_the_translation(
+    converged: dict[str, Any],
+) -> None:
+    """Seven frames 5 mm and 0.25 deg apart: consecutive pairs see a short baseline; keyframes
+    12 px of feature motion apart span three frames and give a far better translation direction.
+
+    Measured here (Mesa EGL): consecutive pairs 0.021 deg / 3.8 deg (rotation / translation
+    direction), keyframes 0.003 deg / 0.07 deg.
+    """
+    plant = converged["localizer"].plant
+    settings = CameraSettings(
+        width_px=640, height_px=480, ego_motion=True, min_keyframe_parallax_px=12.0
+    )
+    summary, _ = _sideways_steps(plant, settings, 7, 0.005, 0.25)
+    consecutive, keyframes = summary["ego_motion"], summary["ego_motion_keyframes"]
+    assert consecutive["pairs"] == 6
+    assert consecutive["frames_apart_median"] == 1.0
+    assert keyframes["pairs"] >= 2
+    assert keyframes["pairs_without_pose"] == 0
+    assert keyframes["frames_apart_median"] >= 2.0
+    assert keyframes["true_baseline_median_m"] > 1.5 * consecutive["true_baseline_median_m"]
+    assert keyframes["pair_rotation_error_median_deg"] < 0.05
+    assert keyframes["pair_translation_error_median_deg"] < 1.0
+    assert (
+        keyframes["pair_translation_error_median_deg"]
+        < 0.5 * consecutive["pair_translation_error_median_deg"]
+    )
+
+
+@pytest.mark.parametrize("parallax", [-1.0, 101.0])
+def test_a_keyframe_parallax_outside_its_range_is_refused(parallax: float) -> None:
+    from carote.sim.ego_motion_check import EgoMotionCheck
+
+    with pytest.raises(
+        ConfigurationError, match=r"min_keyframe_parallax_px must lie in \[0, 100\]"
+    ):
+        EgoMotionCheck(np.eye(3), parallax)
+
+
+def test_surroundings_are_visual_only_and_leave_the_physics_unchanged() -> None:
+    """The textured floor, backdrop, stand and crates collide with nothing: the same commands
+    give bit-identical trajectories with and without them."""
+    import mujoco
+
+    bare = build_youbot_scene((), TARGET, surroundings=False)
+    dressed = build_youbot_scene((), TARGET)
+    model: Any = dressed
+    before = {bare.geom(k).name for k in range(bare.ngeom)}  # type: ignore[attr-defined]
+    added = [k for k in range(model.ngeom) if model.geom(k).name not in before]
+    assert len(added) == 5  # backdrop, stand, three crates
+    for geom in added:
+        assert model.geom_contype[geom] == 0
+        assert model.geom_conaffinity[geom] == 0
+    trajectories = []
+    for model in (bare, dressed):
+        data = mujoco.MjData(model)
+        data.ctrl[:] = 0.3 * np.sin(np.arange(model.nu))
+        for _ in range(200):
+            mujoco.mj_step(model, data)
+        trajectories.append(np.concatenate([data.qpos, data.qvel]))
+    np.testing.assert_array_equal(trajectories[0], trajectories[1])
+    detector = cv2.aruco.ArucoDetector(
+        cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11)
+    )
+    for name in ("floor_concrete", "wall_plaster", "crate_wood"):  # the textures decode as no tag
+        texture = model.texture(name)
+        size = (int(texture.height[0]), int(texture.width[0]), 3)
+        start = int(texture.adr[0])
+        rgb = model.tex_data[start : start + int(np.prod(size))].reshape(size)
+        _, ids, _ = detector.detectMarkers(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY))
+        assert ids is None or len(ids) == 0, name
 
 
 def test_exposure_blurs_only_a_moving_camera(converged: dict[str, Any]) -> None:

@@ -423,6 +423,15 @@ class LocalizationTable:
         unit="s",
         bounds=Bounds(0.0, 0.1),
     )
+    min_keyframe_parallax_px: float = param(
+        0.0,
+        Kind.NUMBER,
+        "With `ego_motion`, also estimate the motion between keyframes whose tracked features "
+        "moved at least this far (median), reported as `ego_motion_keyframes` beside the "
+        "consecutive frames' `ego_motion`; 0: consecutive frames only.",
+        unit="px",
+        bounds=Bounds(0.0, 100.0),
+    )
 
 
 @dataclass(frozen=True)

@@ -75,6 +75,10 @@ class CameraSettings:
         exposure_s: Exposure time [s]: a frame is the mean of :data:`BLUR_SAMPLES` renders
             spread over the exposure, the joints moving at their current rates (motion blur);
             0 renders the instant.
+        min_keyframe_parallax_px: With ``ego_motion``, also estimate the motion between
+            keyframes whose features moved at least this far (median) [px], in ``[0, 100]``
+            (:class:`carote.vision.ego_motion.EgoMotionTracker`), reported beside the
+            consecutive frames' as ``ego_motion_keyframes``; 0: consecutive frames only.
     """
 
     rate_hz: float = 10.0
@@ -86,6 +90,7 @@ class CameraSettings:
     max_edge_width_px: float = 3.0
     ego_motion: bool = False
     exposure_s: float = 0.0
+    min_keyframe_parallax_px: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -101,6 +106,8 @@ class CameraFrame:
         truth: The simulator's target position [m] ``(3,)``.
         render_s: Wall-clock time of the rendering [s].
         detect_s: Wall-clock time of detection and pose [s].
+        ego_motion_s: Wall-clock time of the ego-motion check (tracking, pairs, triplets) [s];
+            0 without ``ego_motion``.
     """
 
     time_s: float
@@ -110,6 +117,7 @@ class CameraFrame:
     truth: FloatArray
     render_s: float
     detect_s: float
+    ego_motion_s: float = 0.0
 
 
 class CameraLocalizer:
@@ -137,6 +145,7 @@ class CameraLocalizer:
         choose_gl_platform()
         import mujoco
 
+        from carote.vision.ego_motion import MAX_KEYFRAME_PARALLAX_PX
         from carote.vision.fiducial import FiducialDetector
 
         self.plant = plant
@@ -174,6 +183,15 @@ class CameraLocalizer:
         self.frames: list[CameraFrame] = []
         self.last_image: npt.NDArray[np.uint8] | None = None
         self.ego_motion = EgoMotionCheck(self.K) if settings.ego_motion else None
+        parallax = check.scalar("min_keyframe_parallax_px", settings.min_keyframe_parallax_px)
+        if not 0.0 <= parallax <= MAX_KEYFRAME_PARALLAX_PX:
+            raise ConfigurationError(
+                f"min_keyframe_parallax_px must lie in [0, {MAX_KEYFRAME_PARALLAX_PX:g}] px, "
+                f"got {parallax!r}"
+            )
+        self.ego_motion_keyframes = (
+            EgoMotionCheck(self.K, parallax) if settings.ego_motion and parallax > 0.0 else None
+        )
         exposure = check.scalar("exposure_s", settings.exposure_s, minimum=0.0)
         if exposure > 0.0 and model.nq != model.nv:
             raise ConfigurationError("exposure_s > 0 needs a scene without free or ball joints")
@@ -255,9 +273,14 @@ class CameraLocalizer:
                 self._accepted = True
         detected = time.perf_counter()
         self.last_image = image
+        tracked = detected
         if self.ego_motion is not None:
             normal = None if observation.tag_in_camera is None else observation.tag_in_camera[:3, 2]
-            self.ego_motion.add(image, self.true_world_T_camera(), normal)
+            truth = self.true_world_T_camera()
+            self.ego_motion.add(image, truth, normal)
+            if self.ego_motion_keyframes is not None:
+                self.ego_motion_keyframes.add(image, truth, normal)
+        tracked = time.perf_counter()
         self.frames.append(
             CameraFrame(
                 state.time,
@@ -267,6 +290,7 @@ class CameraLocalizer:
                 np.asarray(state.target, dtype=np.float64).copy(),
                 rendered - started,
                 detected - rendered,
+                tracked - detected,
             )
         )
 
@@ -313,17 +337,31 @@ class CameraLocalizer:
             "estimate_error_median_m": stat(held_error, 50),
             "estimate_error_p95_m": stat(held_error, 95),
             **({} if self.ego_motion is None else {"ego_motion": self.ego_motion.summary()}),
+            **(
+                {}
+                if self.ego_motion_keyframes is None
+                else {"ego_motion_keyframes": self.ego_motion_keyframes.summary()}
+            ),
         }
 
     def timing(self) -> dict[str, Any]:
-        """Mean wall-clock times of rendering and detection [s] and the rate they allow [Hz]."""
+        """Mean wall-clock times of rendering and detection [s] and the rate they allow [Hz].
+
+        With ``ego_motion`` also the mean time of the ego-motion check (both trackers when
+        keyframes are on) and the rate of rendering, detection and ego-motion together.
+        """
         frames = self.frames
         if not frames:
             return {"frames": 0}
         render = float(np.mean([f.render_s for f in frames]))
         detect = float(np.mean([f.detect_s for f in frames]))
-        return {
+        timing = {
             "render_time_mean_s": render,
             "detect_time_mean_s": detect,
             "frames_per_second": 1.0 / (render + detect),
         }
+        if self.ego_motion is not None:
+            ego = float(np.mean([f.ego_motion_s for f in frames]))
+            timing["ego_motion_time_mean_s"] = ego
+            timing["frames_per_second_with_ego_motion"] = 1.0 / (render + detect + ego)
+        return timing

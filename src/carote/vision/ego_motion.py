@@ -122,8 +122,12 @@ def _twin_facing(
 
 @dataclass
 class _Tracks:
-    """Features followed from a keyframe: their pixels at each keyframe since, and in the last
-    frame (mutable working state of :class:`EgoMotionTracker`)."""
+    """Features followed from a keyframe (working state of :class:`EgoMotionTracker`).
+
+    Attributes:
+        at_keyframes: Their pixels at each keyframe since the one they were found in ``(N, 2)``.
+        now: Their pixels in the last frame ``(N, 2)``.
+    """
 
     at_keyframes: list[FloatArray]
     now: FloatArray
@@ -222,9 +226,10 @@ class EgoMotionTracker:
         if len(points) == 0:
             return points, np.zeros(0, dtype=bool)
         start = points.astype(np.float32).reshape(-1, 1, 2)
-        window = {"winSize": (15, 15), "maxLevel": 3}
         if guess is None:
-            forward, ok, _ = cv2.calcOpticalFlowPyrLK(first, second, start, None, **window)
+            forward, ok, _ = cv2.calcOpticalFlowPyrLK(
+                first, second, start, None, winSize=(15, 15), maxLevel=3
+            )
         else:
             forward, ok, _ = cv2.calcOpticalFlowPyrLK(
                 first,
@@ -232,9 +237,12 @@ class EgoMotionTracker:
                 start,
                 guess.astype(np.float32).reshape(-1, 1, 2),
                 flags=cv2.OPTFLOW_USE_INITIAL_FLOW,
-                **window,
+                winSize=(15, 15),
+                maxLevel=3,
             )
-        back, ok_back, _ = cv2.calcOpticalFlowPyrLK(second, first, forward, None, **window)
+        back, ok_back, _ = cv2.calcOpticalFlowPyrLK(
+            second, first, forward, None, winSize=(15, 15), maxLevel=3
+        )
         trip = np.linalg.norm((back - start).reshape(-1, 2), axis=1)
         kept = (ok.reshape(-1) == 1) & (ok_back.reshape(-1) == 1) & (trip < MAX_ROUND_TRIP_PX)
         return np.asarray(forward.reshape(-1, 2), dtype=np.float64), kept
@@ -278,7 +286,7 @@ class EgoMotionTracker:
         self._since_keyframe += 1
         fresh = self._follow(self._fresh, previous, image)
         self._chain = self._follow(self._chain, previous, image)
-        assert fresh is not None and self._fresh is not None
+        assert fresh is not None
         self._fresh = fresh
         a, b = fresh.at_keyframes[-1], fresh.now
         parallax = float(np.median(np.linalg.norm(b - a, axis=1))) if len(a) else 0.0
@@ -322,7 +330,9 @@ class EgoMotionTracker:
     def _promote(self, image: npt.NDArray[np.uint8], fresh: _Tracks | None) -> None:
         """Make ``image`` the keyframe; the tracks ``fresh`` found in the last one become the chain."""
         self._keyframe = image
-        self._chain = None if fresh is None else _Tracks([*fresh.at_keyframes, fresh.now], fresh.now)
+        self._chain = (
+            None if fresh is None else _Tracks([*fresh.at_keyframes, fresh.now], fresh.now)
+        )
         self._fresh = self._detect(image)
         self._detected = len(self._fresh)
         self._keyframe_span, self._since_keyframe = self._since_keyframe, 0
