@@ -33,6 +33,9 @@ MIN_TRACKS = 12
 #: Inlier threshold of the pair estimator [px] (converted with the focal length): tracks whose
 #: round trip may be off by :data:`MAX_ROUND_TRIP_PX` are no more accurate than that.
 INLIER_THRESHOLD_PX = 1.0
+#: Smallest ``|cos|`` of the angle between a homography twin's plane normal and the plane-normal
+#: hint for the hint to pick that twin (25 deg).
+MIN_TWIN_ALIGNMENT = 0.9
 #: Largest :attr:`EgoMotionTracker.min_keyframe_parallax_px` [px].
 MAX_KEYFRAME_PARALLAX_PX = 100.0
 #: A frame becomes a keyframe, whatever its parallax, once fewer than this fraction of the
@@ -92,7 +95,9 @@ def _twin_facing(
     ``H = R + t n^T / d`` with ``n`` in view ``j``'s frame (OpenCV's ``decomposeHomographyMat``);
     of the four decompositions the two with the points in front of view ``j`` are the twins, and
     the one whose ``n`` makes the smaller angle with ``normal`` (either sign) is returned as
-    ``(R, t / |t|)``; ``None`` when no homography or no decomposition is found.
+    ``(R, t / |t|)``; ``None`` when no homography or no decomposition is found, or when no
+    twin's plane is within ``arccos`` :data:`MIN_TWIN_ALIGNMENT` of ``normal`` (the dominant
+    plane is then another one, e.g. the floor, and the hint says nothing about it).
     """
     import cv2
 
@@ -117,7 +122,9 @@ def _twin_facing(
         alignment = abs(float(n @ unit)) / max(float(np.linalg.norm(n)), 1e-300)
         if best is None or alignment > best[0]:
             best = (alignment, np.asarray(rotations[k], dtype=np.float64), t / norm)
-    return None if best is None else (best[1], best[2])
+    if best is None or best[0] < MIN_TWIN_ALIGNMENT:
+        return None
+    return best[1], best[2]
 
 
 @dataclass
