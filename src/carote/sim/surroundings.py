@@ -3,14 +3,16 @@
 A bare scene shows the camera its target's tag and an untextured floor: every trackable feature
 lies on the tag's plane, a degenerate set-up for the relative pose of two views (chapter 5; the
 homography's twins) with baselines of millimetres. :func:`add_surroundings` gives the floor a
-procedural concrete texture and puts a textured stand under the target and three low textured
-crates on the floor near it, so features lie at many depths.
+procedural concrete texture, stands a textured backdrop wall behind the target (facing the tag's
+side, :data:`WALL_DISTANCE_M` behind it) and puts a textured stand under the target and three
+low textured crates on the floor near it, so features lie at many depths and on several planes.
 
 Everything added is visual only (``contype = conaffinity = 0``, static geoms of the world body):
 the physics, the controller's obstacles and so every ground-truth run are unchanged. The stand is
 narrower than the target and lies behind the tag's plane, and the crates' tops are at most
 :data:`CRATE_TOP_MAX_M` above the floor, below any line of sight from a camera higher than that to
-the tag. The textures are band-limited noise made here by NumPy (no file, no download), with no
+the tag; the wall is a plane (one-sided), behind the target from every viewpoint that sees the
+tag. The textures are band-limited noise made here by NumPy (no file, no download), with no
 black-on-white squares that a fiducial detector could decode.
 """
 
@@ -43,12 +45,14 @@ CRATES = (
     ((-0.05, -0.34), (0.06, 0.06, 0.05)),
 )
 #: Distance of the backdrop wall behind the target's centre, along the tag's normal away from
-#: the viewer (``+x``) [m], and its half width (along ``y``) and half height [m].
-WALL_DISTANCE_M = 0.8
+#: the viewer (``+x``) [m], and its half width (along ``y``) and half height [m]. At 1.2 m it
+#: stands behind the free camera of the image strips (:func:`carote.sim.render_configurations`,
+#: 2.2 m from the target at azimuth 120 deg, 1 m further along ``+x``), so it hides nothing there.
+WALL_DISTANCE_M = 1.2
 WALL_HALF_WIDTH_M = 1.5
 WALL_HALF_HEIGHT_M = 0.75
-#: Side of the wall's texture tile [m] and its texels (4 mm a texel).
-WALL_TILE_M = 1.0
+#: Side of the wall's texture tile [m] and its texels (8 mm a texel).
+WALL_TILE_M = 2.0
 WALL_TEXELS = 256
 
 

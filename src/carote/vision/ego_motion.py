@@ -30,9 +30,12 @@ __all__ = ["EgoMotionStep", "EgoMotionTracker", "relative_pose"]
 MAX_ROUND_TRIP_PX = 1.0
 #: Fewest tracked features for a pose.
 MIN_TRACKS = 12
-#: Inlier threshold of the pair estimator [px] (converted with the focal length): tracks whose
-#: round trip may be off by :data:`MAX_ROUND_TRIP_PX` are no more accurate than that.
-INLIER_THRESHOLD_PX = 1.0
+#: Inlier threshold of the pair estimator [px] (converted with the focal length). The rendered
+#: frames' tracks lie within 0.02-0.05 px (median) of the true epipolar lines; at 1 px, half a
+#: pixel of off-plane parallax still fitted the floor's homography and the twin it leaves was
+#: often wrong (docs/vo_camera.md). The sampler, the model selection (homography within 1.25
+#: times it) and the reported inliers use it; later stages estimate the noise from the data.
+INLIER_THRESHOLD_PX = 0.5
 #: Smallest ``|cos|`` of the angle between a homography twin's plane normal and the plane-normal
 #: hint for the hint to pick that twin (25 deg).
 MIN_TWIN_ALIGNMENT = 0.9
