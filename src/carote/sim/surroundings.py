@@ -18,6 +18,7 @@ black-on-white squares that a fiducial detector could decode.
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -89,18 +90,22 @@ def noise_texture(
     return np.asarray(np.clip(np.rint(rgb), 0, 255), dtype=np.uint8)
 
 
-def _material(spec: Any, name: str, image: npt.NDArray[np.uint8], per_metre: float) -> None:
-    """Add the 2-D texture ``image`` and a material ``name`` repeating it ``per_metre`` times."""
+@functools.lru_cache(maxsize=8)
+def _texture_bytes(texels: int, seed: int, tint: tuple[float, float, float]) -> bytes:
+    """:func:`noise_texture`'s bytes, made once per process (every scene build reuses them)."""
+    return noise_texture(texels, seed, tint).tobytes()
+
+
+def _material(
+    spec: Any, name: str, texels: int, seed: int, tint: tuple[float, float, float], per_metre: float
+) -> None:
+    """Add a noise texture and a material ``name`` repeating it ``per_metre`` times a metre."""
     import mujoco
 
     texture = spec.add_texture(
-        name=name,
-        type=mujoco.mjtTexture.mjTEXTURE_2D,
-        width=image.shape[1],
-        height=image.shape[0],
-        nchannel=3,
+        name=name, type=mujoco.mjtTexture.mjTEXTURE_2D, width=texels, height=texels, nchannel=3
     )
-    texture.data = np.ascontiguousarray(image).tobytes()
+    texture.data = _texture_bytes(texels, seed, tint)
     material = spec.add_material(name=name)
     material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = name
     material.texuniform = True
@@ -122,16 +127,16 @@ def add_surroundings(spec: Any, target: npt.ArrayLike, target_half_side_m: float
     _material(
         spec,
         "floor_concrete",
-        noise_texture(FLOOR_TEXELS, 11, (1.0, 0.97, 0.92)),
+        FLOOR_TEXELS,
+        11,
+        (1.0, 0.97, 0.92),
         1.0 / FLOOR_TILE_M,
     )
     floor = next((geom for geom in spec.geoms if geom.name == "floor"), None)
     if floor is not None:
         floor.material = "floor_concrete"
         floor.rgba = np.array([1.0, 1.0, 1.0, 1.0])
-    _material(
-        spec, "crate_wood", noise_texture(CRATE_TEXELS, 12, (0.95, 0.75, 0.5)), 1.0 / CRATE_TILE_M
-    )
+    _material(spec, "crate_wood", CRATE_TEXELS, 12, (0.95, 0.75, 0.5), 1.0 / CRATE_TILE_M)
     visual = {"contype": 0, "conaffinity": 0, "material": "crate_wood"}
     bottom = float(centre[2]) - target_half_side_m
     if bottom > 0.01:
@@ -143,9 +148,7 @@ def add_surroundings(spec: Any, target: npt.ArrayLike, target_half_side_m: float
             rgba=np.array([1.0, 1.0, 1.0, 1.0]),
             **visual,
         )
-    _material(
-        spec, "wall_plaster", noise_texture(WALL_TEXELS, 13, (0.8, 0.85, 0.95)), 1.0 / WALL_TILE_M
-    )
+    _material(spec, "wall_plaster", WALL_TEXELS, 13, (0.8, 0.85, 0.95), 1.0 / WALL_TILE_M)
     # A plane's normal is its local z: turned by -90 deg about y it faces the viewer (-x), its
     # local x along the world's z and its local y along the world's y.
     spec.worldbody.add_geom(
