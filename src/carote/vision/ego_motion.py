@@ -130,7 +130,7 @@ def _twin_facing(
     return best[1], best[2]
 
 
-@dataclass
+@dataclass(frozen=True)
 class _Tracks:
     """Features followed from a keyframe (working state of :class:`EgoMotionTracker`).
 
@@ -156,8 +156,9 @@ class EgoMotionTracker:
     With ``min_keyframe_parallax_px = 0`` every frame is a keyframe: each pair is two consecutive
     frames and each triplet three. Otherwise the features found in the last keyframe are followed
     frame by frame, and a pair (keyframe, frame) is estimated only once their median displacement
-    since the keyframe reaches ``min_keyframe_parallax_px`` (or fewer than
-    :data:`KEYFRAME_TRACK_FRACTION` of them are left): the frame then becomes the next keyframe.
+    in the image (the rotation's share included) since the keyframe reaches
+    ``min_keyframe_parallax_px`` (or fewer than :data:`KEYFRAME_TRACK_FRACTION` of them are
+    left): the frame then becomes the next keyframe.
     The baselines are then longer than one frame's motion, and the triplets span three keyframes.
     Each frame's pixels are measured against the keyframe itself (the frame-to-frame flow only
     predicts them), so the tracks do not drift over the frames in between.
@@ -265,7 +266,7 @@ class EgoMotionTracker:
             return None
         moved, kept = self._track(previous, image, tracks.now)
         assert self._keyframe is not None
-        if self._keyframe is not previous:
+        if self._keyframe is not previous:  # the keyframe is older than the last frame
             anchored, held = self._track(self._keyframe, image, tracks.at_keyframes[-1], moved)
             moved, kept = anchored, kept & held
         return tracks.kept(kept, moved)
@@ -284,7 +285,8 @@ class EgoMotionTracker:
             plane_normal: Normal of the scene's dominant plane in this frame's camera
                 coordinates ``(3,)`` when known (e.g. a fiducial's pose), either sign. Two views
                 of a plane leave two poses (the homography's twins); when the pair looks planar
-                the twin whose plane is closest to this normal is kept.
+                the twin whose plane is closest to this normal is kept, if it lies within
+                ``arccos`` :data:`MIN_TWIN_ALIGNMENT` of it.
         """
         from carote.vision.robust_pair import estimate_pair
 
