@@ -179,7 +179,7 @@ def test_closed_loop_with_the_camera_localizes_within_a_centimetre(
         ("width_px = 4000", "width_px"),
         ("height_px = 2.5", "height_px"),
         ("max_jump_m = -1.0", "max_jump_m"),
-        ("min_keyframe_parallax_px = 150.0", "localization.min_keyframe_parallax_px"),
+        ("min_keyframe_parallax_px = 150.0", r"min_keyframe_parallax_px must lie in \[0, 100\]"),
     ],
 )
 def test_bad_localization_tables_are_refused(entry: str, key: str) -> None:
