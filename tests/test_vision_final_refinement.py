@@ -108,16 +108,23 @@ def test_cook_distances_match_the_definition_on_a_finite_difference_jacobian() -
     np.testing.assert_allclose(found, expected, rtol=1e-6)
 
 
-def _final(factors: EssentialFactors, a: np.ndarray, b: np.ndarray, cutoff: float = 1.0) -> tuple:
+def _final(
+    factors: EssentialFactors, a: np.ndarray, b: np.ndarray, cutoff: float = 1.0, least: int = 50
+) -> tuple:
     from carote.vision._robust_essential_kernel import final_refinement_kernel
 
     U, V = (np.ascontiguousarray(m) for m in (factors.U, factors.V))
-    return final_refinement_kernel()(U, V, TANGENT_BASIS, a, b, 1.25e-3, 5.0, 3, 3, cutoff)
+    return final_refinement_kernel()(U, V, TANGENT_BASIS, a, b, 1.25e-3, 5.0, 3, 3, cutoff, least)
 
 
-def test_a_point_behind_the_cameras_is_left_out_however_well_it_fits() -> None:
-    """A correspondence exactly on its epipolar line but behind both cameras changes nothing."""
-    scene = random_scene(60, 1.0, 0.0, False, seed=8)
+@pytest.mark.parametrize("seed", [8, 9, 10, 11])
+def test_a_point_behind_the_cameras_is_left_out_however_well_it_fits(seed: int) -> None:
+    """A correspondence exactly on its epipolar line but behind both cameras is not fitted.
+
+    On outlier-free data (every point kept) the result is then the fit without it, bit for bit
+    (the planted zero distance moves the noise scale, which only decides the clean-data test).
+    """
+    scene = random_scene(60, 1.0, 0.0, False, seed=seed)
     a, b = (_homogeneous(x) for x in scene.matches(0, 1))
     R, t = relative_pose(scene.views[0], scene.views[1])
     start = project_to_essential(essential_from_pose(R, t))
@@ -184,3 +191,53 @@ def test_an_influential_outlier_near_its_epipolar_line_is_dropped() -> None:
     # Equal to the fit without the outlier up to the LM's early stop (a step gaining < 1e-6).
     assert gap(with_test) < 1e-6
     assert gap(without_test) > 100.0 * gap(with_test)
+
+
+@pytest.mark.parametrize("count", [12, 20, 40])
+def test_few_points_skip_the_influence_test(count: int) -> None:
+    """Below 50 points the cut would drop inliers (mean leverage 5 / N): the test is skipped.
+
+    Some of these outlier-free scenes do have a point of Cook's distance above 1; the refinement
+    then equals the one with the test switched off, bit for bit.
+    """
+    crossed = 0
+    for seed in range(8):
+        scene = random_scene(count, 1.0, 0.0, False, seed=200 + seed)
+        a, b = (_homogeneous(x) for x in scene.matches(0, 1))
+        R, t = relative_pose(scene.views[0], scene.views[1])
+        start = project_to_essential(essential_from_pose(R, t))
+        U, V = _final(start, a, b)
+        crossed += int(_kernels()["_cook_distances"](U, V, TANGENT_BASIS, a, b).max() > 1.0)
+        U_off, V_off = _final(start, a, b, cutoff=np.inf)
+        np.testing.assert_array_equal(U, U_off)
+        np.testing.assert_array_equal(V, V_off)
+    if count <= 20:
+        assert crossed > 0  # the situation the skip is for does arise
+
+
+def test_the_refit_screen_keeps_a_dominant_plane_and_skips_a_minor_one() -> None:
+    """``refit_fraction``: a plane holding most points is re-fitted as with 0 (same H, bit for
+    bit); a best sample holding fewer than the fraction is returned as sampled."""
+    from carote.vision._homography_kernel import homography_kernel
+
+    rng = np.random.default_rng(12)
+    H_true = np.array([[1.02, 0.03, 0.05], [-0.02, 0.98, -0.04], [0.01, -0.02, 1.0]])
+    x_j = _homogeneous(rng.uniform(-0.4, 0.4, (80, 2)))
+    mapped = x_j @ H_true.T
+    x_i = np.ascontiguousarray(mapped / mapped[:, 2:3])
+    x_i[:, :2] += rng.normal(0.0, 1e-3, (80, 2))
+    samples = np.argsort(rng.random((30, 80)), axis=1)[:, :4].astype(np.int64)
+    kernel = homography_kernel()
+    always, _ = kernel(x_i, x_j, 2.5e-3, samples, 2, 0.0)
+    screened, _ = kernel(x_i, x_j, 2.5e-3, samples, 2, 0.25)
+    np.testing.assert_array_equal(screened, always)
+    # 30 of the 80 points on the plane, the first sample among them: its support (3/8) is under
+    # the fraction asked (1/2), so it comes back unrefitted; without the screen it is refitted.
+    x_i[30:, :2] = rng.uniform(-0.4, 0.4, (50, 2))
+    samples[0] = (0, 1, 2, 3)
+    sampled, _ = kernel(x_i, x_j, 2.5e-3, samples, 0, 0.0)
+    skipped, _ = kernel(x_i, x_j, 2.5e-3, samples, 2, 0.5)
+    refitted, _ = kernel(x_i, x_j, 2.5e-3, samples, 2, 0.0)
+    np.testing.assert_array_equal(skipped, sampled)
+    assert not np.array_equal(refitted, sampled)
+    np.testing.assert_allclose(refitted / refitted[2, 2], H_true, atol=1e-2)

@@ -1,7 +1,8 @@
 """Compiled LO-RANSAC for the essential matrix: five-point samples, MSAC, local optimization.
 
-One call does steps 1-4 of :mod:`carote.vision.robust_pair` in machine code, so that no Python
-runs per hypothesis:
+:func:`_robust_essential` does steps 1-3 of :mod:`carote.vision.robust_pair` in machine code, so
+that no Python runs per hypothesis, and :func:`_estimate` adds the plane screen, step 4 and the
+chirality test in the same call:
 
 1. *Sampling.* Five distinct correspondences per sample (numba's generator, seeded), solved by
    :mod:`carote.vision._five_point_kernel`; every solution is scored by the truncated quadratic
@@ -497,6 +498,7 @@ def _final_refinement(
     final_rounds: int,
     scale_rounds: int,
     cook_cutoff: float,
+    cook_min_points: int,
 ) -> tuple[FloatArray, FloatArray]:
     """Step 4: least squares on the inliers of ``3 sigma`` in front of both views, then influence.
 
@@ -504,9 +506,11 @@ def _final_refinement(
     none lies beyond ``clean_sigmas sigma``) that triangulate in front of both cameras for the
     present pose (a point behind a camera is no inlier, however close to its epipolar line),
     and refits; the rounds stop early when the selection repeats (LM would return its input).
-    Then the points whose Cook's distance exceeds ``cook_cutoff`` (:func:`_cook_distances`) are
-    dropped and the fit repeated once: an outlier that happens to lie near its epipolar line
-    passes every distance test but pulls the fit far more than an inlier would.
+    Then, when at least ``cook_min_points`` are fitted, the points whose Cook's distance
+    exceeds ``cook_cutoff`` (:func:`_cook_distances`) are dropped and the fit repeated once: an
+    outlier that happens to lie near its epipolar line passes every distance test but pulls the
+    fit far more than an inlier would. With few points every point carries a large share of
+    the leverage (``p / N`` on average) and inliers cross the cut too, so the test is skipped.
     """
     count = x_i.shape[0]
     previous = np.empty(0, dtype=np.int64)
@@ -531,7 +535,7 @@ def _final_refinement(
             break  # the same points as the last round: LM would return its result
         previous = index
         U, V = _lm(U, V, basis, x_i[index], x_j[index], 10)
-    if previous.size > 10:
+    if previous.size >= max(cook_min_points, 6):
         a = np.ascontiguousarray(x_i[previous])
         b = np.ascontiguousarray(x_j[previous])
         influence = _cook_distances(U, V, basis, a, b)
@@ -758,6 +762,7 @@ def _estimate(
     final_rounds: int,
     scale_rounds: int,
     cook_cutoff: float,
+    cook_min_points: int,
     homography_limit: float,
     homography_iterations: int,
     homography_refits: int,
@@ -825,8 +830,9 @@ def _estimate(
     V = V_start
     if sigma > 0.0:
         U, V = _final_refinement(
-            U, V, basis, x_i, x_j, sigma, clean_sigmas, final_rounds, scale_rounds, cook_cutoff
-        )
+            U, V, basis, x_i, x_j, sigma, clean_sigmas, final_rounds, scale_rounds, cook_cutoff,
+            cook_min_points,
+        )  # fmt: skip
     inliers, index = _inliers_and_pose(U, V, x_i, x_j, tau)
     R, t = _pose(U, V, index)
     return (
@@ -841,6 +847,7 @@ _COMPILED: dict[str, Callable[..., Any]] = {}
 def _compile() -> dict[str, Callable[..., Any]]:
     """Compile the loops (or load them from numba's cache) once per process."""
     if not _COMPILED:  # the kernels these loops call, compiled first
+        _matrix3_kernel.compile_matrix3()
         _sampson_kernel.local_optimization_kernel()
         _five_point_kernel.compile_five_point()
         _homography_kernel.homography_kernel()
@@ -920,7 +927,7 @@ def final_refinement_kernel() -> Callable[..., tuple[Any, ...]]:
     """The compiled :func:`_final_refinement`.
 
     ``kernel(U, V, TANGENT_BASIS, x_i, x_j, sigma, clean_sigmas, final_rounds, scale_rounds,
-    cook_cutoff)`` returns ``(U, V)``.
+    cook_cutoff, cook_min_points)`` returns ``(U, V)``.
     """
     return _compile()["_final_refinement"]
 

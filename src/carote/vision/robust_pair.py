@@ -29,9 +29,10 @@ a set of correspondences free of gross outliers. :func:`estimate_pair` provides 
    behind either camera for the present pose is left out (an outlier can lie on its epipolar
    line by chance, but then it is as likely behind a camera as in front), and after the rounds
    the points whose Cook's distance (the fit's displacement without the point, in units of the
-   fit's own uncertainty) exceeds :data:`COOK_CUTOFF` are dropped and the fit repeated. A
-   random outlier within ``3 sigma`` of its line is rare (under one a pair at 20 % outliers),
-   but one far from the other points can move the translation direction by degrees.
+   fit's own uncertainty) exceeds :data:`COOK_CUTOFF` are dropped and the fit repeated (with at
+   least :data:`COOK_MIN_POINTS` points). A random outlier within ``3 sigma`` of its line is
+   rare (under one a pair at 20 % outliers), but one far from the other points can move the
+   translation direction by degrees.
 5. *Model selection (planar degeneracy).* A homography is sought among the essential matrix's
    inliers (four-point RANSAC with the usual stopping rule, DLT re-fits). When fewer than
    :data:`PARALLAX_SUPPORT` of them lie off it (little plane-and-parallax support; the plain DLT
@@ -109,8 +110,12 @@ LO_SIGMAS = 2.0
 #: The final refinement keeps every correspondence when none lies this many ``sigma`` out.
 CLEAN_DATA_SIGMAS = 5.0
 #: After the final least squares, points whose Cook's distance exceeds this are dropped and the
-#: fit repeated (1 is the customary cut for an influential observation).
+#: fit repeated (1 is the customary cut for an influential observation) ...
 COOK_CUTOFF = 1.0
+#: ... when at least this many points are fitted (10 per chart coordinate): with fewer, the mean
+#: leverage ``5 / N`` is high and inliers cross the cut (at N = 15, outlier-free: median rotation
+#: error 1.78 deg with the test against 1.59 without).
+COOK_MIN_POINTS = 50
 #: Multiplier of the sampler's adaptive sample count (the stopping rule's count times this), as
 #: PoseLib's ``dyn_num_trials_mult``: 1 stops as soon as the confidence is met.
 SAMPLER_RUNS = 1
@@ -341,7 +346,7 @@ def estimate_pair(
      h_inliers) = estimate_kernel()(
         a, b, TANGENT_BASIS, tau, 1.0 - (1.0 - prob) ** sampler_runs, int(seed), count,
         MIN_SAMPLER_ITERATIONS, MAX_SAMPLER_ITERATIONS, LO_SIGMAS, CLEAN_DATA_SIGMAS,
-        FINAL_ROUNDS, SCALE_ROUNDS, COOK_CUTOFF, limit, HOMOGRAPHY_ITERATIONS,
+        FINAL_ROUNDS, SCALE_ROUNDS, COOK_CUTOFF, COOK_MIN_POINTS, limit, HOMOGRAPHY_ITERATIONS,
         HOMOGRAPHY_REFITS, PRESCREEN_SUPPORT,
     )  # fmt: skip
     if outcome == NO_HYPOTHESIS:
@@ -370,7 +375,7 @@ def estimate_pair(
     if sigma > 0.0:
         U, V = final_refinement_kernel()(
             U, V, TANGENT_BASIS, a, b, sigma, CLEAN_DATA_SIGMAS, FINAL_ROUNDS, SCALE_ROUNDS,
-            COOK_CUTOFF,
+            COOK_CUTOFF, COOK_MIN_POINTS,
         )  # fmt: skip
     factors = EssentialFactors(U, V)
     inliers, pose_index = inliers_and_pose_kernel()(U, V, a, b, tau)
