@@ -335,7 +335,11 @@ def test_surroundings_are_visual_only_and_leave_the_physics_unchanged() -> None:
     detector = cv2.aruco.ArucoDetector(
         cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11)
     )
-    for name in ("floor_concrete", "wall_plaster", "crate_wood"):  # the textures decode as no tag
+    for name in (
+        "surroundings_concrete",
+        "surroundings_plaster",
+        "surroundings_wood",
+    ):  # the textures decode as no tag
         texture = model.texture(name)
         size = (int(texture.height[0]), int(texture.width[0]), 3)
         start = int(texture.adr[0])
@@ -366,3 +370,25 @@ def test_exposure_blurs_only_a_moving_camera(converged: dict[str, Any]) -> None:
     assert observation.rejected in ("blur", "no tag") or (
         observation.edge_width_px > converged["localizer"].detector.observe(sharp).edge_width_px
     )
+
+
+@pytest.mark.parametrize("name", ["crate", "backdrop", "target_stand", "stand", "wood"])
+def test_an_obstacle_may_share_a_name_with_the_surroundings(name: str) -> None:
+    """The surroundings' geoms are named ``surroundings_*``: any obstacle name still builds."""
+    import mujoco
+
+    from carote.sim.scene import SceneObstacle
+
+    obstacle = SceneObstacle("box", (2.0, 1.0, 0.5), (0.1, 0.1, 0.1), name)
+    model = build_youbot_scene((obstacle,), TARGET)
+    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) for g in range(model.ngeom)]
+    named = [n for n in names if n]
+    assert len(named) == len(set(named))
+    assert f"{name}_0" in named
+
+
+def test_the_surroundings_prefix_is_refused_as_an_obstacle_name() -> None:
+    from carote.sim.scene import SceneObstacle
+
+    with pytest.raises(ConfigurationError, match="reserved"):
+        SceneObstacle("box", (2.0, 1.0, 0.5), (0.1, 0.1, 0.1), "surroundings_crate")

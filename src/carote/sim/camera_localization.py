@@ -280,7 +280,7 @@ class CameraLocalizer:
             self.ego_motion.add(image, truth, normal)
             if self.ego_motion_keyframes is not None:
                 self.ego_motion_keyframes.add(image, truth, normal)
-        tracked = time.perf_counter()
+            tracked = time.perf_counter()
         self.frames.append(
             CameraFrame(
                 state.time,

@@ -120,7 +120,7 @@ class EgoMotionCheck:
         number of frames between them.
         """
 
-        def median(values: Any, q: float = 50.0) -> float | None:
+        def percentile(values: Any, q: float = 50.0) -> float | None:
             return float(np.percentile(values, q)) if len(values) else None
 
         pairs = np.array(self.pairs, dtype=np.float64).reshape(-1, 5)
@@ -129,16 +129,16 @@ class EgoMotionCheck:
             "min_keyframe_parallax_px": self.tracker.min_keyframe_parallax_px,
             "pairs": len(pairs),
             "pairs_without_pose": self.frames_without_pose,
-            "frames_apart_median": median(pairs[:, 4]),
-            "true_rotation_median_deg": median(pairs[:, 2]),
-            "true_baseline_median_m": median(pairs[:, 3]),
-            "pair_rotation_error_median_deg": median(pairs[:, 0]),
-            "pair_rotation_error_p90_deg": median(pairs[:, 0], 90.0),
-            "pair_translation_error_median_deg": median(pairs[:, 1]),
-            "pair_translation_error_p90_deg": median(pairs[:, 1], 90.0),
+            "frames_apart_median": percentile(pairs[:, 4]),
+            "true_rotation_median_deg": percentile(pairs[:, 2]),
+            "true_baseline_median_m": percentile(pairs[:, 3]),
+            "pair_rotation_error_median_deg": percentile(pairs[:, 0]),
+            "pair_rotation_error_p90_deg": percentile(pairs[:, 0], 90.0),
+            "pair_translation_error_median_deg": percentile(pairs[:, 1]),
+            "pair_translation_error_p90_deg": percentile(pairs[:, 1], 90.0),
             "triplet_pairs": len(triplets),
-            "triplet_pairwise_rotation_error_median_deg": median(triplets[:, 0]),
-            "triplet_hard_rotation_error_median_deg": median(triplets[:, 1]),
-            "triplet_pairwise_translation_error_median_deg": median(triplets[:, 2]),
-            "triplet_hard_translation_error_median_deg": median(triplets[:, 3]),
+            "triplet_pairwise_rotation_error_median_deg": percentile(triplets[:, 0]),
+            "triplet_hard_rotation_error_median_deg": percentile(triplets[:, 1]),
+            "triplet_pairwise_translation_error_median_deg": percentile(triplets[:, 2]),
+            "triplet_hard_translation_error_median_deg": percentile(triplets[:, 3]),
         }

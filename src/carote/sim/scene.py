@@ -20,7 +20,7 @@ from carote.errors import ConfigurationError
 from carote.robots.youbot import youbot_mjcf_path
 from carote.robots.youbot_description import ARM_JOINTS
 from carote.sim.gl_platform import choose_gl_platform
-from carote.sim.surroundings import add_surroundings
+from carote.sim.surroundings import SURROUNDINGS_PREFIX, add_surroundings
 
 __all__ = [
     "TAG_ID",
@@ -70,9 +70,15 @@ class SceneObstacle:
         """Check the type, the number and sign of the size values, and the centre.
 
         Raises:
-            ConfigurationError: An unknown type or a size that does not fit it.
+            ConfigurationError: An unknown type, a size that does not fit it, or a name in the
+                surroundings' namespace (``surroundings_*``, :mod:`carote.sim.surroundings`).
             InputError: ``center`` is not three finite values.
         """
+        if self.name.startswith(SURROUNDINGS_PREFIX):
+            raise ConfigurationError(
+                f"obstacle name {self.name!r}: names starting with {SURROUNDINGS_PREFIX!r} are "
+                "reserved for the scene's visual surroundings"
+            )
         expected = {"box": 3, "sphere": 1, "cylinder": 2}
         if self.type not in expected:
             raise ConfigurationError(

@@ -24,8 +24,11 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["CRATE_TOP_MAX_M", "add_surroundings", "noise_texture"]
+__all__ = ["CRATE_TOP_MAX_M", "SURROUNDINGS_PREFIX", "add_surroundings", "noise_texture"]
 
+#: Prefix of every geom, texture and material name of the surroundings (reserved: no obstacle
+#: may take it).
+SURROUNDINGS_PREFIX = "surroundings_"
 #: Highest top of a crate above the floor [m].
 CRATE_TOP_MAX_M = 0.12
 #: Side of the floor's texture tile [m] (it repeats with this period).
@@ -114,7 +117,14 @@ def _material(
 
 
 def add_surroundings(spec: Any, target: npt.ArrayLike, target_half_side_m: float) -> None:
-    """Texture the floor and add the stand and crates around ``target`` [m] (visual only).
+    """Texture the floor and add the stand, the backdrop wall and crates around ``target`` [m].
+
+    Visual only (no contact, no obstacle of the controller). Their geoms, textures and materials
+    are named ``surroundings_*`` (:data:`SURROUNDINGS_PREFIX`, refused as an obstacle's name), so
+    no obstacle's name clashes with them. They enlarge the
+    model's extent (``model.stat.extent`` 2.15 -> 3.45 m for the default target), which moves
+    MuJoCo's default near clip and free-camera framing; the crates (not the wall) are seen by
+    the free camera of the figure image strips.
 
     Args:
         spec: The ``mujoco.MjSpec`` of the youBot scene (its floor geom is named ``floor``).
@@ -126,7 +136,7 @@ def add_surroundings(spec: Any, target: npt.ArrayLike, target_half_side_m: float
     centre = np.asarray(target, dtype=np.float64)
     _material(
         spec,
-        "floor_concrete",
+        "surroundings_concrete",
         FLOOR_TEXELS,
         11,
         (1.0, 0.97, 0.92),
@@ -134,35 +144,35 @@ def add_surroundings(spec: Any, target: npt.ArrayLike, target_half_side_m: float
     )
     floor = next((geom for geom in spec.geoms if geom.name == "floor"), None)
     if floor is not None:
-        floor.material = "floor_concrete"
+        floor.material = "surroundings_concrete"
         floor.rgba = np.array([1.0, 1.0, 1.0, 1.0])
-    _material(spec, "crate_wood", CRATE_TEXELS, 12, (0.95, 0.75, 0.5), 1.0 / CRATE_TILE_M)
-    visual = {"contype": 0, "conaffinity": 0, "material": "crate_wood"}
+    _material(spec, "surroundings_wood", CRATE_TEXELS, 12, (0.95, 0.75, 0.5), 1.0 / CRATE_TILE_M)
+    visual = {"contype": 0, "conaffinity": 0, "material": "surroundings_wood"}
     bottom = float(centre[2]) - target_half_side_m
     if bottom > 0.01:
         spec.worldbody.add_geom(
-            name="target_stand",
+            name="surroundings_stand",
             type=mujoco.mjtGeom.mjGEOM_BOX,
             size=np.array([STAND_HALF_SIDE_M, STAND_HALF_SIDE_M, bottom / 2.0]),
             pos=np.array([centre[0], centre[1], bottom / 2.0]),
             rgba=np.array([1.0, 1.0, 1.0, 1.0]),
             **visual,
         )
-    _material(spec, "wall_plaster", WALL_TEXELS, 13, (0.8, 0.85, 0.95), 1.0 / WALL_TILE_M)
+    _material(spec, "surroundings_plaster", WALL_TEXELS, 13, (0.8, 0.85, 0.95), 1.0 / WALL_TILE_M)
     # A plane's normal is its local z: turned by -90 deg about y it faces the viewer (-x), its
     # local x along the world's z and its local y along the world's y.
     spec.worldbody.add_geom(
-        name="backdrop",
+        name="surroundings_backdrop",
         type=mujoco.mjtGeom.mjGEOM_PLANE,
         size=np.array([WALL_HALF_HEIGHT_M, WALL_HALF_WIDTH_M, 0.1]),
         pos=np.array([centre[0] + WALL_DISTANCE_M, centre[1], WALL_HALF_HEIGHT_M]),
         quat=np.array([np.sqrt(0.5), 0.0, -np.sqrt(0.5), 0.0]),
         rgba=np.array([1.0, 1.0, 1.0, 1.0]),
-        **{**visual, "material": "wall_plaster"},
+        **{**visual, "material": "surroundings_plaster"},
     )
     for index, ((dx, dy), half) in enumerate(CRATES):
         spec.worldbody.add_geom(
-            name=f"crate_{index}",
+            name=f"surroundings_crate_{index}",
             type=mujoco.mjtGeom.mjGEOM_BOX,
             size=np.asarray(half, dtype=np.float64),
             pos=np.array([centre[0] + dx, centre[1] + dy, half[2]]),

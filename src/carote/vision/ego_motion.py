@@ -70,12 +70,13 @@ class EgoMotionStep:
     """The ego-motion estimated at one frame.
 
     Attributes:
-        tracks: Features tracked from the previous frame.
-        pair: ``(R, t)`` from the previous frame ``i`` to this one ``j`` (``X_i = R X_j + t``),
-            or ``None`` (too few tracks, or degenerate).
-        triplet: ``(R_12, t_12, R_23, t_23)`` of the last three frames from the hard triplet,
-            or ``None``.
-        triplet_tracks: Features tracked through the last three frames.
+        tracks: Features tracked from the pair's keyframe (the previous frame when keyframes
+            are off).
+        pair: ``(R, t)`` from the keyframe ``i`` to this frame ``j`` (``X_i = R X_j + t``), or
+            ``None`` (too few tracks, or degenerate).
+        triplet: ``(R_12, t_12, R_23, t_23)`` of the last two keyframes and this frame from the
+            hard triplet, or ``None``.
+        triplet_tracks: Features tracked through those three frames.
         model: The pair estimator's model (``"essential"``, ``"homography"`` or ``""``).
         frames_apart: Frames from the pair's keyframe to this frame (1: consecutive frames).
         triplet_frames_apart: Frames spanned by the triplet's two pairs, or ``None``.
