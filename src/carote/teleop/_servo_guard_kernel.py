@@ -1,0 +1,591 @@
+r"""Compiled period of :class:`carote.teleop.ServoGuard`: its box, coupled servo model and cuts.
+
+The guard's arithmetic for one control period, after Pinocchio has given ``B(q)`` (CRBA) and
+``n(q, dq)`` (RNEA): the braking box, the powers ``D^k`` of the coupled servo step
+(:mod:`carote.teleop.servo_guard`), the reference of ``(I - D^N) r = y - D^N dq_0``, the
+largest fractions of the period's change of velocity that keep the predicted rates within
+their limits, and the effort check. On ``(8, 8)`` matrices the forty-odd NumPy calls this takes
+cost about ten times their arithmetic in interpreter overhead, so they run as one compiled
+function.
+
+It does what the NumPy code did, operation for operation, so a run is the same bit for bit:
+every element-wise step in the same order (``np.maximum(a, b)`` is ``a if a > b else b``, as
+NumPy's gives ``b`` for equal operands), every product through BLAS (``np.dot``, as NumPy's
+``@``), and every inverse as NumPy's: LAPACK's ``gesv`` against the identity
+(``np.linalg.solve``). Compiled with numba on first use and cached on disk next to this file
+(numba keys the cache on this file: an edit here recompiles it); works on checked inputs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from carote.numba_kernels import jit_in_place
+from carote.validation import FloatArray
+
+__all__ = ["guard_kernels"]
+
+
+def _max(a: float, b: float) -> float:
+    """``np.maximum(a, b)`` on finite values (``b`` when they are equal)."""
+    return a if a > b else b
+
+
+def _min(a: float, b: float) -> float:
+    """``np.minimum(a, b)`` on finite values (``b`` when they are equal)."""
+    return a if a < b else b
+
+
+#: Rows of the ``table`` argument of the parts of a period ``(rows, n)``: per coordinate (or command).
+ROW_SPEED, ROW_LIMIT, ROW_VISCOUS, ROW_EFFORT = 0, 1, 2, 3
+#: ... and per arm joint (the first ``n_a`` entries of the row).
+ROW_DDQ_MAX, ROW_Q_MIN, ROW_Q_MAX, ROW_FINITE_SPEED = 4, 5, 6, 7
+#: Entries of the ``scalars`` argument of the parts of a period.
+(
+    SCALAR_BANDWIDTH,
+    SCALAR_PHYSICS_DT,
+    SCALAR_CONTROL_DT,
+    SCALAR_LAG,
+    SCALAR_THRESHOLD,
+    SCALAR_TOLERANCE,
+    SCALAR_BRAKING_SHARE,
+    SCALAR_MIN_BRAKING,
+) = range(8)
+#: Entries of the ``flags`` argument of the parts of a period.
+FLAG_N_A, FLAG_SUBSTEPS, FLAG_CHECK_EFFORT, FLAG_EFFORT_BOX = range(4)
+#: Matrices of the work space ``(WORK_ROWS, n, n)`` the parts of a period share.
+WORK_INERTIA, WORK_DAMPED, WORK_GAIN, WORK_LAST = range(4)
+WORK_ROWS = 4
+#: Rows of the vectors ``(VECTOR_ROWS, n)`` they share (``VECTOR_FRACTIONS``: the two groups'
+#: fractions in its first two entries).
+VECTOR_BIAS, VECTOR_WANTED, VECTOR_PRESENT, VECTOR_REFERENCE = range(4)
+VECTOR_FREE_STEP, VECTOR_FRACTIONS = 4, 5
+VECTOR_ROWS = 6
+
+
+def _box(
+    q: FloatArray,
+    rates: FloatArray,
+    inertia: FloatArray,
+    bias: FloatArray,
+    table: FloatArray,
+    scalars: FloatArray,
+    n_a: int,
+    lower: FloatArray,
+    upper: FloatArray,
+) -> None:
+    """The braking box of ``ServoGuard._box`` (effort and acceleration limits given).
+
+    The arm's rest ``q + dq / omega``; a joint moving up brakes at
+    ``(E + n + F_v dq) / B_ii``, one moving down at ``(E - n - F_v dq) / B_ii``, the braking
+    share of it, at least the smallest braking and at most ``ddq_max``.
+
+    Args:
+        q: Configuration ``(n,)``.
+        rates: Rates ``(n,)``.
+        inertia: ``B(q)`` ``(n, n)``.
+        bias: ``n(q, dq)`` ``(n,)``.
+        table: The guard's rows (``ROW_*``).
+        scalars: The guard's scalars (``SCALAR_*``).
+        n_a: Number of arm joints.
+        lower: Output ``(n_u,)``.
+        upper: Output ``(n_u,)``.
+    """
+    bandwidth, period = scalars[SCALAR_BANDWIDTH], scalars[SCALAR_CONTROL_DT]
+    share, least = scalars[SCALAR_BRAKING_SHARE], scalars[SCALAR_MIN_BRAKING]
+    for j in range(upper.size):
+        upper[j] = table[ROW_LIMIT, j]
+        lower[j] = -upper[j]
+    for j in range(n_a):
+        rest = q[j] + rates[j] / bandwidth
+        hold = bias[j] + table[ROW_VISCOUS, j] * rates[j]
+        effort, ceiling, diagonal = table[ROW_EFFORT, j], table[ROW_DDQ_MAX, j], inertia[j, j]
+        up = _min(_max(share * (effort + hold) / diagonal, least), ceiling)
+        down = _min(_max(share * (effort - hold) / diagonal, least), ceiling)
+        q_min, q_max, speed = table[ROW_Q_MIN, j], table[ROW_Q_MAX, j], table[ROW_FINITE_SPEED, j]
+        inside = _min(_max(rest, q_min), q_max)
+        room_up = q_max - inside
+        room_down = inside - q_min
+        arm_upper = _min(room_up / period, speed)
+        arm_lower = _max(-room_down / period, -speed)
+        upper[j] = _max(_min(arm_upper, math.sqrt(2.0 * up * room_up)), _max(arm_lower, 0.0))
+        lower[j] = _min(_max(arm_lower, -math.sqrt(2.0 * down * room_down)), 0.0)
+
+
+def _largest_fraction(
+    value: FloatArray, slope: FloatArray, limit: FloatArray, threshold: float
+) -> float:
+    """``carote.teleop.servo_guard._largest_fraction`` on rows ``(n_u, N)``, bounds ``+-limit``.
+
+    The largest ``s in [0, 1]`` with ``value + s slope`` within ``+-limit`` (a bound that
+    ``value`` already breaks moved to ``value``).
+    """
+    smallest = math.inf
+    for j in range(value.shape[0]):
+        bound = limit[j]
+        for k in range(value.shape[1]):
+            v, s = value[j, k], slope[j, k]
+            if s > threshold:
+                ratio = (_max(bound, v) - v) / s
+            elif s < -threshold:
+                ratio = (_min(-bound, v) - v) / s
+            else:
+                continue
+            if ratio < smallest:
+                smallest = ratio
+    clipped = 0.0 if 0.0 > smallest else smallest  # Python's max(smallest, 0.0)
+    return 1.0 if 1.0 < clipped else clipped  # min(clipped, 1.0)
+
+
+def _predicted_rates(
+    inverse: FloatArray, steps: FloatArray, base: FloatArray, offset: FloatArray
+) -> FloatArray:
+    """``G^+ (base - D^k offset)^T`` ``(n_u, N)``, as ``inverse @ (base[None] - steps @ offset).T``."""
+    count, n = steps.shape[0], base.size
+    rows = np.empty((count, n))
+    for k in range(count):
+        moved = np.dot(steps[k], offset)
+        for i in range(n):
+            rows[k, i] = base[i] - moved[i]
+    return np.dot(inverse, rows.T)
+
+
+def _shortfall(
+    candidate: FloatArray,
+    rates: FloatArray,
+    drive_gain: FloatArray,
+    gain: FloatArray,
+    low: FloatArray,
+    high: FloatArray,
+    carry: FloatArray,
+    push: FloatArray,
+    inverse: FloatArray,
+    limit: FloatArray,
+    substeps: int,
+) -> float:
+    """The predicted worst velocity excess with the efforts clipped (``_within_effort``)."""
+    n = rates.size
+    dq = rates
+    worst = 0.0
+    drive = np.empty(n)
+    for _ in range(substeps):
+        for i in range(n):
+            drive[i] = _min(_max(drive_gain[i] * candidate[i] - gain[i] * dq[i], low[i]), high[i])
+        carried = np.dot(carry, dq)
+        pushed = np.dot(push, drive)
+        dq = np.empty(n)
+        for i in range(n):
+            dq[i] = carried[i] + pushed[i]
+        commands = np.dot(inverse, dq)
+        excess = np.abs(commands[0]) - limit[0]
+        for j in range(1, commands.size):
+            candidate_excess = np.abs(commands[j]) - limit[j]
+            if candidate_excess > excess:
+                excess = candidate_excess
+        if excess > worst:  # Python's max(worst, excess)
+            worst = excess
+    return worst
+
+
+def _saturated(
+    inertia: FloatArray,
+    bias: FloatArray,
+    rates: FloatArray,
+    reference: FloatArray,
+    steps: FloatArray,
+    table: FloatArray,
+    scalars: FloatArray,
+) -> bool:
+    """Whether the unsaturated prediction needs more effort than a motor has.
+
+    The net drive efforts ``a_k = F_v r + K (r - dq_k)``, with ``dq_k = r + D^k (dq_0 - r)``
+    for ``k = 0 .. N-1``, against ``[-E - n, E - n]`` (``ServoGuard._within_effort``).
+    """
+    n = rates.size
+    bandwidth = scalars[SCALAR_BANDWIDTH]
+    viscous, effort = table[ROW_VISCOUS], table[ROW_EFFORT]
+    first = np.empty(n)
+    for i in range(n):
+        first[i] = rates[i] - reference[i]
+    for k in range(steps.shape[0]):
+        offset = first if k == 0 else np.dot(steps[k - 1], first)
+        for i in range(n):
+            drive = viscous[i] * reference[i] - bandwidth * inertia[i, i] * offset[i]
+            if not (drive <= effort[i] - bias[i] and drive >= -effort[i] - bias[i]):
+                return True
+    return False
+
+
+def _within_effort(
+    inertia: FloatArray,
+    bias: FloatArray,
+    rates: FloatArray,
+    damped: FloatArray,
+    inverse: FloatArray,
+    table: FloatArray,
+    scalars: FloatArray,
+    shares: FloatArray,
+    substeps: int,
+    reference: FloatArray,
+    step: FloatArray,
+    fraction: float,
+) -> tuple[FloatArray, float]:
+    """``ServoGuard._within_effort`` once a motor saturates: the free joints' share cut back.
+
+    The period predicted step by step with the efforts clipped,
+    ``(B + h F_v) dq_{k+1} = B dq_k + h sat(a_k)``; the largest of ``shares`` of the free
+    joints' fraction whose worst velocity excess is (nearly) as small as with the free joints
+    held, unless holding them would not help.
+
+    Args:
+        inertia: ``B(q)`` ``(n, n)``.
+        bias: ``n(q, dq)`` ``(n,)``.
+        rates: Measured rates ``dq_0`` ``(n,)``.
+        damped: ``(B + h F_v)^-1`` ``(n, n)``.
+        inverse: ``G(q)^+`` ``(n_u, n)``.
+        table: The guard's rows (``ROW_*``).
+        scalars: The guard's scalars (``SCALAR_*``).
+        shares: The shares tried, in turn.
+        substeps: Physics steps per period ``N``.
+        reference: The planned reference ``r`` ``(n,)``.
+        step: The free joints' full step ``(n,)``.
+        fraction: The fraction of it that ``r`` holds.
+
+    Returns:
+        ``(reference, fraction)``.
+    """
+    n = rates.size
+    bandwidth, physics_dt = scalars[SCALAR_BANDWIDTH], scalars[SCALAR_PHYSICS_DT]
+    tolerance = scalars[SCALAR_TOLERANCE]
+    viscous, effort, limit = table[ROW_VISCOUS], table[ROW_EFFORT], table[ROW_LIMIT]
+    gain = np.empty(n)
+    drive_gain = np.empty(n)
+    high = np.empty(n)
+    low = np.empty(n)
+    for i in range(n):
+        gain[i] = bandwidth * inertia[i, i]
+        drive_gain[i] = viscous[i] + gain[i]
+        high[i] = effort[i] - bias[i]
+        low[i] = -effort[i] - bias[i]
+    carry = np.dot(damped, inertia)
+    push = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            push[i, j] = physics_dt * damped[i, j]
+    arguments = (rates, drive_gain, gain, low, high, carry, push, inverse, limit, substeps)
+    planned = _shortfall(reference, *arguments)
+    if planned <= 0.0:
+        return reference, fraction
+    base = np.empty(n)
+    for i in range(n):
+        base[i] = reference[i] - fraction * step[i]
+    least = _shortfall(base, *arguments)
+    if least >= planned - tolerance:
+        return reference, fraction
+    for share in shares:
+        scale = share * fraction
+        candidate = np.empty(n)
+        for i in range(n):
+            candidate[i] = base[i] + scale * step[i]
+        if share == 0.0:
+            return candidate, scale
+        if _shortfall(candidate, *arguments) <= (0.0 if 0.0 > least else least) + tolerance:
+            return candidate, scale
+    return base, 0.0
+
+
+def _prepare(
+    q: FloatArray,
+    rates: FloatArray,
+    received: FloatArray,
+    crba: FloatArray,
+    effects: FloatArray,
+    columns: Any,
+    mapping: FloatArray,
+    table: FloatArray,
+    matrices: FloatArray,
+    scalars: FloatArray,
+    flags: Any,
+    work: FloatArray,
+    vectors: FloatArray,
+    lower: FloatArray,
+    upper: FloatArray,
+    boxed: FloatArray,
+) -> bool:
+    """First part of ``ServoGuard.limit``: ``B(q)``, ``n``, the box, the held command, ``y``.
+
+    Writes ``work`` (``WORK_*``): ``B(q)`` (from the upper triangle of Pinocchio's, as
+    ``np.triu(M) + np.triu(M, 1).T``), ``B + h F_v``, ``diag(K)`` (the right-hand side of
+    ``D = I - h (B + h F_v)^-1 K``), ``n(q, dq)`` and the decoupled lag's rates after one
+    period ``y``; with ``FLAG_EFFORT_BOX`` the braking box into ``lower``, ``upper``; the held
+    command into ``boxed``.
+
+    Args:
+        q: Measured configuration ``(n,)``.
+        rates: Measured rates ``dq_0`` ``(n,)``.
+        received: Received command ``(n_u,)``.
+        crba: Pinocchio's joint-space inertia (its upper triangle is read) ``(nv, nv)``.
+        effects: Pinocchio's ``n(q, dq)`` ``(nv,)``.
+        columns: Pinocchio's velocity index of each coordinate ``(n,)``.
+        mapping: ``G(q)`` ``(n, n_u)``.
+        table: The guard's rows (``ROW_*``) ``(8, n)``.
+        matrices: ``h diag(F_v)`` and ``I`` ``(2, n, n)``.
+        scalars: The guard's scalars (``SCALAR_*``).
+        flags: ``FLAG_*`` entries.
+        work: The guard's work space ``(WORK_ROWS, n, n)``.
+        lower: The box's lower side ``(n_u,)``: given, or written with ``FLAG_EFFORT_BOX``.
+        upper: The box's upper side ``(n_u,)``: given, or written with ``FLAG_EFFORT_BOX``.
+        boxed: Output: the command as the box holds it ``(n_u,)``.
+
+    Returns:
+        Whether the box changed the command.
+    """
+    n, n_u = rates.size, received.size
+    bandwidth, lag = scalars[SCALAR_BANDWIDTH], scalars[SCALAR_LAG]
+    speed, viscous = table[ROW_SPEED], table[ROW_VISCOUS]
+    inertia, damped, gain_matrix = work[WORK_INERTIA], work[WORK_DAMPED], work[WORK_GAIN]
+    bias, wanted = vectors[VECTOR_BIAS], vectors[VECTOR_WANTED]
+    damping_step = matrices[0]
+    for a in range(n):
+        ca = columns[a]
+        bias[a] = effects[ca]
+        for b in range(n):
+            cb = columns[b]
+            inertia[a, b] = crba[ca, cb] + 0.0 if ca <= cb else 0.0 + crba[cb, ca]
+    if flags[FLAG_EFFORT_BOX]:
+        _box(q, rates, inertia, bias, table, scalars, flags[FLAG_N_A], lower, upper)
+    clipped = False
+    for j in range(n_u):
+        boxed[j] = _min(_max(received[j], _max(lower[j], -speed[j])), _min(upper[j], speed[j]))
+        if boxed[j] != received[j]:
+            clipped = True
+    target = np.dot(mapping, boxed)
+    for i in range(n):
+        wanted[i] = target[i] + lag * (rates[i] - target[i])
+    for i in range(n):
+        for j in range(n):
+            gain_matrix[i, j] = 0.0
+            damped[i, j] = inertia[i, j] + damping_step[i, j]
+        gain_matrix[i, i] = bandwidth * inertia[i, i] + viscous[i]
+    return clipped
+
+
+def _servo_steps(
+    solved: FloatArray,
+    mapping: FloatArray,
+    inverse: FloatArray,
+    rates: FloatArray,
+    table: FloatArray,
+    matrices: FloatArray,
+    scalars: FloatArray,
+    steps: FloatArray,
+    work: FloatArray,
+    vectors: FloatArray,
+) -> None:
+    """Second part: ``D^1 .. D^N`` into ``steps``, ``I - D^N`` and the present rates.
+
+    Args:
+        solved: ``(B + h F_v)^-1 K`` ``(n, n)`` (NumPy's ``np.linalg.solve``).
+        mapping: ``G(q)`` ``(n, n_u)``.
+        inverse: ``G(q)^+`` ``(n_u, n)``.
+        rates: Measured rates ``dq_0`` ``(n,)``.
+        table: The guard's rows (``ROW_*``).
+        matrices: ``h diag(F_v)`` and ``I`` ``(2, n, n)``.
+        scalars: The guard's scalars (``SCALAR_*``).
+        steps: Output ``(N, n, n)``.
+        work: The work space: ``I - D^N`` (``WORK_LAST``) and the present rates ``y_0``
+            within the box's speeds (``VECTOR_PRESENT``) are written.
+    """
+    n = rates.size
+    physics_dt = scalars[SCALAR_PHYSICS_DT]
+    speed, identity = table[ROW_SPEED], matrices[1]
+    for i in range(n):
+        for j in range(n):
+            steps[0, i, j] = identity[i, j] - physics_dt * solved[i, j]
+    for k in range(1, steps.shape[0]):
+        steps[k] = np.dot(steps[k - 1], steps[0])
+    measured = np.dot(inverse, rates)
+    for j in range(measured.size):
+        measured[j] = _min(_max(measured[j], -speed[j]), speed[j])
+    present = np.dot(mapping, measured)
+    last = work[WORK_LAST]
+    count = steps.shape[0]
+    for i in range(n):
+        vectors[VECTOR_PRESENT, i] = present[i]
+        for j in range(n):
+            last[i, j] = identity[i, j] - steps[count - 1, i, j]
+
+
+def _reference(
+    solve: FloatArray,
+    inverse: FloatArray,
+    rates: FloatArray,
+    lower: FloatArray,
+    upper: FloatArray,
+    steps: FloatArray,
+    table: FloatArray,
+    scalars: FloatArray,
+    flags: Any,
+    work: FloatArray,
+    vectors: FloatArray,
+    safe: FloatArray,
+) -> int:
+    """Third part: the reference, its fractions and, unless a motor saturates, ``safe``.
+
+    ``(I - D^N) r = y(s) - D^N dq_0`` with ``y(s) = y_0 + s (y - y_0)``: the braking joints'
+    step first, then the free joints', each by the largest fraction that keeps the predicted
+    rates within their limits.
+
+    Args:
+        solve: ``(I - D^N)^-1`` ``(n, n)`` (NumPy's ``np.linalg.inv``).
+        inverse: ``G(q)^+`` ``(n_u, n)``.
+        rates: Measured rates ``dq_0`` ``(n,)``.
+        lower: The box's lower side ``(n_u,)``.
+        upper: The box's upper side ``(n_u,)``.
+        steps: ``D^1 .. D^N`` ``(N, n, n)``.
+        table: The guard's rows (``ROW_*``).
+        scalars: The guard's scalars (``SCALAR_*``).
+        flags: ``FLAG_*`` entries.
+        work: The work space; the reference (``VECTOR_REFERENCE``), the free joints' step
+            (``VECTOR_FREE_STEP``) and the fractions (``VECTOR_FRACTIONS``, first two entries)
+            are written.
+        safe: Output: the servo reference in command space ``(n_u,)``, written unless a
+            motor saturates.
+
+    Returns:
+        1 where a motor saturates (:func:`_within_effort` is to finish the period; ``safe``
+        is not written), else 0.
+    """
+    n = rates.size
+    threshold = scalars[SCALAR_THRESHOLD]
+    speed, limit = table[ROW_SPEED], table[ROW_LIMIT]
+    offset = np.empty(n)
+    for i in range(n):
+        offset[i] = vectors[VECTOR_PRESENT, i] - rates[i]
+    moved = np.dot(solve, offset)
+    reference = np.empty(n)
+    change = np.empty(n)
+    braking = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        reference[i] = rates[i] + moved[i]
+        change[i] = vectors[VECTOR_WANTED, i] - vectors[VECTOR_PRESENT, i]
+    for i in range(flags[FLAG_N_A]):
+        braking[i] = upper[i] < speed[i] or lower[i] > -speed[i]
+    # The predicted rates dq_k = r + D^k (dq0 - r) are affine in the step's fraction s.
+    for group in range(2):
+        selected = np.empty(n)
+        for i in range(n):
+            chosen = braking[i] if group == 0 else not braking[i]
+            selected[i] = change[i] if chosen else 0.0
+        step = np.dot(solve, selected)
+        fraction = 1.0
+        if np.any(step != 0.0):
+            difference = np.empty(n)
+            for i in range(n):
+                difference[i] = reference[i] - rates[i]
+            rate_base = _predicted_rates(inverse, steps, reference, difference)
+            rate_step = _predicted_rates(inverse, steps, step, step)
+            fraction = _largest_fraction(rate_base, rate_step, limit, threshold)
+        moved_reference = np.empty(n)
+        for i in range(n):
+            moved_reference[i] = reference[i] + fraction * step[i]
+        reference = moved_reference
+        vectors[VECTOR_FRACTIONS, group] = fraction
+        if group == 1:  # solve @ where(braking, 0, change): the free joints' step
+            for i in range(n):
+                vectors[VECTOR_FREE_STEP, i] = step[i]
+    for i in range(n):
+        vectors[VECTOR_REFERENCE, i] = reference[i]
+    inertia, bias = work[WORK_INERTIA], vectors[VECTOR_BIAS]
+    if flags[FLAG_CHECK_EFFORT] and _saturated(
+        inertia, bias, rates, reference, steps, table, scalars
+    ):
+        return 1
+    _finish(inverse, reference, limit, safe)
+    return 0
+
+
+def _finish(inverse: FloatArray, reference: FloatArray, limit: FloatArray, safe: FloatArray) -> None:
+    """``safe = clip(G^+ r, -v, v)``."""
+    commands = np.dot(inverse, reference)
+    for j in range(safe.size):
+        safe[j] = _min(_max(commands[j], -limit[j]), limit[j])
+
+
+def _effort_period(
+    damped: FloatArray,
+    inverse: FloatArray,
+    rates: FloatArray,
+    table: FloatArray,
+    scalars: FloatArray,
+    shares: FloatArray,
+    substeps: int,
+    work: FloatArray,
+    vectors: FloatArray,
+    safe: FloatArray,
+) -> None:
+    """Last part where a motor saturates: :func:`_within_effort`, then ``safe``.
+
+    Args:
+        damped: ``(B + h F_v)^-1`` ``(n, n)`` (NumPy's ``np.linalg.inv``).
+        inverse: ``G(q)^+`` ``(n_u, n)``.
+        rates: Measured rates ``dq_0`` ``(n,)``.
+        table: The guard's rows (``ROW_*``).
+        scalars: The guard's scalars (``SCALAR_*``).
+        shares: The shares tried, in turn.
+        substeps: Physics steps per period ``N``.
+        work: The work space of :func:`_reference`; the free joints' fraction is updated.
+        safe: Output: the servo reference in command space ``(n_u,)``.
+    """
+    reference, fraction = _within_effort(
+        work[WORK_INERTIA],
+        vectors[VECTOR_BIAS],
+        rates,
+        damped,
+        inverse,
+        table,
+        scalars,
+        shares,
+        substeps,
+        vectors[VECTOR_REFERENCE].copy(),
+        vectors[VECTOR_FREE_STEP].copy(),
+        vectors[VECTOR_FRACTIONS, 1],
+    )
+    vectors[VECTOR_FRACTIONS, 1] = fraction
+    _finish(inverse, reference, table[ROW_LIMIT], safe)
+
+
+_COMPILED: dict[str, Callable[..., Any]] = {}
+
+
+def _compile() -> dict[str, Callable[..., Any]]:
+    """Compile the loops (or load them from numba's cache) once per process."""
+    return jit_in_place(
+        globals(),
+        (
+            "_max",
+            "_min",
+            "_box",
+            "_largest_fraction",
+            "_predicted_rates",
+            "_shortfall",
+            "_saturated",
+            "_within_effort",
+            "_prepare",
+            "_servo_steps",
+            "_finish",
+            "_reference",
+            "_effort_period",
+        ),
+        _COMPILED,
+    )
+
+
+def guard_kernels() -> dict[str, Callable[..., Any]]:
+    """The compiled parts of a period by name: ``_prepare``, ``_servo_steps``, ``_reference``
+    and ``_effort_period`` (compiled, or loaded, on first call)."""
+    return _compile()
