@@ -88,11 +88,19 @@ class LimitMonitor:
     physics_steps: int = 0
     _lower: FloatArray = field(init=False, repr=False)
     _upper: FloatArray = field(init=False, repr=False)
+    _velocity_limit: FloatArray = field(init=False, repr=False)
+    _base_bound: float | None = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         """Keep the robot's position limits at hand."""
         self._lower = np.asarray(self.robot.position_lower, dtype=np.float64)
         self._upper = np.asarray(self.robot.position_upper, dtype=np.float64)
+        self._velocity_limit = np.asarray(self.robot.velocity_limit, dtype=np.float64)
+        # Base rates whose norm stays below this cannot exceed a base limit (orthonormal map).
+        base_limits = self._velocity_limit[self.robot.n_a :]
+        self._base_bound = None
+        if self.robot.base.orthonormal_map and base_limits.size:
+            self._base_bound = float(base_limits.min()) * (1.0 - 1e-9)
 
     def check_period(self, trace: PhysicsTrace) -> None:
         """Check every physics step of one control period.
@@ -104,9 +112,7 @@ class LimitMonitor:
         with np.errstate(invalid="ignore"):
             position_excess = np.maximum(np.maximum(self._lower - q, q - self._upper), 0.0)
         position_excess = np.where(np.isnan(q), np.inf, position_excess)  # (K, n)
-        commands = self._measured_commands(q, dq)  # (K, n_u)
-        velocity_excess = np.maximum(np.abs(commands) - self.robot.velocity_limit, 0.0)
-        velocity_excess = np.where(np.isnan(commands), np.inf, velocity_excess)
+        velocity_excess = self._velocity_excess(q, dq)  # (K, n_u)
         self.physics_steps += len(q)
         self.position_violation_steps += int(
             np.count_nonzero((position_excess > self.tolerance).any(axis=1))
@@ -123,18 +129,29 @@ class LimitMonitor:
             command = int(np.unravel_index(velocity_excess.argmax(), velocity_excess.shape)[1])
             self.worst_velocity_command = self.robot.command_names[command]
 
-    def _measured_commands(self, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """The commands ``u = G(q)^+ dq`` that the plant's rates correspond to ``(K, n_u)``."""
+    def _velocity_excess(self, q: FloatArray, dq: FloatArray) -> FloatArray:
+        """``max(|u| - v, 0)`` of the commands ``u = G(q)^+ dq`` ``(K, n_u)`` (``inf``: NaN).
+
+        Where the base's map has orthonormal rows (``G G^T = I``), ``|u_j| <= ||u||_2 =
+        ||dq_b||_2``: a step whose base rates' norm lies clearly below every base limit has no
+        base excess, and its least-squares solve is skipped (the excess is exactly 0 either way).
+        """
         robot = self.robot
-        commands = np.empty((len(q), robot.n_u))
-        for k in range(len(q)):
-            if not (np.all(np.isfinite(q[k])) and np.all(np.isfinite(dq[k]))):
-                commands[k] = np.nan
-                continue
-            base_map = robot.command_map(q[k])[robot.n_a :, robot.n_a :]  # (n_b, n_ub)
-            commands[k, : robot.n_a] = dq[k, : robot.n_a]
-            commands[k, robot.n_a :] = np.linalg.lstsq(base_map, dq[k, robot.n_a :], rcond=None)[0]
-        return commands
+        n_a = robot.n_a
+        limit = self._velocity_limit
+        excess = np.zeros((len(q), robot.n_u))
+        excess[:, :n_a] = np.maximum(np.abs(dq[:, :n_a]) - limit[:n_a], 0.0)
+        finite = np.isfinite(q).all(axis=1) & np.isfinite(dq).all(axis=1)
+        solve = finite.copy()
+        if self._base_bound is not None and robot.n_b:
+            with np.errstate(invalid="ignore"):
+                solve &= np.linalg.norm(dq[:, n_a:], axis=1) >= self._base_bound
+        for k in np.flatnonzero(solve):
+            base_map = robot.command_map(q[k])[n_a:, n_a:]  # (n_b, n_ub)
+            base = np.linalg.lstsq(base_map, dq[k, n_a:], rcond=None)[0]
+            excess[k, n_a:] = np.maximum(np.abs(base) - limit[n_a:], 0.0)
+        excess[~finite] = np.inf
+        return excess
 
     def summary(self) -> dict[str, Any]:
         """The counts and largest excesses, as the run's summary reports them."""

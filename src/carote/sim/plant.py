@@ -28,6 +28,7 @@ from carote import validation as check
 from carote.errors import ConfigurationError
 from carote.robots.mobile_manipulator import MobileManipulator
 from carote.robots.youbot import youbot
+from carote.sim._plant_kernel import plant_kernels
 from carote.sim.gl_platform import choose_gl_platform
 from carote.validation import FloatArray
 
@@ -166,12 +167,13 @@ class YoubotPlant:
 
     def state(self) -> PlantState:
         """The current state (copies)."""
+        data = self.data  # fancy indexing copies
         return PlantState(
-            time=float(self.data.time),
-            q=np.array(self.data.qpos[self._qpos]),
-            dq=np.array(self.data.qvel[self._dof]),
-            tau=np.array(self.data.ctrl[self._actuators]),
-            target=np.array(self.data.site_xpos[self._target_site]),
+            time=float(data.time),
+            q=data.qpos[self._qpos],
+            dq=data.qvel[self._dof],
+            tau=data.ctrl[self._actuators],
+            target=np.array(data.site_xpos[self._target_site]),
         )
 
     def step(
@@ -195,7 +197,7 @@ class YoubotPlant:
         import mujoco
 
         command = self.robot.check_command(u)
-        q = np.array(self.data.qpos[self._qpos])
+        q = self.data.qpos[self._qpos]  # a copy (fancy indexing)
         # The base servo tracks world-frame coordinate rates: dq_b = G(q_b) u_b (eq. 2.2).
         self._reference = self.robot.command_map(q) @ command
         mujoco.mj_fullM(self.model, self.data, self._inertia)
@@ -205,18 +207,31 @@ class YoubotPlant:
             reference / FRICTION_SIGN_WIDTH
         )
         data = self.data
+        kernels = plant_kernels()
+        drive, record = kernels["_drive"], kernels["_record"]
+        # The MjData arrays are fixed buffers: their views are taken once per period.
+        qpos, qvel, qfrc_bias = data.qpos, data.qvel, data.qfrc_bias
+        ctrl, qfrc_actuator = data.ctrl, data.qfrc_actuator
+        dof, positions, actuators = self._dof, self._qpos, self._actuators
+        effort = self.effort_limits
         for k in range(self._substeps):
-            bias = data.qfrc_bias[self._dof]
-            rates = data.qvel[self._dof]
-            torque = bias + friction + gains * (reference - rates)
-            data.ctrl[self._actuators] = np.clip(torque, -self.effort_limits, self.effort_limits)
+            drive(qfrc_bias, qvel, dof, friction, gains, reference, effort, actuators, ctrl)
             if before_physics_step is not None:
                 before_physics_step(data)
             mujoco.mj_step(self.model, data)
-            self._trace_time[k] = data.time
-            self._trace_q[k] = data.qpos[self._qpos]
-            self._trace_dq[k] = data.qvel[self._dof]
-            self._trace_tau[k] = data.qfrc_actuator[self._dof]
+            record(
+                data.time,
+                qpos,
+                qvel,
+                qfrc_actuator,
+                positions,
+                dof,
+                k,
+                self._trace_time,
+                self._trace_q,
+                self._trace_dq,
+                self._trace_tau,
+            )
             if after_physics_step is not None:
                 after_physics_step(data)
         return self.state()
