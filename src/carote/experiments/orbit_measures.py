@@ -24,10 +24,13 @@ reported beside the count, so a near miss and a gross violation read differently
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from carote.experiments._measures_kernel import measures_kernels
 
 if TYPE_CHECKING:
     from carote.robots import MobileManipulator
@@ -89,7 +92,7 @@ class LimitMonitor:
     _lower: FloatArray = field(init=False, repr=False)
     _upper: FloatArray = field(init=False, repr=False)
     _velocity_limit: FloatArray = field(init=False, repr=False)
-    _base_bound: float | None = field(init=False, repr=False)
+    _base_bound: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         """Keep the robot's position limits at hand."""
@@ -98,7 +101,7 @@ class LimitMonitor:
         self._velocity_limit = np.asarray(self.robot.velocity_limit, dtype=np.float64)
         # Base rates whose norm stays below this cannot exceed a base limit (orthonormal map).
         base_limits = self._velocity_limit[self.robot.n_a :]
-        self._base_bound = None
+        self._base_bound = math.inf  # every finite step is solved
         if self.robot.base.orthonormal_map and base_limits.size:
             self._base_bound = float(base_limits.min()) * (1.0 - 1e-9)
 
@@ -109,49 +112,40 @@ class LimitMonitor:
             trace: The period's physics steps (configurations ``(K, n)``, rates ``(K, n)``).
         """
         q, dq = trace.q, trace.dq  # (K, n)
-        with np.errstate(invalid="ignore"):
-            position_excess = np.maximum(np.maximum(self._lower - q, q - self._upper), 0.0)
-        position_excess = np.where(np.isnan(q), np.inf, position_excess)  # (K, n)
-        velocity_excess = self._velocity_excess(q, dq)  # (K, n_u)
-        self.physics_steps += len(q)
-        self.position_violation_steps += int(
-            np.count_nonzero((position_excess > self.tolerance).any(axis=1))
-        )
-        self.velocity_violation_steps += int(
-            np.count_nonzero((velocity_excess > self.tolerance).any(axis=1))
-        )
-        if position_excess.size and position_excess.max() > self.max_position_excess_rad:
-            self.max_position_excess_rad = float(position_excess.max())
-            joint = int(np.unravel_index(position_excess.argmax(), position_excess.shape)[1])
-            self.worst_position_joint = self.robot.joint_names[joint]
-        if velocity_excess.size and velocity_excess.max() > self.max_velocity_excess_radps:
-            self.max_velocity_excess_radps = float(velocity_excess.max())
-            command = int(np.unravel_index(velocity_excess.argmax(), velocity_excess.shape)[1])
-            self.worst_velocity_command = self.robot.command_names[command]
-
-    def _velocity_excess(self, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """``max(|u| - v, 0)`` of the commands ``u = G(q)^+ dq`` ``(K, n_u)`` (``inf``: NaN).
-
-        Where the base's map has orthonormal rows (``G G^T = I``), ``|u_j| <= ||u||_2 =
-        ||dq_b||_2``: a step whose base rates' norm lies clearly below every base limit has no
-        base excess, and its least-squares solve is skipped (the excess is exactly 0 either way).
-        """
         robot = self.robot
         n_a = robot.n_a
-        limit = self._velocity_limit
-        excess = np.zeros((len(q), robot.n_u))
-        excess[:, :n_a] = np.maximum(np.abs(dq[:, :n_a]) - limit[:n_a], 0.0)
-        finite = np.isfinite(q).all(axis=1) & np.isfinite(dq).all(axis=1)
-        solve = finite.copy()
-        if self._base_bound is not None and robot.n_b:
-            with np.errstate(invalid="ignore"):
-                solve &= np.linalg.norm(dq[:, n_a:], axis=1) >= self._base_bound
+        kernels = measures_kernels()
+        position_excess = np.empty(q.shape)  # (K, n)
+        velocity_excess = np.empty((len(q), robot.n_u))  # (K, n_u)
+        solve = np.empty(len(q), dtype=bool)
+        kernels["_excesses"](
+            q,
+            dq,
+            self._lower,
+            self._upper,
+            self._velocity_limit,
+            n_a,
+            self._base_bound,
+            position_excess,
+            velocity_excess,
+            solve,
+        )
+        # The base's commands u_b = G_b(q)^+ dq_b where the bound does not rule an excess out.
         for k in np.flatnonzero(solve):
             base_map = robot.command_map(q[k])[n_a:, n_a:]  # (n_b, n_ub)
             base = np.linalg.lstsq(base_map, dq[k, n_a:], rcond=None)[0]
-            excess[k, n_a:] = np.maximum(np.abs(base) - limit[n_a:], 0.0)
-        excess[~finite] = np.inf
-        return excess
+            velocity_excess[k, n_a:] = np.maximum(np.abs(base) - self._velocity_limit[n_a:], 0.0)
+        self.physics_steps += len(q)
+        count, largest, joint = kernels["_tally"](position_excess, self.tolerance)
+        self.position_violation_steps += count
+        if joint >= 0 and largest > self.max_position_excess_rad:
+            self.max_position_excess_rad = float(largest)
+            self.worst_position_joint = robot.joint_names[joint]
+        count, largest, command = kernels["_tally"](velocity_excess, self.tolerance)
+        self.velocity_violation_steps += count
+        if command >= 0 and largest > self.max_velocity_excess_radps:
+            self.max_velocity_excess_radps = float(largest)
+            self.worst_velocity_command = robot.command_names[command]
 
     def summary(self) -> dict[str, Any]:
         """The counts and largest excesses, as the run's summary reports them."""
