@@ -490,13 +490,24 @@ class _Counts:
     robot_side_clips: int = 0
 
 
+#: Cut-off of the logged clearance's pair search [m]: only the closest pair is wanted.
+_NEAREST_M = 1e-9
+
+
 class _Log:
     """The time series of one run, one entry per control step."""
 
     KEYS = ("t", "q", "u", "rcm", "tip", "w", "clearance", "scale", "swept", "self_distance")
 
     def __init__(self) -> None:
+        from carote.control import link_clearances
+        from carote.kinematics import KinematicState
+        from carote.teleop import orbit_position
+
         self.series: dict[str, list[Any]] = {k: [] for k in self.KEYS}
+        self._state_type = KinematicState
+        self._link_clearances = link_clearances
+        self._orbit_position = orbit_position
 
     def record(
         self,
@@ -518,13 +529,10 @@ class _Log:
             diagnostics: The controller's ``(manipulability, orbit scale, self distance [m])``
                 (NaN where the controller did not run at that step).
         """
-        from carote.control import clearances
-        from carote.kinematics import frame_pose
-        from carote.teleop import orbit_position
-
         robot = rig.plant.robot
         w, scale, self_distance = diagnostics
-        pose = frame_pose(robot, state.q, "ee")
+        kinematics = self._state_type(robot, state.q)  # one forward kinematics for both
+        pose = kinematics.frame_pose("ee")
         offset = state.target - pose[:3, 3]
         z = pose[:3, 2]
         log = self.series
@@ -533,15 +541,16 @@ class _Log:
         log["u"].append(u)
         log["rcm"].append(float(np.linalg.norm(offset - z * (z @ offset))))
         log["tip"].append(
-            float(np.linalg.norm(orbit_position(state.target, command) - pose[:3, 3]))
+            float(np.linalg.norm(self._orbit_position(state.target, command) - pose[:3, 3]))
         )
         log["w"].append(w)
         log["scale"].append(scale)
         log["self_distance"].append(self_distance)  # NaN unless the self-collision term is on
         if rig.obstacles:
-            log["clearance"].append(
-                min(c.distance for c in clearances(robot, state.q, rig.links, rig.obstacles))
-            )
+            # The closest pair's exact distance (link_clearances prunes the others by their
+            # lower bounds and skips the Jacobians): the minimum over every pair.
+            nearest = self._link_clearances(kinematics, rig.links, rig.obstacles, _NEAREST_M)
+            log["clearance"].append(min(c.distance for c in nearest))
 
     def arrays(self) -> dict[str, FloatArray]:
         """The logged series as float arrays, less empty ones and an all-NaN ``self_distance``."""
