@@ -1,14 +1,26 @@
-"""Orbit controller: one control step of the youBot with five obstacles (targets of issue 9)."""
+"""Orbit teleoperation: the controller's step (issue 9), the robot-side guard, the robust
+additions and whole MuJoCo runs (issue 13, section 5)."""
 
 from __future__ import annotations
+
+import statistics
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
 from carote.control import Box, Capsule, LinkShape, Obstacle, Sphere
 from carote.experiments.orbit import experiment_params
+from carote.kinematics import frame_pose
 from carote.robots import youbot
 from carote.teleop import OrbitCommand, OrbitController, OrbitParams, ServoGuard
+from carote.teleop.delay_predictor import DelayPredictor
+from carote.teleop.reference_shaping import ReferenceShaper
+from carote.teleop.target_estimator import TargetEstimator
 from harness import Case
+from numpy_servo_guard import NumPyServoGuard
 
 robot = youbot()
 links = [
@@ -69,32 +81,138 @@ CASES.insert(
 
 
 # The robot-side guard of every orbit run (issue 13): the servos' coupled response predicted
-# from the rigid-body model, at a state where joints 2-4 move and the command steps.
-guard = ServoGuard(
-    robot,
-    0.01,
-    0.002,
-    60.0,
-    (10.0,) * 5,
-    effort_limits=(9.5, 9.5, 6.0, 2.0, 1.0, 300.0, 300.0, 100.0),
-)
+# from the rigid-body model, at a state where joints 2-4 move and the command steps. Its NumPy
+# period as it was before the compiled kernel (numpy_servo_guard.py) is the peer, measured in
+# the same run.
+GUARD_ARGS = (robot, 0.01, 0.002, 60.0, (10.0,) * 5)
+GUARD_EFFORT = (9.5, 9.5, 6.0, 2.0, 1.0, 300.0, 300.0, 100.0)
+guard = ServoGuard(*GUARD_ARGS, effort_limits=GUARD_EFFORT)
+numpy_guard = NumPyServoGuard(*GUARD_ARGS, effort_limits=GUARD_EFFORT)
 guard_rates = np.array([0.1, -0.5, 0.4, 0.6, 0.0, 0.05, 0.0, 0.02])
 guard_command = np.array([0.0, -1.5, 1.2, 1.5, 0.0, 0.1, 0.0, 0.1])
-CASES.append(
-    Case(
-        "teleop: robot-side servo guard (ServoGuard.limit), one period, motors 2 and 4 saturating",
-        lambda: guard.limit(q, guard_rates, guard_command),
-    )
-)
 # A period of an orbit run without a saturated motor (most of them): the linear path alone.
 guard_rates_free = np.array([0.05, -0.2, 0.2, 0.2, 0.0, 0.02, 0.0, 0.01])
 guard_command_free = np.array([0.06, -0.25, 0.25, 0.25, 0.0, 0.03, 0.0, 0.01])
-CASES.append(
-    Case(
-        "teleop: robot-side servo guard (ServoGuard.limit), one period, no motor saturating",
-        lambda: guard.limit(q, guard_rates_free, guard_command_free),
-    )
+_SATURATING = (
+    "teleop: robot-side servo guard (ServoGuard.limit), one period, motors 2 and 4 saturating"
 )
+_FREE = "teleop: robot-side servo guard (ServoGuard.limit), one period, no motor saturating"
+_NUMPY = " [NumPy peer, before the kernel]"
+
+
+def _guard_note() -> str:
+    """Whether the compiled guard and its NumPy peer give the same bits, and their CPU times."""
+    same = all(
+        guard.limit(q, rates, command)[0].tobytes()
+        == numpy_guard.limit(q, rates, command)[0].tobytes()
+        for rates, command in ((guard_rates, guard_command), (guard_rates_free, guard_command_free))
+    )
+    compiled = _thread_us(lambda: guard.limit(q, guard_rates_free, guard_command_free))
+    reference = _thread_us(lambda: numpy_guard.limit(q, guard_rates_free, guard_command_free))
+    return (
+        f"same bits as the NumPy peer on both states: {same}; thread CPU per period (no motor "
+        f"saturating): {compiled:.1f} us vs {reference:.1f} us ({reference / compiled:.1f}x)"
+    )
+
+
+CASES += [
+    Case(_SATURATING + _NUMPY, lambda: numpy_guard.limit(q, guard_rates, guard_command)),
+    Case(
+        _SATURATING,
+        lambda: guard.limit(q, guard_rates, guard_command),
+        peer=_SATURATING + _NUMPY,
+    ),
+    Case(_FREE + _NUMPY, lambda: numpy_guard.limit(q, guard_rates_free, guard_command_free)),
+    Case(
+        _FREE,
+        lambda: guard.limit(q, guard_rates_free, guard_command_free),
+        peer=_FREE + _NUMPY,
+        note=_guard_note,
+    ),
+]
+
+
+def _thread_us(function: Callable[[], object], calls: int = 2000, repeats: int = 5) -> float:
+    """Median thread CPU time per call [us] (steadier than the wall clock on a shared machine)."""
+    samples = []
+    for _ in range(repeats):
+        started = time.thread_time()
+        for _ in range(calls):
+            function()
+        samples.append((time.thread_time() - started) / calls * 1e6)
+    return statistics.median(samples)
+
+
+# The robust additions of issue 13, each as the operator-side orbit loop calls it once per
+# period (carote.experiments.orbit): the target estimator fusing a fix (its camera pose from the
+# forward kinematics, the fix expressed in the camera frame), the delay predictor at 100 ms
+# each way (a state 100 ms old, twenty commands pending over the round trip) recording the
+# command it sent, and the reference shaping.
+estimator = TargetEstimator(0.002)
+estimator_clock = [0.0]
+
+
+def _estimator_period() -> None:
+    estimator_clock[0] += 0.01
+    pose = frame_pose(robot, q, "ee")
+    fix_camera = pose[:3, :3].T @ (target - pose[:3, 3])
+    estimator.update(estimator_clock[0], fix_camera, pose)
+
+
+predictor = DelayPredictor(robot, 0.01)
+predictor_command = np.full(robot.n_u, 0.1)
+predictor_clock = [0.0]
+for _k in range(200):  # two seconds of history, as the predictor keeps
+    predictor_clock[0] += 0.01
+    predictor.record(predictor_clock[0], predictor_command)
+
+
+def _predictor_period() -> None:
+    predictor_clock[0] += 0.01
+    now = predictor_clock[0]
+    predictor.predict(now, now - 0.1, q)  # 100 ms each way: twenty commands pending
+    predictor.record(now, predictor_command)
+
+
+shaper = ReferenceShaper(30.0, 30.0, 0.1)
+shaper.step(command, 0.01)
+
+
+def _shaper_period() -> None:
+    shaper.step(command, 0.01)
+
+
+def _robust_period() -> None:
+    _estimator_period()
+    _predictor_period()
+    _shaper_period()
+
+
+def _robust_note() -> str:
+    parts = {
+        "estimator": _thread_us(_estimator_period),
+        "predictor (100 ms each way)": _thread_us(_predictor_period),
+        "shaping": _thread_us(_shaper_period),
+    }
+    total = sum(parts.values())
+    listed = ", ".join(f"{name} {value:.1f} us" for name, value in parts.items())
+    verdict = "met" if total <= 30.0 else "MISSED"
+    return f"thread CPU per period: {listed}; together {total:.1f} us (target <= 30 us: {verdict})"
+
+
+CASES += [
+    Case("teleop: target estimator, one fix fused (with its camera pose)", _estimator_period),
+    Case(
+        "teleop: delay predictor, 100 ms each way (20 pending), predict + record", _predictor_period
+    ),
+    Case("teleop: reference shaping, one period", _shaper_period),
+    Case(
+        "teleop: robust additions together (estimator + predictor + shaping), one period",
+        _robust_period,
+        target_us=30.0,
+        note=_robust_note,
+    ),
+]
 
 
 def _simulate_cyclic(seconds: float = 3.0) -> float:
@@ -144,3 +262,48 @@ CASES.append(
         note=_real_time_note,
     )
 )
+
+
+# Whole built-in runs (carote experiment orbit without the plot; no rendering): the issue's bar
+# is 20x real time, so a run may take at most 1/20 of its simulated time.
+RUN_SCENARIOS = ("fig3.3", "combined")
+_run_times: dict[str, list[tuple[float, float]]] = {}
+
+
+def _run(name: str) -> None:
+    from carote.experiments.orbit import load_scenario, run_orbit
+
+    scenario = load_scenario(name)
+    with tempfile.TemporaryDirectory() as folder:
+        started = time.thread_time()
+        summary = run_orbit(scenario, Path(folder), progress=False, plot=False)
+        cpu = time.thread_time() - started
+    _run_times.setdefault(name, []).append((summary["wall_time_s"], cpu))
+
+
+def _run_note(name: str, seconds: float) -> Callable[[], str]:
+    def note() -> str:
+        runs = _run_times.get(name, [])
+        wall = statistics.median(r[0] for r in runs)
+        cpu = statistics.median(r[1] for r in runs)
+        return (
+            f"{seconds:.0f} s simulated; median of {len(runs)} runs: control loop "
+            f"{seconds / wall:.1f}x real time by the wall clock, whole run (set-up, summary, "
+            f"series) {seconds / cpu:.1f}x by thread CPU time (bar: 20x)"
+        )
+
+    return note
+
+
+for _name in RUN_SCENARIOS:
+    from carote.experiments.orbit import load_scenario as _load
+
+    _seconds = _load(_name).duration_s
+    CASES.append(
+        Case(
+            f"teleop: built-in orbit run {_name} in MuJoCo, {_seconds:.0f} s (no rendering, no plot)",
+            lambda name=_name: _run(name),
+            target_us=_seconds / 20.0 * 1e6,
+            note=_run_note(_name, _seconds),
+        )
+    )

@@ -137,8 +137,8 @@ def _largest_fraction(
                 continue
             if ratio < smallest:
                 smallest = ratio
-    clipped = 0.0 if 0.0 > smallest else smallest  # Python's max(smallest, 0.0)
-    return 1.0 if 1.0 < clipped else clipped  # min(clipped, 1.0)
+    clipped = 0.0 if smallest < 0.0 else smallest  # Python's max(smallest, 0.0)
+    return 1.0 if clipped > 1.0 else clipped  # min(clipped, 1.0)
 
 
 def _predicted_rates(
@@ -151,7 +151,7 @@ def _predicted_rates(
         moved = np.dot(steps[k], offset)
         for i in range(n):
             rows[k, i] = base[i] - moved[i]
-    return np.dot(inverse, rows.T)
+    return np.asarray(np.dot(inverse, rows.T))
 
 
 def _shortfall(
@@ -293,7 +293,7 @@ def _within_effort(
             candidate[i] = base[i] + scale * step[i]
         if share == 0.0:
             return candidate, scale
-        if _shortfall(candidate, *arguments) <= (0.0 if 0.0 > least else least) + tolerance:
+        if _shortfall(candidate, *arguments) <= (0.0 if least < 0.0 else least) + tolerance:
             return candidate, scale
     return base, 0.0
 
@@ -336,7 +336,10 @@ def _prepare(
         matrices: ``h diag(F_v)`` and ``I`` ``(2, n, n)``.
         scalars: The guard's scalars (``SCALAR_*``).
         flags: ``FLAG_*`` entries.
-        work: The guard's work space ``(WORK_ROWS, n, n)``.
+        work: The guard's work space ``(WORK_ROWS, n, n)`` (``WORK_INERTIA``, ``WORK_DAMPED``
+            and ``WORK_GAIN`` written).
+        vectors: The shared vectors ``(VECTOR_ROWS, n)`` (``VECTOR_BIAS`` and
+            ``VECTOR_WANTED`` written).
         lower: The box's lower side ``(n_u,)``: given, or written with ``FLAG_EFFORT_BOX``.
         upper: The box's upper side ``(n_u,)``: given, or written with ``FLAG_EFFORT_BOX``.
         boxed: Output: the command as the box holds it ``(n_u,)``.
@@ -397,8 +400,9 @@ def _servo_steps(
         matrices: ``h diag(F_v)`` and ``I`` ``(2, n, n)``.
         scalars: The guard's scalars (``SCALAR_*``).
         steps: Output ``(N, n, n)``.
-        work: The work space: ``I - D^N`` (``WORK_LAST``) and the present rates ``y_0``
-            within the box's speeds (``VECTOR_PRESENT``) are written.
+        work: The work space: ``I - D^N`` is written (``WORK_LAST``).
+        vectors: The shared vectors: the present rates ``y_0`` within the box's speeds are
+            written (``VECTOR_PRESENT``).
     """
     n = rates.size
     physics_dt = scalars[SCALAR_PHYSICS_DT]
@@ -450,7 +454,9 @@ def _reference(
         table: The guard's rows (``ROW_*``).
         scalars: The guard's scalars (``SCALAR_*``).
         flags: ``FLAG_*`` entries.
-        work: The work space; the reference (``VECTOR_REFERENCE``), the free joints' step
+        work: The work space (``WORK_INERTIA`` read).
+        vectors: The shared vectors (``VECTOR_BIAS``, ``VECTOR_WANTED``, ``VECTOR_PRESENT``
+            read); the reference (``VECTOR_REFERENCE``), the free joints' step
             (``VECTOR_FREE_STEP``) and the fractions (``VECTOR_FRACTIONS``, first two entries)
             are written.
         safe: Output: the servo reference in command space ``(n_u,)``, written unless a
@@ -509,7 +515,9 @@ def _reference(
     return 0
 
 
-def _finish(inverse: FloatArray, reference: FloatArray, limit: FloatArray, safe: FloatArray) -> None:
+def _finish(
+    inverse: FloatArray, reference: FloatArray, limit: FloatArray, safe: FloatArray
+) -> None:
     """``safe = clip(G^+ r, -v, v)``."""
     commands = np.dot(inverse, reference)
     for j in range(safe.size):
@@ -538,7 +546,8 @@ def _effort_period(
         scalars: The guard's scalars (``SCALAR_*``).
         shares: The shares tried, in turn.
         substeps: Physics steps per period ``N``.
-        work: The work space of :func:`_reference`; the free joints' fraction is updated.
+        work: The work space of :func:`_reference` (``WORK_INERTIA`` read).
+        vectors: Its shared vectors; the free joints' fraction is updated.
         safe: Output: the servo reference in command space ``(n_u,)``.
     """
     reference, fraction = _within_effort(
@@ -586,6 +595,9 @@ def _compile() -> dict[str, Callable[..., Any]]:
 
 
 def guard_kernels() -> dict[str, Callable[..., Any]]:
-    """The compiled parts of a period by name: ``_prepare``, ``_servo_steps``, ``_reference``
-    and ``_effort_period`` (compiled, or loaded, on first call)."""
+    """The compiled parts of a period by name (compiled, or loaded, on first call).
+
+    ``_prepare``, ``_servo_steps``, ``_reference`` and ``_effort_period``, called in turn by
+    :meth:`carote.teleop.ServoGuard.limit` with NumPy's inverses in between.
+    """
     return _compile()

@@ -182,7 +182,7 @@ class ServoGuard:
         # The parts' work space: B(q), B + h F_v, diag(K), I - D^N; the shared vectors; D^k.
         self._work = np.zeros((kernel.WORK_ROWS, n, n))
         self._vectors = np.zeros((kernel.VECTOR_ROWS, n))
-        self._steps = np.zeros((self.substeps, n, n))
+        self._powers = np.zeros((self.substeps, n, n))
         #: Smallest fraction ``s`` of the last period's change of velocity that was allowed.
         self.last_fraction = 1.0
         #: The last command as the box holds it ``(n_u,)`` (the reference serves it).
@@ -248,10 +248,18 @@ class ServoGuard:
         # The inverses are NumPy's (LAPACK's gesv, as every run so far has used it).
         solved = np.linalg.solve(work[kernel.WORK_DAMPED], work[kernel.WORK_GAIN])
         inverse = self._command_inverse(mapping)  # G^+
-        steps = self._steps
+        steps = self._powers
         parts["_servo_steps"](
-            solved, mapping, inverse, rates, self._table, self._matrices, self._scalars, steps,
-            work, vectors,
+            solved,
+            mapping,
+            inverse,
+            rates,
+            self._table,
+            self._matrices,
+            self._scalars,
+            steps,
+            work,
+            vectors,
         )
         solve = np.linalg.inv(work[kernel.WORK_LAST])  # (I - D^N)^-1
         safe = np.empty(robot.n_u)
