@@ -4,8 +4,10 @@ The SNS loops (:mod:`carote.redundancy._sns_kernel`: the stack, and its levels o
 equations and by SVD; the smallest singular value of a task), the manipulability gradient
 (:mod:`carote.kinematics._manipulability_kernel`) and the link-obstacle distance bounds
 (:mod:`carote.control._clearance_kernel`), the robust pair estimator's loops
-(:mod:`carote.vision.robust_pair`) and the tracked vehicle's step loops
-(:mod:`carote.vehicles.kernels`) are compiled by numba on their first
+(:mod:`carote.vision.robust_pair`), the tracked vehicle's step loops
+(:mod:`carote.vehicles.kernels`) and the orbit run's robot-side guard, plant servos and limit
+monitor (:mod:`carote.teleop._servo_guard_kernel`, :mod:`carote.sim._plant_kernel`,
+:mod:`carote.experiments._measures_kernel`) are compiled by numba on their first
 call, which takes seconds, and the machine code is cached on disk (``cache=True``). Running
 ``python -m carote.compile_kernels`` once after installing, as ``make run`` and
 ``make test`` do, moves that cost out of the first controller step: later processes load the
@@ -56,7 +58,39 @@ def compile_kernels() -> float:
     clearances(robot, robot.home(), links, [Obstacle(Sphere(0.1), np.ones(3))], within_m=0.5)
     _compile_vision_kernels()
     _compile_vehicle_kernels()
+    _compile_orbit_kernels()
     return time.perf_counter() - started
+
+
+def _compile_orbit_kernels() -> None:
+    """Warm the orbit run's loops: the robot-side guard, the plant's servos, the limit monitor.
+
+    One guarded period of the youBot in MuJoCo, with a motor saturating so that the guard's
+    effort path runs too; skipped without the ``sim`` extra (MuJoCo).
+    """
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:  # pragma: no cover - the sim extra is not installed
+        return
+    from carote.experiments.orbit_measures import LimitMonitor
+    from carote.sim import YoubotPlant, build_youbot_scene
+    from carote.teleop import ServoGuard
+
+    plant = YoubotPlant(build_youbot_scene())
+    state = plant.state()
+    guard = ServoGuard(
+        plant.robot,
+        plant.control_dt,
+        plant.physics_dt,
+        plant.servo_bandwidth,
+        (10.0,) * plant.robot.n_a,
+        effort_limits=plant.effort_limits,
+    )
+    rates = np.array([0.1, -0.5, 0.4, 0.6, 0.0, 0.05, 0.0, 0.02])[: plant.robot.n]
+    command = np.array([0.0, -1.5, 1.2, 1.5, 0.0, 0.1, 0.0, 0.1])[: plant.robot.n_u]
+    guard.limit(state.q, rates, command)  # motors 2 and 4 saturate
+    plant.step(guard.limit(state.q, state.dq, np.zeros(plant.robot.n_u))[0])
+    LimitMonitor(plant.robot).check_period(plant.last_period)
 
 
 def _compile_vehicle_kernels() -> None:
