@@ -125,3 +125,19 @@ def test_a_zero_command_is_held_while_the_reference_brakes_the_coupled_servos(
     assert not guard.last_command.any()
     assert reference.any()  # the coupling is compensated, not a plain zero reference
     assert np.all(np.abs(reference) <= robot.velocity_limit + 1e-12)
+
+
+def test_the_compiled_period_uses_the_servo_model_powers_bit_for_bit(plant: YoubotPlant) -> None:
+    """The powers ``D^k`` that ``limit``'s compiled part builds are those of the NumPy model."""
+    from carote.dynamics import mass_matrix
+
+    robot = plant.robot
+    guard = _guard(plant)
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        q = robot.home().copy()
+        q[:4] += rng.uniform(-0.3, 0.3, 4)
+        rates = np.concatenate([rng.uniform(-1.0, 1.0, 5), rng.uniform(-0.2, 0.2, 3)])
+        guard.limit(q, rates, rng.uniform(-1.0, 1.0, robot.n_u))
+        expected = guard._steps(mass_matrix(robot, q))
+        np.testing.assert_array_equal(guard._powers, expected)

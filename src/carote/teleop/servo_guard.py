@@ -295,6 +295,22 @@ class ServoGuard:
         self.last_command = boxed
         return safe, bool(clipped)
 
+    def _steps(self, inertia: FloatArray) -> FloatArray:
+        """``D^k`` for ``k = 1..N`` ``(N, n, n)`` for the inertia ``B(q)``, in NumPy.
+
+        The powers that :meth:`limit`'s compiled part computes (the same operations), for
+        checking the servo model against the plant.
+        """
+        damping_step, identity = self._matrices
+        gain = self.bandwidth * np.diag(inertia) + self._viscous  # K
+        damped = inertia + damping_step  # B + h F_v
+        one = identity - self.physics_dt * np.linalg.solve(damped, np.diag(gain))
+        powers = np.empty((self.substeps, *one.shape))
+        powers[0] = one
+        for k in range(1, self.substeps):
+            powers[k] = powers[k - 1] @ one
+        return powers
+
     def _command_inverse(self, mapping: FloatArray) -> FloatArray:
         """``G(q)^+`` ``(n_u, n)``: the inverse when ``G`` is square."""
         if mapping.shape[0] == mapping.shape[1]:
