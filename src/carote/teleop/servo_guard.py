@@ -76,6 +76,9 @@ _SLOPE_THRESHOLD = 1e-12
 class ServoGuard:
     """The robot-side guard, with its servos' coupled response predicted from the robot model.
 
+    A guard keeps a work space for its compiled period (:mod:`carote.teleop._servo_guard_kernel`):
+    one guard per control loop, not shared between threads.
+
     Args:
         robot: The robot (its rigid-body model gives ``B(q)`` and ``n(q, dq)``, its friction
             ``F_v``).
