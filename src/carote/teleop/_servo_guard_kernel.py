@@ -78,7 +78,7 @@ def _box(
     lower: FloatArray,
     upper: FloatArray,
 ) -> None:
-    """The braking box of ``ServoGuard._box`` (effort and acceleration limits given).
+    """The braking box of the guard's step 1 (effort and acceleration limits given).
 
     The arm's rest ``q + dq / omega``; a joint moving up brakes at
     ``(E + n + F_v dq) / B_ii``, one moving down at ``(E - n - F_v dq) / B_ii``, the braking
@@ -119,10 +119,10 @@ def _box(
 def _largest_fraction(
     value: FloatArray, slope: FloatArray, limit: FloatArray, threshold: float
 ) -> float:
-    """``carote.teleop.servo_guard._largest_fraction`` on rows ``(n_u, N)``, bounds ``+-limit``.
+    """The largest ``s in [0, 1]`` with ``value + s slope`` within ``+-limit``, rows ``(n_u, N)``.
 
-    The largest ``s in [0, 1]`` with ``value + s slope`` within ``+-limit`` (a bound that
-    ``value`` already breaks moved to ``value``).
+    A bound that ``value`` already breaks is moved to ``value``: the step may not break it
+    more. Slopes within ``+-threshold`` do not move.
     """
     smallest = math.inf
     for j in range(value.shape[0]):
@@ -203,7 +203,7 @@ def _saturated(
     """Whether the unsaturated prediction needs more effort than a motor has.
 
     The net drive efforts ``a_k = F_v r + K (r - dq_k)``, with ``dq_k = r + D^k (dq_0 - r)``
-    for ``k = 0 .. N-1``, against ``[-E - n, E - n]`` (``ServoGuard._within_effort``).
+    for ``k = 0 .. N-1``, against ``[-E - n, E - n]`` (``E`` less the Coulomb share).
     """
     n = rates.size
     bandwidth = scalars[SCALAR_BANDWIDTH]
@@ -234,7 +234,7 @@ def _within_effort(
     step: FloatArray,
     fraction: float,
 ) -> tuple[FloatArray, float]:
-    """``ServoGuard._within_effort`` once a motor saturates: the free joints' share cut back.
+    """Once a motor saturates: the free joints' share cut back until the motors serve it.
 
     The period predicted step by step with the efforts clipped,
     ``(B + h F_v) dq_{k+1} = B dq_k + h sat(a_k)``; the largest of ``shares`` of the free

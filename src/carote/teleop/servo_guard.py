@@ -34,12 +34,13 @@ a joint that brakes for its position limit is pushed on by the others.
    (affine in ``s``); the joints that brake for a position limit are served first;
 4. where the linear prediction needs more effort than a motor has (``|n + a_k| > E``), predicts
    the period step by step with that motor's effort clipped and cuts the free joints' change
-   back (:meth:`ServoGuard._within_effort`) where that keeps a joint dragged by the others'
-   coupling within its velocity limit. The braking plans of step 1 are not re-checked under
-   saturation: cutting the free joints for them cost the ``delay`` scenario its convergence.
+   back where that keeps a joint dragged by the others' coupling within its velocity limit.
+   The braking plans of step 1 are not re-checked under saturation: cutting the free joints
+   for them cost the ``delay`` scenario its convergence.
 
 The reference is what the robot's drives receive (within the velocity limits); the box is what
-the controller's command is held to.
+the controller's command is held to. Steps 1-4 run as compiled code
+(:mod:`carote.teleop._servo_guard_kernel`), the inverses in NumPy between its parts.
 """
 
 from __future__ import annotations
