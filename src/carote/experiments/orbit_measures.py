@@ -24,10 +24,13 @@ reported beside the count, so a near miss and a gross violation read differently
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from carote.experiments._measures_kernel import measures_kernels
 
 if TYPE_CHECKING:
     from carote.robots import MobileManipulator
@@ -88,11 +91,19 @@ class LimitMonitor:
     physics_steps: int = 0
     _lower: FloatArray = field(init=False, repr=False)
     _upper: FloatArray = field(init=False, repr=False)
+    _velocity_limit: FloatArray = field(init=False, repr=False)
+    _base_bound: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         """Keep the robot's position limits at hand."""
         self._lower = np.asarray(self.robot.position_lower, dtype=np.float64)
         self._upper = np.asarray(self.robot.position_upper, dtype=np.float64)
+        self._velocity_limit = np.asarray(self.robot.velocity_limit, dtype=np.float64)
+        # Base rates whose norm stays below this cannot exceed a base limit (orthonormal map).
+        base_limits = self._velocity_limit[self.robot.n_a :]
+        self._base_bound = math.inf  # every finite step is solved
+        if self.robot.base.orthonormal_map and base_limits.size:
+            self._base_bound = float(base_limits.min()) * (1.0 - 1e-9)
 
     def check_period(self, trace: PhysicsTrace) -> None:
         """Check every physics step of one control period.
@@ -101,40 +112,40 @@ class LimitMonitor:
             trace: The period's physics steps (configurations ``(K, n)``, rates ``(K, n)``).
         """
         q, dq = trace.q, trace.dq  # (K, n)
-        with np.errstate(invalid="ignore"):
-            position_excess = np.maximum(np.maximum(self._lower - q, q - self._upper), 0.0)
-        position_excess = np.where(np.isnan(q), np.inf, position_excess)  # (K, n)
-        commands = self._measured_commands(q, dq)  # (K, n_u)
-        velocity_excess = np.maximum(np.abs(commands) - self.robot.velocity_limit, 0.0)
-        velocity_excess = np.where(np.isnan(commands), np.inf, velocity_excess)
-        self.physics_steps += len(q)
-        self.position_violation_steps += int(
-            np.count_nonzero((position_excess > self.tolerance).any(axis=1))
-        )
-        self.velocity_violation_steps += int(
-            np.count_nonzero((velocity_excess > self.tolerance).any(axis=1))
-        )
-        if position_excess.size and position_excess.max() > self.max_position_excess_rad:
-            self.max_position_excess_rad = float(position_excess.max())
-            joint = int(np.unravel_index(position_excess.argmax(), position_excess.shape)[1])
-            self.worst_position_joint = self.robot.joint_names[joint]
-        if velocity_excess.size and velocity_excess.max() > self.max_velocity_excess_radps:
-            self.max_velocity_excess_radps = float(velocity_excess.max())
-            command = int(np.unravel_index(velocity_excess.argmax(), velocity_excess.shape)[1])
-            self.worst_velocity_command = self.robot.command_names[command]
-
-    def _measured_commands(self, q: FloatArray, dq: FloatArray) -> FloatArray:
-        """The commands ``u = G(q)^+ dq`` that the plant's rates correspond to ``(K, n_u)``."""
         robot = self.robot
-        commands = np.empty((len(q), robot.n_u))
-        for k in range(len(q)):
-            if not (np.all(np.isfinite(q[k])) and np.all(np.isfinite(dq[k]))):
-                commands[k] = np.nan
-                continue
-            base_map = robot.command_map(q[k])[robot.n_a :, robot.n_a :]  # (n_b, n_ub)
-            commands[k, : robot.n_a] = dq[k, : robot.n_a]
-            commands[k, robot.n_a :] = np.linalg.lstsq(base_map, dq[k, robot.n_a :], rcond=None)[0]
-        return commands
+        n_a = robot.n_a
+        kernels = measures_kernels()
+        position_excess = np.empty(q.shape)  # (K, n)
+        velocity_excess = np.empty((len(q), robot.n_u))  # (K, n_u)
+        solve = np.empty(len(q), dtype=bool)
+        kernels["_excesses"](
+            q,
+            dq,
+            self._lower,
+            self._upper,
+            self._velocity_limit,
+            n_a,
+            self._base_bound,
+            position_excess,
+            velocity_excess,
+            solve,
+        )
+        # The base's commands u_b = G_b(q)^+ dq_b where the bound does not rule an excess out.
+        for k in np.flatnonzero(solve):
+            base_map = robot.command_map(q[k])[n_a:, n_a:]  # (n_b, n_ub)
+            base = np.linalg.lstsq(base_map, dq[k, n_a:], rcond=None)[0]
+            velocity_excess[k, n_a:] = np.maximum(np.abs(base) - self._velocity_limit[n_a:], 0.0)
+        self.physics_steps += len(q)
+        count, largest, joint = kernels["_tally"](position_excess, self.tolerance)
+        self.position_violation_steps += count
+        if joint >= 0 and largest > self.max_position_excess_rad:
+            self.max_position_excess_rad = float(largest)
+            self.worst_position_joint = robot.joint_names[joint]
+        count, largest, command = kernels["_tally"](velocity_excess, self.tolerance)
+        self.velocity_violation_steps += count
+        if command >= 0 and largest > self.max_velocity_excess_radps:
+            self.max_velocity_excess_radps = float(largest)
+            self.worst_velocity_command = robot.command_names[command]
 
     def summary(self) -> dict[str, Any]:
         """The counts and largest excesses, as the run's summary reports them."""
