@@ -41,13 +41,16 @@ def pair(x_i: npt.ArrayLike, x_j: npt.ArrayLike, minimum: int) -> tuple[FloatArr
         raise DegenerateGeometryError(
             f"{a.shape[0]} correspondences given; at least {minimum} are needed"
         )
+    count = a.shape[0]
     for name, points in (("x_i", a), ("x_j", b)):
-        spread = points[:, :2] - points[:, :2].mean(axis=0)
+        xy = points[:, :2]
+        spread = xy - xy.sum(axis=0) / count  # (np.mean costs several times more at this size)
         scatter = spread.T @ spread
         sxx, sxy, syy = float(scatter[0, 0]), float(scatter[0, 1]), float(scatter[1, 1])
         # Smaller eigenvalue of the 2x2 scatter matrix: zero when the points lie on a line.
         smallest = 0.5 * (sxx + syy) - math.sqrt(0.25 * (sxx - syy) ** 2 + sxy * sxy)
-        if math.sqrt(max(smallest, 0.0) / a.shape[0]) < 1e-9 * (1.0 + float(np.abs(points).max())):
+        largest = max(1.0, float(xy.max()), -float(xy.min()))  # max |points| (z = 1)
+        if math.sqrt(max(smallest, 0.0) / count) < 1e-9 * (1.0 + largest):
             raise DegenerateGeometryError(
                 f"the points of {name} are all collinear or identical: no epipolar geometry"
             )
