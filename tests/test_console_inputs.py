@@ -252,6 +252,11 @@ def test_only_the_console_page_may_connect_from_a_browser() -> None:
         assert server.opened == 0
         with connect(f"ws://127.0.0.1:{server.port}", origin="http://127.0.0.1:8765"):
             pass
+        # The server's handler counts the connection on its own thread, after the handshake
+        # the client has already seen: wait for it (a loaded machine can be late by far).
+        deadline = time.monotonic() + 5.0
+        while server.opened == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
         assert server.opened == 1
     finally:
         server.close()
