@@ -44,7 +44,6 @@ __all__ = [
     "final_refinement_kernel",
     "inliers_and_pose_kernel",
     "plane_polish_kernel",
-    "pose_and_plane_kernel",
     "pose_scores_kernel",
     "robust_essential_kernel",
 ]
@@ -683,7 +682,7 @@ def _pose_scores(
     return fronts, scores
 
 
-def _pose_and_plane(
+def _plane_screen(
     U: FloatArray,
     V: FloatArray,
     x_i: FloatArray,
@@ -694,26 +693,22 @@ def _pose_and_plane(
     homography_iterations: int,
     homography_refits: int,
     refit_fraction: float,
-) -> tuple[npt.NDArray[np.bool_], int, FloatArray, bool, npt.NDArray[np.bool_]]:
-    """Inliers of ``U E0 V^T``, its chirality index, and a homography among those inliers.
+) -> tuple[npt.NDArray[np.bool_], FloatArray, bool, npt.NDArray[np.bool_]]:
+    """Inliers of ``U E0 V^T`` and a homography among them (step 5's screen).
 
-    Returns ``(inliers, pose_index, H, found, homography_inliers)``: the Sampson inliers
-    (``d < tau``), :func:`_chirality_index` on them (on every point when there are none), the
+    Returns ``(inliers, H, found, homography_inliers)``: the Sampson inliers (``d < tau``), the
     homography ``x_i ~ H x_j`` of :mod:`carote.vision._homography_kernel` (random four-point
-    samples of the inliers, seeded), whether one was found (at least 8 inliers and a usable
+    samples of the inliers, seeded; re-fitted only when its best sample holds
+    ``refit_fraction`` of them), whether one was found (at least 8 inliers and a usable
     sample), and the correspondences within ``homography_limit`` of it.
     """
     count = x_i.shape[0]
     inliers = _sampson_kernel._distances(U, V, x_i, x_j) < tau
     index = np.nonzero(inliers)[0]
-    if index.size > 0:
-        pose_index = _chirality_index(U, V, x_i[index], x_j[index])
-    else:
-        pose_index = _chirality_index(U, V, x_i, x_j)
     H = np.eye(3)
     h_inliers = np.zeros(count, dtype=np.bool_)
     if index.size < 8:
-        return inliers, pose_index, H, False, h_inliers
+        return inliers, H, False, h_inliers
     np.random.seed(seed)  # noqa: NPY002 - numba's own generator, seeded per call
     samples = np.empty((homography_iterations, 4), dtype=np.int64)
     for s in range(homography_iterations):
@@ -733,12 +728,12 @@ def _pose_and_plane(
         a, b, homography_limit, samples, homography_refits, refit_fraction
     )
     if not found:
-        return inliers, pose_index, H, False, h_inliers
+        return inliers, H, False, h_inliers
     errors = _homography_kernel._errors_squared(H, np.linalg.inv(H), x_i, x_j)  # type: ignore[arg-type]
     limit2 = homography_limit * homography_limit
     for n in range(count):
         h_inliers[n] = errors[n] < limit2
-    return inliers, pose_index, H, True, h_inliers
+    return inliers, H, True, h_inliers
 
 
 #: :func:`_estimate`'s outcomes.
@@ -784,7 +779,7 @@ def _estimate(
 ]:
     """Steps 1-4 and 6 of :mod:`carote.vision.robust_pair` in one call, up to the plane test.
 
-    Steps 1-3 (:func:`_robust_essential`), then the plane screen (:func:`_pose_and_plane`,
+    Steps 1-3 (:func:`_robust_essential`), then the plane screen (:func:`_plane_screen`,
     re-fitting the best homography only when it holds half of what the screen asks). When
     fewer than ``prescreen_support`` of the inliers lie off the homography the scene may be
     planar and the outcome is :data:`PLANE_CANDIDATE` (the caller polishes the homography and
@@ -810,7 +805,7 @@ def _estimate(
             NO_HYPOTHESIS, U_start, V_start, U_start, V_start, R, t, empty, score, 0, sigma,
             np.eye(3), empty,
         )  # fmt: skip
-    inliers, _, H, found, h_inliers = _pose_and_plane(
+    inliers, H, found, h_inliers = _plane_screen(
         U_start, V_start, x_i, x_j, tau, homography_limit, seed, homography_iterations,
         homography_refits, 0.5 * (1.0 - prescreen_support),
     )  # fmt: skip
@@ -871,7 +866,7 @@ def _compile() -> dict[str, Callable[..., Any]]:
             "_chirality_index",
             "_cook_distances",
             "_final_refinement",
-            "_pose_and_plane",
+            "_plane_screen",
             "_inliers_and_pose",
             "_estimate",
             "_plane_polish",
@@ -894,16 +889,6 @@ def robust_essential_kernel() -> Callable[..., tuple[Any, ...]]:
 def estimate_kernel() -> Callable[..., tuple[Any, ...]]:
     """The compiled :func:`_estimate`, arguments and results as documented there."""
     return _compile()["_estimate"]
-
-
-def pose_and_plane_kernel() -> Callable[..., tuple[Any, ...]]:
-    """The compiled :func:`_pose_and_plane`.
-
-    ``kernel(U, V, x_i, x_j, tau, homography_limit, seed, homography_iterations,
-    homography_refits, refit_fraction)`` returns ``(inliers, pose_index, H, found,
-    homography_inliers)``.
-    """
-    return _compile()["_pose_and_plane"]
 
 
 def plane_polish_kernel() -> Callable[..., tuple[Any, ...]]:
