@@ -13,6 +13,7 @@ from carote.control.clearance import (
     clearances,
     link_clearances,
     minimum_clearance,
+    nearest_distance,
     primitive_distance,
 )
 from carote.control.manipulator import (
@@ -63,6 +64,7 @@ __all__ = [
     "jacobian_transpose_control",
     "link_clearances",
     "minimum_clearance",
+    "nearest_distance",
     "pd_gravity_compensation",
     "polar_coordinates",
     "position_error",

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import coal
@@ -39,6 +39,7 @@ __all__ = [
     "clearances",
     "link_clearances",
     "minimum_clearance",
+    "nearest_distance",
     "primitive_distance",
 ]
 
@@ -325,6 +326,26 @@ def _coal_distance(
 _REQUEST = coal.DistanceRequest()
 
 
+def _coal_distance_only(
+    geometry_a: coal.CollisionGeometry,
+    transform_a: coal.Transform3s,
+    geometry_b: coal.CollisionGeometry,
+    transform_b: coal.Transform3s,
+) -> float:
+    """The signed distance of :func:`_coal_distance` (the same query), without the witnesses.
+
+    The degenerate normal raises as there, so both give a number in the same cases.
+    """
+    result = coal.DistanceResult()
+    distance = float(
+        coal.distance(geometry_a, transform_a, geometry_b, transform_b, _REQUEST, result)
+    )
+    x, y, z = result.normal.tolist()
+    if math.sqrt(x * x + y * y + z * z) < 1e-12:
+        raise DegenerateGeometryError("the shapes touch at a point where no normal is defined")
+    return distance
+
+
 def primitive_distance(
     shape_a: Shape, pose_a: npt.ArrayLike, shape_b: Shape, pose_b: npt.ArrayLike
 ) -> tuple[float, FloatArray, FloatArray, FloatArray]:
@@ -406,22 +427,11 @@ def _near_clearances(
     obstacles: Sequence[Obstacle],
     cutoff: float,
 ) -> tuple[Clearance, ...]:
-    k = len(obstacles)
-    lower_bounds, order = _lower_bounds_of(state, links, obstacles)
-    bounds = lower_bounds.tolist()
     exact: dict[tuple[int, int], tuple[float, FloatArray, FloatArray, FloatArray]] = {}
     best = math.inf
-    link_transforms: dict[int, coal.Transform3s] = {}
-    for flat in order:
-        i, j = divmod(flat, k)
-        bound = bounds[flat]
-        if bound >= cutoff and bound >= best:
-            break  # sorted: no later pair can be in range or beat the best
-        if i not in link_transforms:  # Pinocchio's product: the exact distances' inputs
-            placed = state.frame_placement(links[i].frame) * links[i].placement_se3
-            link_transforms[i] = coal.Transform3s(placed.rotation, placed.translation)
+    for i, j, transform in _pairs_to_compute(state, links, obstacles, cutoff, lambda: best):
         result = _coal_distance(
-            links[i].geometry, link_transforms[i], obstacles[j].geometry, obstacles[j].transform
+            links[i].geometry, transform, obstacles[j].geometry, obstacles[j].transform
         )
         exact[i, j] = result
         best = min(best, result[0])
@@ -443,6 +453,69 @@ def _near_clearances(
             )
         )
     return tuple(results)
+
+
+def nearest_distance(
+    state: KinematicState,
+    links: Sequence[LinkShape],
+    obstacles: Sequence[Obstacle],
+    within_m: float,
+) -> float:
+    """The smallest link-obstacle distance [m] at a state: the minimum of :func:`link_clearances`.
+
+    The same pairs as :func:`link_clearances` with the same ``within_m`` are computed, by the
+    same ``coal`` query, so the number is the same bit for bit; only the distance is kept (no
+    witness points, no Jacobian), for a caller that needs the number alone (a run's log). A
+    tiny ``within_m`` computes little more than the closest pair.
+
+    Args:
+        state: The robot's kinematic state.
+        links: Primitives on the robot (at least one).
+        obstacles: Primitives in the world (at least one).
+        within_m: Cutoff distance [m], ``> 0`` (checked by the caller).
+
+    Raises:
+        ConfigurationError: no link or no obstacle.
+    """
+    if not links or not obstacles:
+        raise ConfigurationError("nearest_distance needs at least one link and one obstacle")
+    best = math.inf
+    for i, j, transform in _pairs_to_compute(state, links, obstacles, within_m, lambda: best):
+        distance = _coal_distance_only(
+            links[i].geometry, transform, obstacles[j].geometry, obstacles[j].transform
+        )
+        best = min(best, distance)
+    return best
+
+
+def _pairs_to_compute(
+    state: KinematicState,
+    links: Sequence[LinkShape],
+    obstacles: Sequence[Obstacle],
+    cutoff: float,
+    best: Callable[[], float],
+) -> Iterator[tuple[int, int, coal.Transform3s]]:
+    """The pairs ``(i, j)`` whose exact distance is needed, nearest bound first, with the link's
+    ``coal`` transform.
+
+    Pairs come in the order of their lower bounds; the walk stops at the first bound at or
+    beyond both ``cutoff`` and ``best()`` (the caller's best exact distance so far): no later
+    pair can be in range or beat it.
+    """
+    k = len(obstacles)
+    lower_bounds, order = _lower_bounds_of(state, links, obstacles)
+    bounds = lower_bounds.tolist()
+    link_transforms: dict[int, coal.Transform3s] = {}
+    for flat in order:
+        bound = bounds[flat]
+        if bound >= cutoff and bound >= best():
+            return  # sorted: no later pair can be in range or beat the best
+        i, j = divmod(flat, k)
+        transform = link_transforms.get(i)
+        if transform is None:  # Pinocchio's product: the exact distances' inputs
+            placed = state.frame_placement(links[i].frame) * links[i].placement_se3
+            transform = link_transforms[i] = coal.Transform3s(placed.rotation, placed.translation)
+        yield i, j, transform
 
 
 def _lower_bounds_of(

@@ -500,13 +500,13 @@ class _Log:
     KEYS = ("t", "q", "u", "rcm", "tip", "w", "clearance", "scale", "swept", "self_distance")
 
     def __init__(self) -> None:
-        from carote.control import link_clearances
+        from carote.control import nearest_distance
         from carote.kinematics import KinematicState
         from carote.teleop import orbit_position
 
         self.series: dict[str, list[Any]] = {k: [] for k in self.KEYS}
         self._state_type = KinematicState
-        self._link_clearances = link_clearances
+        self._nearest_distance = nearest_distance
         self._orbit_position = orbit_position
 
     def record(
@@ -547,10 +547,11 @@ class _Log:
         log["scale"].append(scale)
         log["self_distance"].append(self_distance)  # NaN unless the self-collision term is on
         if rig.obstacles:
-            # The closest pair's exact distance (link_clearances prunes the others by their
-            # lower bounds and skips the Jacobians): the minimum over every pair.
-            nearest = self._link_clearances(kinematics, rig.links, rig.obstacles, _NEAREST_M)
-            log["clearance"].append(min(c.distance for c in nearest))
+            # The closest pair's exact distance (the others pruned by their lower bounds; no
+            # witness points, no Jacobian): the minimum over every pair.
+            log["clearance"].append(
+                self._nearest_distance(kinematics, rig.links, rig.obstacles, _NEAREST_M)
+            )
 
     def arrays(self) -> dict[str, FloatArray]:
         """The logged series as float arrays, less empty ones and an all-NaN ``self_distance``."""
