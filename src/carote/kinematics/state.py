@@ -238,8 +238,13 @@ class KinematicState:
     def _placement(self, fid: int) -> pin.SE3:
         placement = self._placements.get(fid)
         if placement is None:
-            updated = pin.updateFramePlacement(self.robot.pinocchio_model, self._data(), fid)
-            placement = self._placements[fid] = pin.SE3(updated)  # a copy: the data may move on
+            pose = self._poses.get(fid)
+            if pose is None:
+                updated = pin.updateFramePlacement(self.robot.pinocchio_model, self._data(), fid)
+                placement = pin.SE3(updated)  # a copy: the data may move on
+            else:  # the same numbers, copied from the pose already taken
+                placement = pin.SE3(pose)
+            self._placements[fid] = placement
         return placement
 
     def frame_placement(self, frame: str) -> pin.SE3:

@@ -33,17 +33,22 @@ def sagittal_plane(z_axis: FloatArray) -> SagittalPlane | None:
     Args:
         z_axis: The end effector's unit z axis in the world ``(3,)``.
     """
-    horizontal = np.array([z_axis[0], z_axis[1], 0.0])
-    length = norm3(horizontal)
+    # In Python floats, the operations NumPy ran on the arrays (the same bits), one array each.
+    x, y = float(z_axis[0]), float(z_axis[1])
+    length = math.sqrt(x * x + y * y + 0.0 * 0.0)  # norm3 of (x, y, 0)
     if length < 1e-6:
         return None
-    s = horizontal / length
-    n = np.array([-s[1], s[0], 0.0])  # up x s
-    sagittal = np.zeros((4, 6))
-    sagittal[0, :3] = sagittal[2, 3:] = s  # tip and RCM rows along s ...
-    sagittal[1, 2] = sagittal[3, 5] = 1.0  # ... and along the world up axis
-    transverse = np.zeros((2, 6))
-    transverse[0, :3] = transverse[1, 3:] = n
+    sx, sy, sz = x / length, y / length, 0.0 / length
+    nx, ny = -sy, sx  # n = up x s, third component 0
+    sagittal = np.array(  # tip and RCM rows along s, then along the world up axis
+        [
+            [sx, sy, sz, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, sx, sy, sz],
+            [0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+    transverse = np.array([[nx, ny, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, nx, ny, 0.0]])
     return SagittalPlane(sagittal, transverse, sagittal[:2].copy())
 
 

@@ -20,6 +20,8 @@ weighted least-norm problem becomes the plain one in ``y`` (eq. 2.20).
 
 from __future__ import annotations
 
+import bisect
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -72,16 +74,26 @@ class StackSolver:
         levels = list(equalities)
         solution = self._sns(levels, lower, upper, dq_null)
         if inequalities:
-            J_c = np.vstack([level.jacobian for level in inequalities])
-            rates_c = np.concatenate([level.rate for level in inequalities])
+            if len(inequalities) == 1:  # the usual case: one collision level, no copy
+                J_c, rates_c = inequalities[0].jacobian, inequalities[0].rate
+            else:
+                J_c = np.vstack([level.jacobian for level in inequalities])
+                rates_c = np.concatenate([level.rate for level in inequalities])
             norms = np.maximum(np.linalg.norm(J_c, axis=1), 1e-12)
-            active = np.zeros(rates_c.size, dtype=bool)
+            active: list[int] = []  # the rows that joined, in the order of the rows
             for _ in range(ACTIVE_SET_ROUNDS):
-                gaps = np.where(active, -np.inf, (rates_c - J_c @ solution.dq) / norms)
-                worst = int(np.argmax(gaps))
+                # The gaps as NumPy computes them, then the search in Python floats: the
+                # first largest gap of a row not yet active (NumPy's argmax), or none
+                # where a gap is NaN (argmax would pick the NaN, which is not > 1e-9).
+                gaps = ((rates_c - J_c @ solution.dq) / norms).tolist()
+                for index in active:
+                    gaps[index] = -math.inf
+                if any(gap != gap for gap in gaps):
+                    break
+                worst = max(range(len(gaps)), key=gaps.__getitem__)
                 if not gaps[worst] > 1e-9:
                     break
-                active[worst] = True
+                bisect.insort(active, worst)
                 top = TaskLevel("collision", J_c[active], rates_c[active])
                 levels = [top, *equalities]
                 solution = self._sns(levels, lower, upper, dq_null)
