@@ -72,15 +72,14 @@ class CollisionTask(ControlTask):
         near = [pair for pair in pairs if pair.distance < d0 + band]
         if not near:
             return CollisionTaskResult((), min_clearance)
-        n_u = near[0].jacobian.size
-        rows = np.zeros((len(near), n_u + 1))  # the last column, d alpha / dt, stays 0
-        rates = np.empty(len(near))
         gain = float(max(params.collision_gain, 1e-12))
-        for index, pair in enumerate(near):
+        rates = []
+        for pair in near:
             if pair.distance < d0:  # the field's push along +d (eq. 2.69), on checked values
-                rates[index] = repulsive_push(max(pair.distance, 1e-3), gain, float(d0))
+                rates.append(repulsive_push(max(pair.distance, 1e-3), gain, float(d0)))
             else:  # the velocity damper: approach slower the nearer d0
-                rates[index] = -params.collision_approach_speed * (pair.distance - d0) / band
-            rows[index, :n_u] = pair.jacobian
-        level = TaskLevel("collision", rows, rates, inequality=True)
+                rates.append(-params.collision_approach_speed * (pair.distance - d0) / band)
+        # One row per pair over (u, d alpha / dt); the last column, d alpha / dt, is 0.
+        rows = np.array([[*pair.jacobian.tolist(), 0.0] for pair in near])
+        level = TaskLevel("collision", rows, np.array(rates), inequality=True)
         return CollisionTaskResult((level,), min_clearance)

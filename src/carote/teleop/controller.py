@@ -183,7 +183,9 @@ class OrbitController:
             names = tuple(level.name for level in solved)
             command_names = self._command_names
             saturated = tuple(
-                command_names[i] for i in np.flatnonzero(solution.saturated[:n_u]).tolist()
+                name
+                for name, held in zip(command_names, solution.saturated[:n_u].tolist(), strict=True)
+                if held
             )
         self._previous_u = u
         orbit_scales = [s for s, name in zip(scales, names, strict=True) if name[:5] == "orbit"]
