@@ -15,10 +15,13 @@ from carote.control import (
     Obstacle,
     Sphere,
     clearances,
+    link_clearances,
     minimum_clearance,
+    nearest_distance,
     primitive_distance,
 )
 from carote.errors import ConfigurationError, DegenerateGeometryError
+from carote.kinematics import KinematicState
 from carote.robots import youbot
 
 
@@ -208,3 +211,22 @@ def test_bad_cutoff() -> None:
     robot = youbot()
     with pytest.raises(ConfigurationError, match="within_m"):
         clearances(robot, robot.home(), ROBOT_LINKS, [Obstacle(Sphere(0.1))], within_m=0.0)
+
+
+@pytest.mark.parametrize("within_m", [1e-9, 0.15])
+def test_nearest_distance_is_the_minimum_of_the_pruned_pairs(within_m: float) -> None:
+    """The distance alone (a run's log) is the minimum of link_clearances, bit for bit."""
+    robot = youbot()
+    rng = np.random.default_rng(47)
+    for _ in range(60):
+        q = robot.random_configuration(rng)
+        q[robot.n_a :] = rng.uniform([-0.3, -0.3, -np.pi], [0.3, 0.3, np.pi])
+        obstacles = _random_obstacles(rng)
+        state = KinematicState(robot, q)
+        nearest = nearest_distance(state, ROBOT_LINKS, obstacles, within_m)
+        pairs = link_clearances(KinematicState(robot, q), ROBOT_LINKS, obstacles, within_m)
+        assert nearest == min(c.distance for c in pairs)  # the same number, not just close
+        full = clearances(robot, q, ROBOT_LINKS, obstacles)
+        assert nearest == pytest.approx(min(c.distance for c in full), abs=1e-12)
+    with pytest.raises(ConfigurationError, match="at least one link"):
+        nearest_distance(KinematicState(robot, robot.home()), ROBOT_LINKS, [], 1e-9)

@@ -442,6 +442,30 @@ def test_split_task_falls_back_where_the_plane_is_undefined() -> None:
     np.testing.assert_allclose(rows @ rows.T, np.eye(6), atol=1e-12)  # an orthonormal split
 
 
+def test_sagittal_plane_has_the_bits_of_its_array_construction() -> None:
+    """The plane's rows in Python floats equal the NumPy construction (s = h / |h|) bit for bit."""
+    from carote.teleop.sagittal_plane import norm3
+    from carote.teleop.sagittal_plane import sagittal_plane as _sagittal_plane
+
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        z = rng.normal(size=3)
+        z /= np.linalg.norm(z)
+        horizontal = np.array([z[0], z[1], 0.0])
+        s = horizontal / norm3(horizontal)
+        n = np.array([-s[1], s[0], 0.0])
+        sagittal = np.zeros((4, 6))
+        sagittal[0, :3] = sagittal[2, 3:] = s
+        sagittal[1, 2] = sagittal[3, 5] = 1.0
+        transverse = np.zeros((2, 6))
+        transverse[0, :3] = transverse[1, 3:] = n
+        plane = _sagittal_plane(z)
+        assert plane is not None
+        assert plane.sagittal.tobytes() == sagittal.tobytes()
+        assert plane.transverse.tobytes() == transverse.tobytes()
+        assert plane.manipulability_rows.tobytes() == sagittal[:2].tobytes()
+
+
 def test_damped_least_squares_switches_on_only_near_a_singularity() -> None:
     """Arm straight up, wrist pitch at its limit: the sagittal orbit task is near singular."""
     robot = youbot()
@@ -636,3 +660,40 @@ def test_box_beside_the_path_does_not_chatter_when_the_damper_band_switches_on()
     ).chatter_fraction
     assert chatter <= 0.02, chatter
     assert max(d.rcm_error_m for d in log[300:]) < 0.03
+
+
+def test_active_set_search_matches_numpy_argmax_rule() -> None:
+    """The collision active set joins, round by round, the rows NumPy's where/argmax picks."""
+    from carote.redundancy import sns_stack
+    from carote.teleop.levels import TaskLevel
+    from carote.teleop.stack_solver import ACTIVE_SET_ROUNDS, StackSolver
+
+    rng = np.random.default_rng(11)
+    joined_several = False
+    for _ in range(200):
+        n = 9
+        lower, upper = -rng.uniform(0.5, 2.0, n), rng.uniform(0.5, 2.0, n)
+        equality = TaskLevel("orbit", rng.normal(size=(4, n)), rng.normal(size=4))
+        rows = int(rng.integers(1, 5))
+        inequality = TaskLevel(
+            "collision", rng.normal(size=(rows, n)), rng.uniform(0.0, 2.0, rows), inequality=True
+        )
+        dq_null = rng.normal(size=n) * 0.1
+        solution, levels = StackSolver(None).solve([inequality], [equality], lower, upper, dq_null)
+        # The loop as it was written with NumPy's where and argmax.
+        J_c, rates_c = inequality.jacobian, inequality.rate
+        norms = np.maximum(np.linalg.norm(J_c, axis=1), 1e-12)
+        active = np.zeros(rows, dtype=bool)
+        reference = sns_stack([(equality.jacobian, equality.rate)], lower, upper, dq_null)
+        for _ in range(ACTIVE_SET_ROUNDS):
+            gaps = np.where(active, -np.inf, (rates_c - J_c @ reference.dq) / norms)
+            worst = int(np.argmax(gaps))
+            if not gaps[worst] > 1e-9:
+                break
+            active[worst] = True
+            tasks = [(J_c[active], rates_c[active]), (equality.jacobian, equality.rate)]
+            reference = sns_stack(tasks, lower, upper, dq_null)
+        assert solution.dq.tobytes() == reference.dq.tobytes()
+        assert len(levels) == 1 + (1 if active.any() else 0)
+        joined_several |= int(active.sum()) > 1
+    assert joined_several
