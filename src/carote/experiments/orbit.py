@@ -539,10 +539,11 @@ class _Log:
         log["t"].append(t)
         log["q"].append(state.q)
         log["u"].append(u)
-        log["rcm"].append(float(np.linalg.norm(offset - z * (z @ offset))))
-        log["tip"].append(
-            float(np.linalg.norm(self._orbit_position(state.target, command) - pose[:3, 3]))
-        )
+        # np.linalg.norm of a vector is sqrt(v.dot(v)): the same dot, one call instead of five.
+        line = offset - z * (z @ offset)
+        log["rcm"].append(math.sqrt(line.dot(line)))
+        tip = self._orbit_position(state.target, command) - pose[:3, 3]
+        log["tip"].append(math.sqrt(tip.dot(tip)))
         log["w"].append(w)
         log["scale"].append(scale)
         log["self_distance"].append(self_distance)  # NaN unless the self-collision term is on
