@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
 import coal
@@ -428,13 +428,14 @@ def _near_clearances(
     cutoff: float,
 ) -> tuple[Clearance, ...]:
     exact: dict[tuple[int, int], tuple[float, FloatArray, FloatArray, FloatArray]] = {}
-    best = math.inf
-    for i, j, transform in _pairs_to_compute(state, links, obstacles, cutoff, lambda: best):
+    walk = _PairWalk(state, links, obstacles, cutoff)
+    for i, j, transform in walk:
         result = _coal_distance(
             links[i].geometry, transform, obstacles[j].geometry, obstacles[j].transform
         )
         exact[i, j] = result
-        best = min(best, result[0])
+        walk.best = min(walk.best, result[0])
+    best = walk.best
     kept = sorted(key for key, value in exact.items() if value[0] < cutoff or value[0] == best)
     results = []
     for i, j in kept:
@@ -479,43 +480,54 @@ def nearest_distance(
     """
     if not links or not obstacles:
         raise ConfigurationError("nearest_distance needs at least one link and one obstacle")
-    best = math.inf
-    for i, j, transform in _pairs_to_compute(state, links, obstacles, within_m, lambda: best):
+    walk = _PairWalk(state, links, obstacles, within_m)
+    for i, j, transform in walk:
         distance = _coal_distance_only(
             links[i].geometry, transform, obstacles[j].geometry, obstacles[j].transform
         )
-        best = min(best, distance)
-    return best
+        walk.best = min(walk.best, distance)
+    return walk.best
 
 
-def _pairs_to_compute(
-    state: KinematicState,
-    links: Sequence[LinkShape],
-    obstacles: Sequence[Obstacle],
-    cutoff: float,
-    best: Callable[[], float],
-) -> Iterator[tuple[int, int, coal.Transform3s]]:
-    """The pairs ``(i, j)`` whose exact distance is needed, nearest bound first, with the link's
-    ``coal`` transform.
+class _PairWalk:
+    """The pairs ``(i, j)`` whose exact distance is needed, nearest lower bound first.
 
-    Pairs come in the order of their lower bounds; the walk stops at the first bound at or
-    beyond both ``cutoff`` and ``best()`` (the caller's best exact distance so far): no later
-    pair can be in range or beat it.
+    Iterating yields each pair with its link's ``coal`` transform; the caller lowers
+    :attr:`best` to the best exact distance found so far. The walk stops at the first bound at
+    or beyond both ``cutoff`` and :attr:`best`: sorted, no later pair can be in range or beat it.
     """
-    k = len(obstacles)
-    lower_bounds, order = _lower_bounds_of(state, links, obstacles)
-    bounds = lower_bounds.tolist()
-    link_transforms: dict[int, coal.Transform3s] = {}
-    for flat in order:
-        bound = bounds[flat]
-        if bound >= cutoff and bound >= best():
-            return  # sorted: no later pair can be in range or beat the best
-        i, j = divmod(flat, k)
-        transform = link_transforms.get(i)
-        if transform is None:  # Pinocchio's product: the exact distances' inputs
-            placed = state.frame_placement(links[i].frame) * links[i].placement_se3
-            transform = link_transforms[i] = coal.Transform3s(placed.rotation, placed.translation)
-        yield i, j, transform
+
+    __slots__ = ("best", "cutoff", "links", "obstacles", "state")
+
+    def __init__(
+        self,
+        state: KinematicState,
+        links: Sequence[LinkShape],
+        obstacles: Sequence[Obstacle],
+        cutoff: float,
+    ) -> None:
+        """Keep the pairs' inputs; nothing is computed before the walk starts."""
+        self.state, self.links, self.obstacles, self.cutoff = state, links, obstacles, cutoff
+        self.best = math.inf
+
+    def __iter__(self) -> Iterator[tuple[int, int, coal.Transform3s]]:
+        """The pairs to compute, each with its link's ``coal`` transform."""
+        state, links, cutoff = self.state, self.links, self.cutoff
+        k = len(self.obstacles)
+        lower_bounds, order = _lower_bounds_of(state, links, self.obstacles)
+        bounds = lower_bounds.tolist()
+        link_transforms: dict[int, coal.Transform3s] = {}
+        for flat in order:
+            bound = bounds[flat]
+            if bound >= cutoff and bound >= self.best:
+                return
+            i, j = divmod(flat, k)
+            transform = link_transforms.get(i)
+            if transform is None:  # Pinocchio's product: the exact distances' inputs
+                placed = state.frame_placement(links[i].frame) * links[i].placement_se3
+                transform = coal.Transform3s(placed.rotation, placed.translation)
+                link_transforms[i] = transform
+            yield i, j, transform
 
 
 def _lower_bounds_of(
