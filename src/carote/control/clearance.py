@@ -10,6 +10,7 @@ the link's witness point) lets a repulsive field act in joint space (thesis eq. 
 from __future__ import annotations
 
 import math
+import operator
 from abc import ABC, abstractmethod
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -578,7 +579,7 @@ _STACK_CACHE: list[_PairStack] = []
 
 
 def _same(a: Sequence[object], b: Sequence[object]) -> bool:
-    return a is b or (len(a) == len(b) and all(x is y for x, y in zip(a, b, strict=True)))
+    return a is b or (len(a) == len(b) and all(map(operator.is_, a, b)))
 
 
 def _stacked(links: Sequence[LinkShape], obstacles: Sequence[Obstacle]) -> _PairStack:
