@@ -266,7 +266,7 @@ CASES.append(
 
 # Whole built-in runs (carote experiment orbit without the plot; no rendering): the bar
 # is 20x real time, so a run may take at most 1/20 of its simulated time.
-RUN_SCENARIOS = ("fig3.3", "combined")
+RUN_SCENARIOS = ("fig3.3", "obstacle", "combined")
 _run_times: dict[str, list[tuple[float, float]]] = {}
 
 
