@@ -155,3 +155,17 @@ def test_controller_step_runs_one_kinematics_pass(monkeypatch: pytest.MonkeyPatc
         "computeJointJacobians": 0,
         "computeJointKinematicHessians": 1,
     }
+
+
+def test_frame_placement_after_the_pose_has_pinocchios_bits() -> None:
+    """A frame's SE3 copied from its taken pose equals Pinocchio's frame placement bit for bit."""
+    robot = youbot()
+    rng = np.random.default_rng(17)
+    for _ in range(200):
+        q = robot.random_configuration(rng)
+        posed = KinematicState(robot, q)
+        posed.frame_pose("arm_link_3")
+        copied = posed.frame_placement("arm_link_3")
+        fresh = KinematicState(robot, q).frame_placement("arm_link_3")
+        assert copied.rotation.tobytes() == fresh.rotation.tobytes()
+        assert copied.translation.tobytes() == fresh.translation.tobytes()
