@@ -10,8 +10,9 @@ the link's witness point) lets a repulsive field act in joint space (thesis eq. 
 from __future__ import annotations
 
 import math
+import operator
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
 import coal
@@ -39,6 +40,7 @@ __all__ = [
     "clearances",
     "link_clearances",
     "minimum_clearance",
+    "nearest_distance",
     "primitive_distance",
 ]
 
@@ -325,6 +327,26 @@ def _coal_distance(
 _REQUEST = coal.DistanceRequest()
 
 
+def _coal_distance_only(
+    geometry_a: coal.CollisionGeometry,
+    transform_a: coal.Transform3s,
+    geometry_b: coal.CollisionGeometry,
+    transform_b: coal.Transform3s,
+) -> float:
+    """The signed distance of :func:`_coal_distance` (the same query), without the witnesses.
+
+    The degenerate normal raises as there, so both give a number in the same cases.
+    """
+    result = coal.DistanceResult()
+    distance = float(
+        coal.distance(geometry_a, transform_a, geometry_b, transform_b, _REQUEST, result)
+    )
+    x, y, z = result.normal.tolist()
+    if math.sqrt(x * x + y * y + z * z) < 1e-12:
+        raise DegenerateGeometryError("the shapes touch at a point where no normal is defined")
+    return distance
+
+
 def primitive_distance(
     shape_a: Shape, pose_a: npt.ArrayLike, shape_b: Shape, pose_b: npt.ArrayLike
 ) -> tuple[float, FloatArray, FloatArray, FloatArray]:
@@ -406,25 +428,15 @@ def _near_clearances(
     obstacles: Sequence[Obstacle],
     cutoff: float,
 ) -> tuple[Clearance, ...]:
-    k = len(obstacles)
-    lower_bounds, order = _lower_bounds_of(state, links, obstacles)
-    bounds = lower_bounds.tolist()
     exact: dict[tuple[int, int], tuple[float, FloatArray, FloatArray, FloatArray]] = {}
-    best = math.inf
-    link_transforms: dict[int, coal.Transform3s] = {}
-    for flat in order:
-        i, j = divmod(flat, k)
-        bound = bounds[flat]
-        if bound >= cutoff and bound >= best:
-            break  # sorted: no later pair can be in range or beat the best
-        if i not in link_transforms:  # Pinocchio's product: the exact distances' inputs
-            placed = state.frame_placement(links[i].frame) * links[i].placement_se3
-            link_transforms[i] = coal.Transform3s(placed.rotation, placed.translation)
+    walk = _PairWalk(state, links, obstacles, cutoff)
+    for i, j, transform in walk:
         result = _coal_distance(
-            links[i].geometry, link_transforms[i], obstacles[j].geometry, obstacles[j].transform
+            links[i].geometry, transform, obstacles[j].geometry, obstacles[j].transform
         )
         exact[i, j] = result
-        best = min(best, result[0])
+        walk.best = min(walk.best, result[0])
+    best = walk.best
     kept = sorted(key for key, value in exact.items() if value[0] < cutoff or value[0] == best)
     results = []
     for i, j in kept:
@@ -443,6 +455,80 @@ def _near_clearances(
             )
         )
     return tuple(results)
+
+
+def nearest_distance(
+    state: KinematicState,
+    links: Sequence[LinkShape],
+    obstacles: Sequence[Obstacle],
+    within_m: float,
+) -> float:
+    """The smallest link-obstacle distance [m] at a state: the minimum of :func:`link_clearances`.
+
+    The same pairs as :func:`link_clearances` with the same ``within_m`` are computed, by the
+    same ``coal`` query, so the number is the same bit for bit; only the distance is kept (no
+    witness points, no Jacobian), for a caller that needs the number alone (a run's log). A
+    tiny ``within_m`` computes little more than the closest pair.
+
+    Args:
+        state: The robot's kinematic state.
+        links: Primitives on the robot (at least one).
+        obstacles: Primitives in the world (at least one).
+        within_m: Cutoff distance [m], ``> 0`` (checked by the caller).
+
+    Raises:
+        ConfigurationError: no link or no obstacle.
+    """
+    if not links or not obstacles:
+        raise ConfigurationError("nearest_distance needs at least one link and one obstacle")
+    walk = _PairWalk(state, links, obstacles, within_m)
+    for i, j, transform in walk:
+        distance = _coal_distance_only(
+            links[i].geometry, transform, obstacles[j].geometry, obstacles[j].transform
+        )
+        walk.best = min(walk.best, distance)
+    return walk.best
+
+
+class _PairWalk:
+    """The pairs ``(i, j)`` whose exact distance is needed, nearest lower bound first.
+
+    Iterating yields each pair with its link's ``coal`` transform; the caller lowers
+    :attr:`best` to the best exact distance found so far. The walk stops at the first bound at
+    or beyond both ``cutoff`` and :attr:`best`: sorted, no later pair can be in range or beat it.
+    """
+
+    __slots__ = ("best", "cutoff", "links", "obstacles", "state")
+
+    def __init__(
+        self,
+        state: KinematicState,
+        links: Sequence[LinkShape],
+        obstacles: Sequence[Obstacle],
+        cutoff: float,
+    ) -> None:
+        """Keep the pairs' inputs; nothing is computed before the walk starts."""
+        self.state, self.links, self.obstacles, self.cutoff = state, links, obstacles, cutoff
+        self.best = math.inf
+
+    def __iter__(self) -> Iterator[tuple[int, int, coal.Transform3s]]:
+        """The pairs to compute, each with its link's ``coal`` transform."""
+        state, links, cutoff = self.state, self.links, self.cutoff
+        k = len(self.obstacles)
+        lower_bounds, order = _lower_bounds_of(state, links, self.obstacles)
+        bounds = lower_bounds.tolist()
+        link_transforms: dict[int, coal.Transform3s] = {}
+        for flat in order:
+            bound = bounds[flat]
+            if bound >= cutoff and bound >= self.best:
+                return
+            i, j = divmod(flat, k)
+            transform = link_transforms.get(i)
+            if transform is None:  # Pinocchio's product: the exact distances' inputs
+                placed = state.frame_placement(links[i].frame) * links[i].placement_se3
+                transform = coal.Transform3s(placed.rotation, placed.translation)
+                link_transforms[i] = transform
+            yield i, j, transform
 
 
 def _lower_bounds_of(
@@ -493,7 +579,7 @@ _STACK_CACHE: list[_PairStack] = []
 
 
 def _same(a: Sequence[object], b: Sequence[object]) -> bool:
-    return a is b or (len(a) == len(b) and all(x is y for x, y in zip(a, b, strict=True)))
+    return a is b or (len(a) == len(b) and all(map(operator.is_, a, b)))
 
 
 def _stacked(links: Sequence[LinkShape], obstacles: Sequence[Obstacle]) -> _PairStack:
