@@ -21,14 +21,22 @@ link of known delay.
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
 from carote import validation as check
+from carote.robots.bases import FixedBase, HolonomicBase, MobileBase, UnicycleBase
 from carote.robots.mobile_manipulator import MobileManipulator
+from carote.teleop._robust_additions_kernel import (
+    BASE_FIXED,
+    BASE_HOLONOMIC,
+    BASE_OTHER,
+    BASE_UNICYCLE,
+    STEP_COLUMNS,
+    robust_kernels,
+)
 from carote.validation import FloatArray
 
 __all__ = ["DelayPredictor", "Prediction"]
@@ -51,9 +59,30 @@ class Prediction:
     state_age_s: float
 
 
+#: Commands the history holds before it first grows (it doubles when full of live commands).
+_INITIAL_CAPACITY = 256
+
+
+def _base_kind(base: MobileBase) -> int:
+    """Which base the compiled prediction integrates (exact types: a subclass may differ)."""
+    kinds = {FixedBase: BASE_FIXED, HolonomicBase: BASE_HOLONOMIC, UnicycleBase: BASE_UNICYCLE}
+    return kinds.get(type(base), BASE_OTHER)
+
+
+def _float_vector(value: npt.ArrayLike, size: int) -> bool:
+    """Whether ``value`` is already a float64 vector of length ``size`` (finiteness aside)."""
+    return isinstance(value, np.ndarray) and value.dtype == np.float64 and value.shape == (size,)
+
+
 @dataclass
 class DelayPredictor:
     """Forward integration of the delayed state through the commands sent since.
+
+    The history is kept in arrays (send times, commands, and each command's base step in the
+    base frame, computed once when it is recorded), whose live entries are
+    ``front <= k < end``: recording appends at ``end`` and forgets from ``front``, and the
+    prediction is one compiled loop over them (:mod:`carote.teleop._robust_additions_kernel`),
+    with the arithmetic of :meth:`carote.robots.MobileManipulator.integrate`, bit for bit.
 
     Attributes:
         robot: The robot whose kinematics integrate the commands.
@@ -67,7 +96,12 @@ class DelayPredictor:
     control_dt: float
     downlink_delay_s: float | None = None
     history_s: float = 2.0
-    _sent: deque[tuple[float, FloatArray]] = field(init=False, repr=False)
+    _times: FloatArray = field(init=False, repr=False)
+    _commands: FloatArray = field(init=False, repr=False)
+    _steps: FloatArray = field(init=False, repr=False)
+    _front: int = field(init=False, repr=False, default=0)
+    _end: int = field(init=False, repr=False, default=0)
+    _base_kind: int = field(init=False, repr=False, default=BASE_OTHER)
 
     def __post_init__(self) -> None:
         """Check the periods and empty the history.
@@ -79,14 +113,47 @@ class DelayPredictor:
         check.scalar("history_s", self.history_s, minimum=0.0, strict=True)
         if self.downlink_delay_s is not None:
             check.scalar("downlink_delay_s", self.downlink_delay_s, minimum=0.0)
-        self._sent = deque()
+        self._times = np.zeros(_INITIAL_CAPACITY)
+        self._commands = np.zeros((_INITIAL_CAPACITY, self.robot.n_u))
+        self._steps = np.zeros((_INITIAL_CAPACITY, STEP_COLUMNS))
+        self._base_kind = _base_kind(self.robot.base)
 
     def record(self, time_s: float, u: npt.ArrayLike) -> None:
         """Remember the command ``u`` ``(n_u,)`` sent at ``time_s`` [s]."""
-        command = self.robot.check_command(u).copy()
-        self._sent.append((float(time_s), command))
-        while self._sent and self._sent[0][0] < time_s - self.history_s:
-            self._sent.popleft()
+        robot = self.robot
+        command = u if _float_vector(u, robot.n_u) else robot.check_command(u)
+        if self._end == self._times.shape[0]:
+            self._make_room()
+        front = robust_kernels()["_record"](
+            self._times,
+            self._commands,
+            self._steps,
+            self._front,
+            self._end,
+            float(time_s),
+            float(time_s - self.history_s),
+            command,
+            float(self.control_dt),
+            robot.n_a,
+            self._base_kind,
+        )
+        if front < 0:
+            robot.check_command(u)  # raises: not finite
+        self._front, self._end = front, self._end + 1
+
+    def _make_room(self) -> None:
+        """Move the live entries to the front of the arrays, doubling them if half full or more."""
+        live = slice(self._front, self._end)
+        count = self._end - self._front
+        capacity = self._times.shape[0] * (2 if 2 * count >= self._times.shape[0] else 1)
+        times = np.zeros(capacity)
+        commands = np.zeros((capacity, self._commands.shape[1]))
+        steps = np.zeros((capacity, STEP_COLUMNS))
+        times[:count] = self._times[live]
+        commands[:count] = self._commands[live]
+        steps[:count] = self._steps[live]
+        self._times, self._commands, self._steps = times, commands, steps
+        self._front, self._end = 0, count
 
     def predict(self, time_s: float, stamp_s: float, q: npt.ArrayLike) -> Prediction:
         """The configuration the robot will have when a command sent at ``time_s`` arrives.
@@ -99,19 +166,31 @@ class DelayPredictor:
         Returns:
             The prediction (``q`` itself when no command is pending).
         """
-        configuration = self.robot.check_configuration(q)
+        robot = self.robot
+        configuration = q if _float_vector(q, robot.n) else robot.check_configuration(q)
         age = max(float(time_s) - float(stamp_s), 0.0)
         downlink = age if self.downlink_delay_s is None else self.downlink_delay_s
-        start = float(stamp_s) - downlink - 1e-9
-        pending = [command for sent, command in self._sent if sent >= start]
-        predicted = configuration.copy()
-        robot = self.robot
-        if pending:
-            # Arm joints integrate linearly; the base, exactly, one held command after another.
-            predicted[: robot.n_a] += self.control_dt * np.sum(pending, axis=0)[: robot.n_a]
-            base = configuration[robot.n_a :]
-            for command in pending:
-                base = robot.base.integrate(base, command[robot.n_a :], self.control_dt)
+        start = float(float(stamp_s) - downlink - 1e-9)
+        predicted, used = robust_kernels()["_predict"](
+            configuration,
+            self._times,
+            self._commands,
+            self._steps,
+            self._front,
+            self._end,
+            start,
+            float(self.control_dt),
+            robot.n_a,
+            self._base_kind,
+        )
+        if used < 0:
+            robot.check_configuration(q)  # raises: not finite
+        if used and self._base_kind == BASE_OTHER:
+            # A base the kernel does not know: its own integrate, one held command after another.
+            base = predicted[robot.n_a :].copy()
+            live = slice(self._front, self._end)
+            for sent, command in zip(self._times[live], self._commands[live], strict=True):
+                if sent >= start:
+                    base = robot.base.integrate(base, command[robot.n_a :], self.control_dt)
             predicted[robot.n_a :] = base
-        used = len(pending)
-        return Prediction(np.asarray(predicted), used * self.control_dt, used, age)
+        return Prediction(predicted, used * self.control_dt, used, age)

@@ -13,6 +13,7 @@ the bounds passes unchanged (after the first period).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from carote import validation as check
@@ -50,15 +51,19 @@ class ReferenceShaper:
 
         The first call returns ``command`` itself (the robot starts there).
         """
-        period = check.scalar("dt", dt, minimum=0.0, strict=True)
-        raw = (command.longitude_deg, command.latitude_deg, command.radius_m)
+        # A positive finite float is what check.scalar would return; anything else it checks.
+        fast = type(dt) is float and 0.0 < dt < math.inf
+        period = dt if fast else check.scalar("dt", dt, minimum=0.0, strict=True)
         if self._shaped is None:
-            self._shaped = raw
+            self._shaped = (command.longitude_deg, command.latitude_deg, command.radius_m)
             return command
-        rates = (self.longitude_rate_dps, self.latitude_rate_dps, self.radius_rate_mps)
-        shaped = tuple(
-            r + min(max(c - r, -rate * period), rate * period)
-            for r, c, rate in zip(self._shaped, raw, rates, strict=True)
-        )
-        self._shaped = (shaped[0], shaped[1], shaped[2])
-        return OrbitCommand(*self._shaped)
+        # Each coordinate written out: r + clip(c - r, -rate T, rate T) (the module's formula).
+        longitude, latitude, radius = self._shaped
+        step = self.longitude_rate_dps * period
+        longitude = longitude + min(max(command.longitude_deg - longitude, -step), step)
+        step = self.latitude_rate_dps * period
+        latitude = latitude + min(max(command.latitude_deg - latitude, -step), step)
+        step = self.radius_rate_mps * period
+        radius = radius + min(max(command.radius_m - radius, -step), step)
+        self._shaped = (longitude, latitude, radius)
+        return OrbitCommand(longitude, latitude, radius)

@@ -24,17 +24,55 @@ the fix's capture to now, which the estimate carries so a controller can state i
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NoReturn
 
 import numpy as np
 import numpy.typing as npt
 
 from carote import validation as check
+from carote.teleop._robust_additions_kernel import (
+    MATRIX_INNOVATION,
+    MATRIX_NOISE,
+    MATRIX_ROWS,
+    VECTOR_FIX,
+    VECTOR_ROWS,
+    robust_kernels,
+)
 from carote.validation import FloatArray
 
 __all__ = ["CHI2_3DOF_999", "TargetEstimate", "TargetEstimator"]
 
 #: The 99.9 % quantile of the chi-square distribution with 3 degrees of freedom.
 CHI2_3DOF_999 = 16.266
+
+
+def _inputs(
+    fix_camera: npt.ArrayLike, world_T_camera: npt.ArrayLike
+) -> tuple[FloatArray, FloatArray]:
+    """The fix ``(3,)`` and the pose ``(4, 4)`` as contiguous float64 arrays.
+
+    Float64 arrays of the right shapes pass as they are, their finiteness checked by the
+    kernel (:func:`_refuse` then raises); anything else goes through :mod:`carote.validation`.
+    """
+    if (
+        isinstance(fix_camera, np.ndarray)
+        and isinstance(world_T_camera, np.ndarray)
+        and fix_camera.dtype == np.float64
+        and world_T_camera.dtype == np.float64
+        and fix_camera.shape == (3,)
+        and world_T_camera.shape == (4, 4)
+    ):
+        return np.ascontiguousarray(fix_camera), np.ascontiguousarray(world_T_camera)
+    fix = check.vector("fix_camera", fix_camera, 3)
+    pose = check.matrix("world_T_camera", world_T_camera, 4, 4)
+    return np.ascontiguousarray(fix), np.ascontiguousarray(pose)
+
+
+def _refuse(fix_camera: npt.ArrayLike, world_T_camera: npt.ArrayLike) -> NoReturn:
+    """Raise the error :mod:`carote.validation` gives for a non-finite fix or pose."""
+    check.vector("fix_camera", fix_camera, 3)
+    check.matrix("world_T_camera", world_T_camera, 4, 4)
+    raise AssertionError("unreachable: the kernel found a non-finite value")  # pragma: no cover
 
 
 @dataclass(frozen=True)
@@ -83,6 +121,8 @@ class TargetEstimator:
     _rejected: int = field(init=False, repr=False, default=0)
     _restarts: int = field(init=False, repr=False, default=0)
     _last: tuple[bool, float] = field(init=False, repr=False, default=(True, 0.0))
+    _vectors: FloatArray = field(init=False, repr=False)
+    _matrices: FloatArray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         """Check the noise levels and the gate.
@@ -96,6 +136,8 @@ class TargetEstimator:
         check.scalar("gate", self.gate, minimum=0.0, strict=True)
         check.scalar("max_consecutive_rejections", self.max_consecutive_rejections, minimum=1)
         self._P = np.zeros((3, 3))
+        self._vectors = np.zeros((VECTOR_ROWS, 3))
+        self._matrices = np.zeros((MATRIX_ROWS, 3, 3))
 
     @property
     def initialized(self) -> bool:
@@ -115,43 +157,46 @@ class TargetEstimator:
         Returns:
             The estimate after the fix (at ``time_s``, so with zero latency).
         """
-        fix = check.vector("fix_camera", fix_camera, 3)
-        pose = check.matrix("world_T_camera", world_T_camera, 4, 4)
-        rotation = pose[:3, :3]
-        fix_world = rotation @ fix + pose[:3, 3]
-        noise = rotation @ (self.fix_sigma_m**2 * np.eye(3)) @ rotation.T  # (3, 3)
+        fix, pose = _inputs(fix_camera, world_T_camera)
+        # The arithmetic of the module docstring, compiled in two parts with NumPy's inverse
+        # between them (carote.teleop._robust_additions_kernel: the same bits as NumPy's).
+        parts = robust_kernels()
+        sigma_sq = float(self.fix_sigma_m**2)
+        vectors, matrices = self._vectors, self._matrices
         if self._x is None:
-            self._restart(time_s, fix_world, noise)
+            if not parts["_fix_in_world"](pose, fix, sigma_sq, vectors, matrices):
+                _refuse(fix_camera, world_T_camera)
+            self._restart(time_s)
             return self.estimate(time_s)
-        dt = max(float(time_s) - self._time, 0.0)
+        random_walk = float(self.process_noise_m2ps * max(float(time_s) - self._time, 0.0))
+        if not parts["_innovation"](
+            pose, fix, sigma_sq, self._x, self._P, random_walk, vectors, matrices
+        ):
+            _refuse(fix_camera, world_T_camera)
         self._time = float(time_s)
-        prior = self._P + self.process_noise_m2ps * dt * np.eye(3)
-        innovation = fix_world - self._x
-        innovation_cov = prior + noise
-        inverse = np.linalg.inv(innovation_cov)  # (3, 3)
-        distance_sq = float(innovation @ inverse @ innovation)
-        if distance_sq > self.gate:
-            self._P = prior
+        inverse = np.linalg.inv(matrices[MATRIX_INNOVATION])  # S^-1 (3, 3)
+        distance, accepted = parts["_fuse"](
+            self._x, self._P, inverse, vectors, matrices, float(self.gate)
+        )
+        distance_sq = float(distance)
+        if not accepted:  # P = P^- (set by the kernel); x stays
             self._rejected += 1
             self._in_a_row += 1
             self._last = (False, distance_sq)
             if self._in_a_row >= self.max_consecutive_rejections:
                 self._restarts += 1
-                self._restart(time_s, fix_world, noise)
+                self._restart(time_s)
                 self._last = (True, distance_sq)
             return self.estimate(time_s)
-        gain = prior @ inverse  # P^- S^-1
-        self._x = self._x + gain @ innovation
-        self._P = (np.eye(3) - gain) @ prior
-        self._P = 0.5 * (self._P + self._P.T)
         self._fix_time = float(time_s)
         self._in_a_row = 0
         self._last = (True, distance_sq)
         return self.estimate(time_s)
 
-    def _restart(self, time_s: float, fix_world: FloatArray, noise: FloatArray) -> None:
-        self._x = fix_world.copy()
-        self._P = noise.copy()
+    def _restart(self, time_s: float) -> None:
+        """Start again from the fix and its covariance in the work space."""
+        self._x = self._vectors[VECTOR_FIX].copy()
+        self._P = self._matrices[MATRIX_NOISE].copy()
         self._time = self._fix_time = float(time_s)
         self._in_a_row = 0
         self._last = (True, 0.0)
