@@ -8,6 +8,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -20,6 +21,7 @@ from carote.teleop.delay_predictor import DelayPredictor
 from carote.teleop.reference_shaping import ReferenceShaper
 from carote.teleop.target_estimator import TargetEstimator
 from harness import Case
+from numpy_robust_additions import NumPyDelayPredictor, NumPyReferenceShaper, NumPyTargetEstimator
 from numpy_servo_guard import NumPyServoGuard
 
 robot = youbot()
@@ -147,71 +149,111 @@ def _thread_us(function: Callable[[], object], calls: int = 2000, repeats: int =
 # period (carote.experiments.orbit): the target estimator fusing a fix (its camera pose from the
 # forward kinematics, the fix expressed in the camera frame), the delay predictor at 100 ms
 # each way (a state 100 ms old, twenty commands pending over the round trip) recording the
-# command it sent, and the reference shaping.
-estimator = TargetEstimator(0.002)
-estimator_clock = [0.0]
+# command it sent, and the reference shaping. Their NumPy code of 655d8e7, before the compiled
+# kernels (numpy_robust_additions.py), is the peer, measured in the same run on its own copies.
+_PEER = " [NumPy peer, 655d8e7]"
 
 
-def _estimator_period() -> None:
-    estimator_clock[0] += 0.01
-    pose = frame_pose(robot, q, "ee")
-    fix_camera = pose[:3, :3].T @ (target - pose[:3, 3])
-    estimator.update(estimator_clock[0], fix_camera, pose)
+class _RobustAdditions:
+    """One operator-side loop's estimator, predictor and shaper, each period as the loop calls it."""
+
+    def __init__(self, estimator: Any, predictor: Any, shaper: Any) -> None:
+        self.estimator, self.predictor, self.shaper = estimator, predictor, shaper
+        self.estimator_clock = 0.0
+        self.predictor_clock = 0.0
+        for _ in range(200):  # two seconds of history, as the predictor keeps
+            self.predictor_clock += 0.01
+            self.predictor.record(self.predictor_clock, predictor_command)
+        self.shaper.step(command, 0.01)
+
+    def estimator_period(self) -> Any:
+        self.estimator_clock += 0.01
+        pose = frame_pose(robot, q, "ee")
+        fix_camera = pose[:3, :3].T @ (target - pose[:3, 3])
+        return self.estimator.update(self.estimator_clock, fix_camera, pose)
+
+    def predictor_period(self) -> Any:
+        self.predictor_clock += 0.01
+        now = self.predictor_clock
+        prediction = self.predictor.predict(now, now - 0.1, q)  # 100 ms each way: 20 pending
+        self.predictor.record(now, predictor_command)
+        return prediction
+
+    def shaper_period(self) -> Any:
+        return self.shaper.step(command, 0.01)
+
+    def period(self) -> None:
+        self.estimator_period()
+        self.predictor_period()
+        self.shaper_period()
 
 
-predictor = DelayPredictor(robot, 0.01)
 predictor_command = np.full(robot.n_u, 0.1)
-predictor_clock = [0.0]
-for _k in range(200):  # two seconds of history, as the predictor keeps
-    predictor_clock[0] += 0.01
-    predictor.record(predictor_clock[0], predictor_command)
+robust = _RobustAdditions(
+    TargetEstimator(0.002), DelayPredictor(robot, 0.01), ReferenceShaper(30.0, 30.0, 0.1)
+)
+robust_peer = _RobustAdditions(
+    NumPyTargetEstimator(0.002),
+    NumPyDelayPredictor(robot, 0.01),
+    NumPyReferenceShaper(30.0, 30.0, 0.1),
+)
 
 
-def _predictor_period() -> None:
-    predictor_clock[0] += 0.01
-    now = predictor_clock[0]
-    predictor.predict(now, now - 0.1, q)  # 100 ms each way: twenty commands pending
-    predictor.record(now, predictor_command)
-
-
-shaper = ReferenceShaper(30.0, 30.0, 0.1)
-shaper.step(command, 0.01)
-
-
-def _shaper_period() -> None:
-    shaper.step(command, 0.01)
-
-
-def _robust_period() -> None:
-    _estimator_period()
-    _predictor_period()
-    _shaper_period()
+def _same_bits() -> bool:
+    """Whether the additions and their NumPy peers give the same bits over 300 periods."""
+    mine = _RobustAdditions(
+        TargetEstimator(0.002), DelayPredictor(robot, 0.01), ReferenceShaper(30.0, 30.0, 0.1)
+    )
+    peer = _RobustAdditions(
+        NumPyTargetEstimator(0.002),
+        NumPyDelayPredictor(robot, 0.01),
+        NumPyReferenceShaper(30.0, 30.0, 0.1),
+    )
+    for _ in range(300):
+        a, b = mine.estimator_period(), peer.estimator_period()
+        c, d = mine.predictor_period(), peer.predictor_period()
+        e, f = mine.shaper_period(), peer.shaper_period()
+        if (
+            a.position.tobytes() != b.position.tobytes()
+            or a.covariance.tobytes() != b.covariance.tobytes()
+            or c.q.tobytes() != d.q.tobytes()
+            or e != f
+        ):
+            return False
+    return True
 
 
 def _robust_note() -> str:
     parts = {
-        "estimator": _thread_us(_estimator_period),
-        "predictor (100 ms each way)": _thread_us(_predictor_period),
-        "shaping": _thread_us(_shaper_period),
+        "estimator": (robust.estimator_period, robust_peer.estimator_period),
+        "predictor (100 ms each way)": (robust.predictor_period, robust_peer.predictor_period),
+        "shaping": (robust.shaper_period, robust_peer.shaper_period),
     }
-    total = sum(parts.values())
-    listed = ", ".join(f"{name} {value:.1f} us" for name, value in parts.items())
+    times = {name: (_thread_us(new), _thread_us(old)) for name, (new, old) in parts.items()}
+    total = sum(new for new, _ in times.values())
+    total_peer = sum(old for _, old in times.values())
+    listed = ", ".join(f"{name} {new:.1f} us ({old:.1f})" for name, (new, old) in times.items())
     verdict = "met" if total <= 30.0 else "MISSED"
-    return f"thread CPU per period: {listed}; together {total:.1f} us (target <= 30 us: {verdict})"
+    return (
+        f"same bits as the NumPy peer over 300 periods: {_same_bits()}; thread CPU per period "
+        f"(peer in brackets): {listed}; together {total:.1f} us ({total_peer:.1f}) "
+        f"(target <= 30 us: {verdict})"
+    )
 
 
+_ESTIMATOR = "teleop: target estimator, one fix fused (with its camera pose)"
+_PREDICTOR = "teleop: delay predictor, 100 ms each way (20 pending), predict + record"
+_SHAPING = "teleop: reference shaping, one period"
+_TOGETHER = "teleop: robust additions together (estimator + predictor + shaping), one period"
 CASES += [
-    Case("teleop: target estimator, one fix fused (with its camera pose)", _estimator_period),
-    Case(
-        "teleop: delay predictor, 100 ms each way (20 pending), predict + record", _predictor_period
-    ),
-    Case("teleop: reference shaping, one period", _shaper_period),
-    Case(
-        "teleop: robust additions together (estimator + predictor + shaping), one period",
-        _robust_period,
-        target_us=30.0,
-        note=_robust_note,
-    ),
+    Case(_ESTIMATOR + _PEER, robust_peer.estimator_period),
+    Case(_ESTIMATOR, robust.estimator_period, peer=_ESTIMATOR + _PEER),
+    Case(_PREDICTOR + _PEER, robust_peer.predictor_period),
+    Case(_PREDICTOR, robust.predictor_period, peer=_PREDICTOR + _PEER),
+    Case(_SHAPING + _PEER, robust_peer.shaper_period),
+    Case(_SHAPING, robust.shaper_period, peer=_SHAPING + _PEER),
+    Case(_TOGETHER + _PEER, robust_peer.period),
+    Case(_TOGETHER, robust.period, target_us=30.0, peer=_TOGETHER + _PEER, note=_robust_note),
 ]
 
 

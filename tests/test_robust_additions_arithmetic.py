@@ -106,6 +106,8 @@ def test_the_prediction_repeats_the_numpy_arithmetic_bit_for_bit(
         q = robot.random_configuration(rng)
         if k % 50 == 0:
             q[:] = -0.0
+        elif k % 50 == 25:  # a strided view
+            q = np.repeat(q, 2)[::2]
         prediction = predictor.predict(now + period * (k % 2), stamp, q)
         expected, used = _reference_prediction(
             robot, history, period, downlink, now + period * (k % 2), stamp, q
@@ -253,6 +255,11 @@ def test_the_fusion_repeats_the_numpy_arithmetic_bit_for_bit(
         outlier = 25.0 if rng.random() < 0.05 else 1.0
         seen = target + rng.normal(0.0, sigma, 3) * outlier
         fix = pose[:3, :3].T @ (seen - pose[:3, 3])
+        if k % 7 == 3:  # a column-major pose (Eigen's), for which NumPy runs other kernels
+            pose = np.asfortranarray(pose)
+        elif k % 7 == 5:  # a strided pose and fix
+            pose = np.repeat(np.repeat(pose, 2, axis=0), 2, axis=1)[::2, ::2]
+            fix = np.repeat(fix, 2)[::2]
         estimate = estimator.update(now, fix, pose)
         assert _bits(estimate) == reference.update(now, fix, pose)
         rejected = estimate.rejected

@@ -7,7 +7,8 @@ equations and by SVD; the smallest singular value of a task), the manipulability
 (:mod:`carote.vision.robust_pair`), the tracked vehicle's step loops
 (:mod:`carote.vehicles.kernels`) and the orbit run's robot-side guard, plant servos and limit
 monitor (:mod:`carote.teleop._servo_guard_kernel`, :mod:`carote.sim._plant_kernel`,
-:mod:`carote.experiments._measures_kernel`) are compiled by numba on their first
+:mod:`carote.experiments._measures_kernel`) and its robust additions' delay predictor and
+target estimator (:mod:`carote.teleop._robust_additions_kernel`) are compiled by numba on their first
 call, which takes seconds, and the machine code is cached on disk (``cache=True``). Running
 ``python -m carote.compile_kernels`` once after installing, as ``make run`` and
 ``make test`` do, moves that cost out of the first controller step: later processes load the
@@ -23,7 +24,7 @@ import numpy as np
 from carote.kinematics import evaluate_manipulability
 from carote.redundancy.damped import smallest_singular_value
 from carote.redundancy.sns import sns_stack
-from carote.robots import youbot
+from carote.robots import MobileManipulator, youbot
 
 __all__ = ["compile_kernels", "main"]
 
@@ -59,7 +60,23 @@ def compile_kernels() -> float:
     _compile_vision_kernels()
     _compile_vehicle_kernels()
     _compile_orbit_kernels()
+    _compile_robust_additions(robot)
     return time.perf_counter() - started
+
+
+def _compile_robust_additions(robot: MobileManipulator) -> None:
+    """Warm the delay predictor's and the target estimator's loops on a short history."""
+    from carote.kinematics import frame_pose
+    from carote.teleop.delay_predictor import DelayPredictor
+    from carote.teleop.target_estimator import TargetEstimator
+
+    predictor = DelayPredictor(robot, 0.01)
+    predictor.record(0.0, np.full(robot.n_u, 0.1))
+    predictor.predict(0.01, 0.0, robot.home())
+    estimator = TargetEstimator(0.002)
+    pose = frame_pose(robot, robot.home(), robot.ee_frame)
+    for time_s in (0.0, 0.01):  # the first fix starts the filter; the second is fused
+        estimator.update(time_s, np.array([0.0, 0.0, 0.5]), pose)
 
 
 def _compile_orbit_kernels() -> None:

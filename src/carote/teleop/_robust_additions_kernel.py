@@ -143,7 +143,8 @@ def _predict(
     dt: float,
     n_a: int,
     base_kind: int,
-) -> tuple[FloatArray, int]:
+    predicted: FloatArray,
+) -> int:
     """``q`` carried through the commands ``front <= k < end`` sent at ``times[k] >= start``.
 
     The arm coordinates add ``T`` times the commands' sum, summed one after the other from
@@ -162,14 +163,15 @@ def _predict(
         dt: Control period [s].
         n_a: Number of arm coordinates (the first ones of ``q`` and of a command).
         base_kind: ``BASE_*``.
+        predicted: The predicted configuration ``(n,)``, written here.
 
     Returns:
-        The predicted configuration ``(n,)`` and the number of commands integrated, or -1 when
-        ``q`` is not finite.
+        The number of commands integrated, or -1 when ``q`` is not finite (then nothing is
+        written).
     """
     if not np.isfinite(q).all():
-        return q.copy(), -1
-    predicted = q.copy()
+        return -1
+    predicted[:] = q
     total = np.zeros(n_a)
     used = 0
     for k in range(front, end):
@@ -178,7 +180,7 @@ def _predict(
                 total[j] = total[j] + commands[k, j]
             used += 1
     if used == 0:
-        return predicted, 0
+        return 0
     for j in range(n_a):
         predicted[j] = q[j] + dt * total[j]
     if base_kind in (BASE_HOLONOMIC, BASE_UNICYCLE):
@@ -195,7 +197,7 @@ def _predict(
         predicted[n_a] = x
         predicted[n_a + 1] = y
         predicted[n_a + 2] = theta
-    return predicted, used
+    return used
 
 
 #: Rows of the estimator's work vectors ``(VECTOR_ROWS, 3)``: the fix in the world, the innovation.
@@ -210,6 +212,9 @@ def _fix_in_world(
     pose: FloatArray, fix: FloatArray, sigma_sq: float, vectors: FloatArray, matrices: FloatArray
 ) -> bool:
     """The fix ``p_w = R p_c + t`` and its covariance ``R_w = R (sigma^2 I) R^T`` in the world.
+
+    NumPy's bits for a C-ordered ``pose`` and ``fix`` (for other layouts NumPy's ``@`` runs
+    other BLAS kernels, or none; the estimator does those in NumPy).
 
     Args:
         pose: Camera pose in the world ``(4, 4)``.
@@ -229,6 +234,27 @@ def _fix_in_world(
     return True
 
 
+def _prior(
+    estimate: FloatArray,
+    covariance: FloatArray,
+    random_walk: float,
+    vectors: FloatArray,
+    matrices: FloatArray,
+) -> None:
+    """The prior ``P^- = P + Q dt``, the innovation ``p_w - x`` and its covariance ``S``.
+
+    Args:
+        estimate: The estimate ``x`` ``(3,)`` [m].
+        covariance: Its covariance ``P`` ``(3, 3)`` [m^2].
+        random_walk: ``Q dt`` [m^2].
+        vectors: Work vectors holding ``p_w``: ``p_w - x`` is written to them.
+        matrices: Work matrices holding ``R_w``: ``P^-`` and ``S = P^- + R_w`` are written.
+    """
+    matrices[MATRIX_PRIOR] = covariance + random_walk * np.eye(3)
+    vectors[VECTOR_INNOVATION] = vectors[VECTOR_FIX] - estimate
+    matrices[MATRIX_INNOVATION] = matrices[MATRIX_PRIOR] + matrices[MATRIX_NOISE]
+
+
 def _innovation(
     pose: FloatArray,
     fix: FloatArray,
@@ -239,26 +265,14 @@ def _innovation(
     vectors: FloatArray,
     matrices: FloatArray,
 ) -> bool:
-    """The fix in the world, the prior ``P^- = P + Q dt``, the innovation and its covariance ``S``.
-
-    Args:
-        pose: Camera pose in the world ``(4, 4)``.
-        fix: The fix in the camera frame ``(3,)`` [m].
-        sigma_sq: Variance of each fix coordinate in the camera frame [m^2].
-        estimate: The estimate ``x`` ``(3,)`` [m].
-        covariance: Its covariance ``P`` ``(3, 3)`` [m^2].
-        random_walk: ``Q dt`` [m^2].
-        vectors: Work vectors: ``p_w`` and ``p_w - x`` are written to them.
-        matrices: Work matrices: ``R_w``, ``P^-`` and ``S = P^- + R_w`` are written to them.
+    """:func:`_fix_in_world`, then :func:`_prior`: everything a fix needs before ``S^-1``.
 
     Returns:
         Whether ``pose`` and ``fix`` are finite (nothing is written when they are not).
     """
     if not _fix_in_world(pose, fix, sigma_sq, vectors, matrices):
         return False
-    matrices[MATRIX_PRIOR] = covariance + random_walk * np.eye(3)
-    vectors[VECTOR_INNOVATION] = vectors[VECTOR_FIX] - estimate
-    matrices[MATRIX_INNOVATION] = matrices[MATRIX_PRIOR] + matrices[MATRIX_NOISE]
+    _prior(estimate, covariance, random_walk, vectors, matrices)
     return True
 
 
@@ -305,8 +319,9 @@ _COMPILED: dict[str, Callable[..., Any]] = {}
 def robust_kernels() -> dict[str, Callable[..., Any]]:
     """The compiled functions by name (compiled, or loaded, on first call).
 
-    ``_record`` and ``_predict`` for the delay predictor; ``_fix_in_world``, ``_innovation`` and ``_fuse`` for
-    the target estimator, which inverts the innovation covariance between the last two.
+    ``_record`` and ``_predict`` for the delay predictor; ``_fix_in_world``, ``_prior``,
+    ``_innovation`` (the two in one call) and ``_fuse`` for the target estimator, which inverts
+    the innovation covariance between the last two.
     """
     return jit_in_place(
         globals(),
@@ -316,6 +331,7 @@ def robust_kernels() -> dict[str, Callable[..., Any]]:
             "_record",
             "_predict",
             "_fix_in_world",
+            "_prior",
             "_innovation",
             "_fuse",
         ),

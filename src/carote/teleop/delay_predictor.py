@@ -171,7 +171,8 @@ class DelayPredictor:
         age = max(float(time_s) - float(stamp_s), 0.0)
         downlink = age if self.downlink_delay_s is None else self.downlink_delay_s
         start = float(float(stamp_s) - downlink - 1e-9)
-        predicted, used = robust_kernels()["_predict"](
+        predicted = np.empty(robot.n)
+        used = robust_kernels()["_predict"](
             configuration,
             self._times,
             self._commands,
@@ -182,6 +183,7 @@ class DelayPredictor:
             float(self.control_dt),
             robot.n_a,
             self._base_kind,
+            predicted,
         )
         if used < 0:
             robot.check_configuration(q)  # raises: not finite

@@ -46,26 +46,38 @@ __all__ = ["CHI2_3DOF_999", "TargetEstimate", "TargetEstimator"]
 CHI2_3DOF_999 = 16.266
 
 
-def _inputs(
-    fix_camera: npt.ArrayLike, world_T_camera: npt.ArrayLike
-) -> tuple[FloatArray, FloatArray]:
-    """The fix ``(3,)`` and the pose ``(4, 4)`` as contiguous float64 arrays.
+def _compiled_layout(fix_camera: npt.ArrayLike, world_T_camera: npt.ArrayLike) -> bool:
+    """Whether the fix and the pose are C-ordered float64 arrays of shapes ``(3,)`` and ``(4, 4)``.
 
-    Float64 arrays of the right shapes pass as they are, their finiteness checked by the
-    kernel (:func:`_refuse` then raises); anything else goes through :mod:`carote.validation`.
+    The compiled fix-in-world (BLAS on a contiguous rotation) gives NumPy's bits for these,
+    the layout :func:`carote.kinematics.frame_pose` returns; for a column-major or strided
+    pose NumPy's ``@`` runs other kernels, so :func:`_fix_in_world_numpy` does it there.
     """
-    if (
+    return (
         isinstance(fix_camera, np.ndarray)
         and isinstance(world_T_camera, np.ndarray)
         and fix_camera.dtype == np.float64
         and world_T_camera.dtype == np.float64
         and fix_camera.shape == (3,)
         and world_T_camera.shape == (4, 4)
-    ):
-        return np.ascontiguousarray(fix_camera), np.ascontiguousarray(world_T_camera)
+        and fix_camera.flags.c_contiguous
+        and world_T_camera.flags.c_contiguous
+    )
+
+
+def _fix_in_world_numpy(
+    fix_camera: npt.ArrayLike,
+    world_T_camera: npt.ArrayLike,
+    sigma_sq: float,
+    vectors: FloatArray,
+    matrices: FloatArray,
+) -> None:
+    """The fix and its covariance in the world, in NumPy, written to the work space."""
     fix = check.vector("fix_camera", fix_camera, 3)
     pose = check.matrix("world_T_camera", world_T_camera, 4, 4)
-    return np.ascontiguousarray(fix), np.ascontiguousarray(pose)
+    rotation = pose[:3, :3]
+    vectors[VECTOR_FIX] = rotation @ fix + pose[:3, 3]
+    matrices[MATRIX_NOISE] = rotation @ (sigma_sq * np.eye(3)) @ rotation.T
 
 
 def _refuse(fix_camera: npt.ArrayLike, world_T_camera: npt.ArrayLike) -> NoReturn:
@@ -157,20 +169,27 @@ class TargetEstimator:
         Returns:
             The estimate after the fix (at ``time_s``, so with zero latency).
         """
-        fix, pose = _inputs(fix_camera, world_T_camera)
         # The arithmetic of the module docstring, compiled in two parts with NumPy's inverse
         # between them (carote.teleop._robust_additions_kernel: the same bits as NumPy's).
         parts = robust_kernels()
         sigma_sq = float(self.fix_sigma_m**2)
         vectors, matrices = self._vectors, self._matrices
+        compiled = _compiled_layout(fix_camera, world_T_camera)
         if self._x is None:
-            if not parts["_fix_in_world"](pose, fix, sigma_sq, vectors, matrices):
+            if not compiled:
+                _fix_in_world_numpy(fix_camera, world_T_camera, sigma_sq, vectors, matrices)
+            elif not parts["_fix_in_world"](
+                world_T_camera, fix_camera, sigma_sq, vectors, matrices
+            ):
                 _refuse(fix_camera, world_T_camera)
             self._restart(time_s)
             return self.estimate(time_s)
         random_walk = float(self.process_noise_m2ps * max(float(time_s) - self._time, 0.0))
-        if not parts["_innovation"](
-            pose, fix, sigma_sq, self._x, self._P, random_walk, vectors, matrices
+        if not compiled:
+            _fix_in_world_numpy(fix_camera, world_T_camera, sigma_sq, vectors, matrices)
+            parts["_prior"](self._x, self._P, random_walk, vectors, matrices)
+        elif not parts["_innovation"](
+            world_T_camera, fix_camera, sigma_sq, self._x, self._P, random_walk, vectors, matrices
         ):
             _refuse(fix_camera, world_T_camera)
         self._time = float(time_s)
