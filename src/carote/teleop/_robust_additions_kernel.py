@@ -1,10 +1,13 @@
 r"""Compiled periods of the robust additions: the delay predictor's integration and the fix fusion.
 
-:class:`carote.teleop.delay_predictor.DelayPredictor` carries the received configuration
-through the commands sent since, one ``MobileBase.integrate`` per command (about 2.5 us of
+:class:`carote.teleop.delay_predictor.DelayPredictor` carried the received configuration
+through the commands sent since with one ``MobileBase.integrate`` per command (about 2.5 us of
 interpreter overhead each, twenty of them at 100 ms each way), and
-:class:`carote.teleop.target_estimator.TargetEstimator` fuses a fix with a dozen 3x3 NumPy calls
-(about 1 us of overhead each for a few dozen flops). Here both run as compiled loops.
+:class:`carote.teleop.target_estimator.TargetEstimator` fused a fix with a dozen 3x3 NumPy calls
+(about 1 us of overhead each for a few dozen flops). Here both run as compiled loops, and the
+predictor no longer repeats work: a command's base step in the base frame (its arc
+coefficients and displacement) depends on the command only, so it is computed once, when the
+command is recorded, not in each of the twenty periods in which it is pending.
 
 They do what the NumPy code did, operation for operation, so a run is the same bit for bit:
 
@@ -14,13 +17,16 @@ They do what the NumPy code did, operation for operation, so a run is the same b
   :meth:`carote.robots.bases.UnicycleBase.integrate` written out, every expression in the same
   order (``math.sin``/``math.cos`` are the C library's, as NumPy's float64 ``np.sin``/``np.cos``
   are on this build: the tests compare the two);
-- every product of the fusion goes through BLAS (``np.dot``, the kernels of NumPy's ``@``),
-  and the inverse of the innovation covariance stays NumPy's (``np.linalg.inv``, LAPACK's
-  ``gesv``), called between the two parts: numba's LAPACK is SciPy's build, whose ``gesv`` can
-  differ from NumPy's in the last bit.
+- every product of the fusion goes through BLAS (``np.dot``, the kernels of NumPy's ``@``) on
+  C-ordered arrays, and the inverse of the innovation covariance stays NumPy's
+  (``np.linalg.inv``, LAPACK's ``gesv``), called between the two parts: numba's LAPACK is
+  SciPy's build, whose ``gesv`` can differ from NumPy's in the last bit, and a closed-form
+  3x3 inverse differs too.
 
-Compiled with numba on first use and cached on disk next to this file (numba keys the cache on
-this file: an edit here recompiles it); works on checked inputs.
+``tests/test_robust_additions_arithmetic.py`` compares the predictor, the estimator and the
+shaping with the NumPy code, byte for byte, on random histories and fixes. Compiled with numba
+on first use and cached on disk next to this file (numba keys the cache on this file: an edit
+here recompiles it); works on checked inputs.
 """
 
 from __future__ import annotations
