@@ -22,6 +22,7 @@ from carote.robots import youbot
 from carote.robots.bases import HolonomicBase
 from carote.robots.mobile_manipulator import MobileManipulator
 from carote.teleop import OrbitCommand
+from carote.teleop import _robust_additions_kernel as kernel
 from carote.teleop.delay_predictor import DelayPredictor, Prediction
 from carote.teleop.reference_shaping import ReferenceShaper
 from carote.teleop.target_estimator import TargetEstimate, TargetEstimator
@@ -235,9 +236,15 @@ def _bits(estimate: TargetEstimate) -> tuple[Any, ...]:
     [(1e-6, 25), (0.0, 3), (1e-3, 1)],
     ids=["default", "still", "eager"],
 )
+@pytest.mark.parametrize("one_call", [True, False], ids=["one-call", "numpy-inverse"])
 def test_the_fusion_repeats_the_numpy_arithmetic_bit_for_bit(
-    process_noise: float, patience: int
+    process_noise: float, patience: int, one_call: bool, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    """In one compiled call (numba's LAPACK agrees with NumPy's here), and in two compiled
+    parts around ``np.linalg.inv`` (where it would not)."""
+    assert kernel.lapack_agrees()
+    if not one_call:
+        monkeypatch.setattr(kernel, "_AGREES", [False])
     robot = youbot()
     rng = np.random.default_rng(29)
     sigma = 0.002

@@ -48,8 +48,11 @@ __all__ = [
     "MATRIX_NOISE",
     "MATRIX_ROWS",
     "STEP_COLUMNS",
+    "UPDATE_FUSED",
+    "UPDATE_NOT_FINITE",
     "VECTOR_FIX",
     "VECTOR_ROWS",
+    "lapack_agrees",
     "robust_kernels",
 ]
 
@@ -319,6 +322,72 @@ def _fuse(
     return distance_sq, True
 
 
+#: What :func:`_update` reports: a non-finite input (nothing done), a gated fix, a fused one.
+UPDATE_NOT_FINITE, UPDATE_REJECTED, UPDATE_FUSED = -1, 0, 1
+
+
+def _inverse(matrix: FloatArray) -> FloatArray:
+    """``matrix^-1`` by LAPACK's ``gesv`` against the identity, as ``np.linalg.inv`` computes it.
+
+    numba's LAPACK is SciPy's build, not NumPy's: :func:`lapack_agrees` checks that the two
+    give the same bits before the estimator relies on it.
+    """
+    # LAPACK's answer is column-major; NumPy's inverse is C-ordered, and the products after it
+    # take their BLAS kernel from the layout.
+    return np.ascontiguousarray(np.linalg.solve(matrix, np.eye(matrix.shape[0])))
+
+
+def _update(
+    pose: FloatArray,
+    fix: FloatArray,
+    sigma_sq: float,
+    estimate: FloatArray,
+    covariance: FloatArray,
+    random_walk: float,
+    gate: float,
+    vectors: FloatArray,
+    matrices: FloatArray,
+) -> tuple[int, float]:
+    """One fix after the first: :func:`_innovation`, ``S^-1`` (:func:`_inverse`), :func:`_fuse`.
+
+    Returns:
+        ``UPDATE_NOT_FINITE`` (nothing written), ``UPDATE_REJECTED`` or ``UPDATE_FUSED``, and
+        the fix's ``d^2`` (0 when not finite).
+    """
+    if not _innovation(pose, fix, sigma_sq, estimate, covariance, random_walk, vectors, matrices):
+        return UPDATE_NOT_FINITE, 0.0
+    inverse = _inverse(matrices[MATRIX_INNOVATION])
+    distance_sq, fused = _fuse(estimate, covariance, inverse, vectors, matrices, gate)
+    return (UPDATE_FUSED if fused else UPDATE_REJECTED), distance_sq
+
+
+#: Whether the compiled ``gesv`` agreed with ``np.linalg.inv`` (empty: not checked yet).
+_AGREES: list[bool] = []
+
+
+def lapack_agrees() -> bool:
+    """Whether :func:`_inverse` gives ``np.linalg.inv``'s bits, checked once per process.
+
+    On 64 random symmetric positive definite matrices of the estimator's scales (innovation
+    covariances of 1e-8 to 1e-3 m^2) and 16 general ones. With this environment's builds (NumPy's
+    OpenBLAS 0.3.31, SciPy's 0.3.30) they agree on every 3x3 matrix tried (50 000), unlike on
+    8x8 ones; where they do not, the estimator inverts with NumPy between two compiled parts.
+    """
+    if not _AGREES:
+        inverse = robust_kernels()["_inverse"]
+        rng = np.random.default_rng(20261215)
+        probes = []
+        for k in range(80):
+            a = rng.standard_normal((3, 3))
+            if k < 64:
+                a = a @ a.T * 10.0 ** rng.uniform(-8.0, -3.0) + 10.0 ** rng.uniform(
+                    -8, -5
+                ) * np.eye(3)
+            probes.append(a)
+        _AGREES.append(all(inverse(a).tobytes() == np.linalg.inv(a).tobytes() for a in probes))
+    return _AGREES[0]
+
+
 _COMPILED: dict[str, Callable[..., Any]] = {}
 
 
@@ -327,7 +396,8 @@ def robust_kernels() -> dict[str, Callable[..., Any]]:
 
     ``_record`` and ``_predict`` for the delay predictor; ``_fix_in_world``, ``_prior``,
     ``_innovation`` (the two in one call) and ``_fuse`` for the target estimator, which inverts
-    the innovation covariance between the last two.
+    the innovation covariance between the last two, or ``_update`` (all three and ``_inverse``,
+    where :func:`lapack_agrees`).
     """
     return jit_in_place(
         globals(),
@@ -340,6 +410,8 @@ def robust_kernels() -> dict[str, Callable[..., Any]]:
             "_prior",
             "_innovation",
             "_fuse",
+            "_inverse",
+            "_update",
         ),
         _COMPILED,
     )

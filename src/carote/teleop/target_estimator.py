@@ -34,8 +34,11 @@ from carote.teleop._robust_additions_kernel import (
     MATRIX_INNOVATION,
     MATRIX_NOISE,
     MATRIX_ROWS,
+    UPDATE_FUSED,
+    UPDATE_NOT_FINITE,
     VECTOR_FIX,
     VECTOR_ROWS,
+    lapack_agrees,
     robust_kernels,
 )
 from carote.validation import FloatArray
@@ -169,8 +172,9 @@ class TargetEstimator:
         Returns:
             The estimate after the fix (at ``time_s``, so with zero latency).
         """
-        # The arithmetic of the module docstring, compiled in two parts with NumPy's inverse
-        # between them (carote.teleop._robust_additions_kernel: the same bits as NumPy's).
+        # The arithmetic of the module docstring, compiled (carote.teleop._robust_additions_kernel:
+        # the same bits as NumPy's): in one call where numba's LAPACK gives NumPy's inverse,
+        # else in two parts with NumPy's inverse between them.
         parts = robust_kernels()
         sigma_sq = float(self.fix_sigma_m**2)
         vectors, matrices = self._vectors, self._matrices
@@ -185,6 +189,23 @@ class TargetEstimator:
             self._restart(time_s)
             return self.estimate(time_s)
         random_walk = float(self.process_noise_m2ps * max(float(time_s) - self._time, 0.0))
+        if compiled and lapack_agrees():  # the whole fix in one compiled call
+            previous, self._time = self._time, float(time_s)
+            status, distance = parts["_update"](
+                world_T_camera,
+                fix_camera,
+                sigma_sq,
+                self._x,
+                self._P,
+                random_walk,
+                float(self.gate),
+                vectors,
+                matrices,
+            )
+            if status == UPDATE_NOT_FINITE:
+                self._time = previous
+                _refuse(fix_camera, world_T_camera)
+            return self._after(time_s, float(distance), status == UPDATE_FUSED)
         if not compiled:
             _fix_in_world_numpy(fix_camera, world_T_camera, sigma_sq, vectors, matrices)
             parts["_prior"](self._x, self._P, random_walk, vectors, matrices)
@@ -197,7 +218,10 @@ class TargetEstimator:
         distance, accepted = parts["_fuse"](
             self._x, self._P, inverse, vectors, matrices, float(self.gate)
         )
-        distance_sq = float(distance)
+        return self._after(time_s, float(distance), bool(accepted))
+
+    def _after(self, time_s: float, distance_sq: float, accepted: bool) -> TargetEstimate:
+        """Count a gated fix (restarting after too many in a row), or take a fused one."""
         if not accepted:  # P = P^- (set by the kernel); x stays
             self._rejected += 1
             self._in_a_row += 1
