@@ -18,10 +18,13 @@ They do what the NumPy code did, operation for operation, so a run is the same b
   order (``math.sin``/``math.cos`` are the C library's, as NumPy's float64 ``np.sin``/``np.cos``
   are on this build: the tests compare the two);
 - every product of the fusion goes through BLAS (``np.dot``, the kernels of NumPy's ``@``) on
-  C-ordered arrays, and the inverse of the innovation covariance stays NumPy's
-  (``np.linalg.inv``, LAPACK's ``gesv``), called between the two parts: numba's LAPACK is
-  SciPy's build, whose ``gesv`` can differ from NumPy's in the last bit, and a closed-form
-  3x3 inverse differs too.
+  C-ordered arrays (NumPy's ``@`` picks other kernels for other layouts);
+- the inverse of the innovation covariance is LAPACK's ``gesv`` against the identity, as in
+  ``np.linalg.inv``. numba's LAPACK is SciPy's build, not NumPy's: on 8x8 matrices their
+  ``gesv`` differ in the last bit, on 3x3 ones they agreed on all 200 000 tried (symmetric
+  positive definite and general). :func:`lapack_agrees` checks it once per process; where it
+  fails, the estimator calls ``np.linalg.inv`` between two compiled parts. A closed-form 3x3
+  inverse is no substitute: it differs from ``np.linalg.inv`` on almost every matrix.
 
 ``tests/test_robust_additions_arithmetic.py`` compares the predictor, the estimator and the
 shaping with the NumPy code, byte for byte, on random histories and fixes. Compiled with numba
@@ -370,7 +373,7 @@ def lapack_agrees() -> bool:
 
     On 64 random symmetric positive definite matrices of the estimator's scales (innovation
     covariances of 1e-8 to 1e-3 m^2) and 16 general ones. With this environment's builds (NumPy's
-    OpenBLAS 0.3.31, SciPy's 0.3.30) they agree on every 3x3 matrix tried (50 000), unlike on
+    OpenBLAS 0.3.31, SciPy's 0.3.30) they agree on every 3x3 matrix tried (200 000), unlike on
     8x8 ones; where they do not, the estimator inverts with NumPy between two compiled parts.
     """
     if not _AGREES:
