@@ -8,8 +8,8 @@ equations and by SVD; the smallest singular value of a task), the manipulability
 (:mod:`carote.vehicles.kernels`) and the orbit run's robot-side guard, plant servos and limit
 monitor (:mod:`carote.teleop._servo_guard_kernel`, :mod:`carote.sim._plant_kernel`,
 :mod:`carote.experiments._measures_kernel`) and its robust additions' delay predictor and
-target estimator (:mod:`carote.teleop._robust_additions_kernel`) are compiled by numba on their first
-call, which takes seconds, and the machine code is cached on disk (``cache=True``). Running
+target estimator (:mod:`carote.teleop._robust_additions_kernel`) are compiled by numba on their
+first call, which takes seconds, and the machine code is cached on disk (``cache=True``). Running
 ``python -m carote.compile_kernels`` once after installing, as ``make run`` and
 ``make test`` do, moves that cost out of the first controller step: later processes load the
 cached code in milliseconds.

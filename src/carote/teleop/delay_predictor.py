@@ -137,8 +137,9 @@ class DelayPredictor:
             robot.n_a,
             self._base_kind,
         )
-        if front < 0:
-            robot.check_command(u)  # raises: not finite
+        if front < 0:  # not finite: the check names the entries
+            robot.check_command(u)
+            raise AssertionError("unreachable: the kernel found a non-finite command")
         self._front, self._end = front, self._end + 1
 
     def _make_room(self) -> None:
@@ -185,8 +186,9 @@ class DelayPredictor:
             self._base_kind,
             predicted,
         )
-        if used < 0:
-            robot.check_configuration(q)  # raises: not finite
+        if used < 0:  # not finite: the check names the entries
+            robot.check_configuration(q)
+            raise AssertionError("unreachable: the kernel found a non-finite configuration")
         if used and self._base_kind == BASE_OTHER:
             # A base the kernel does not know: its own integrate, one held command after another.
             base = predicted[robot.n_a :].copy()
