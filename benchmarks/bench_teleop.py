@@ -232,12 +232,13 @@ def _robust_note() -> str:
     times = {name: (_thread_us(new), _thread_us(old)) for name, (new, old) in parts.items()}
     total = sum(new for new, _ in times.values())
     total_peer = sum(old for _, old in times.values())
+    in_turn, in_turn_peer = _thread_us(robust.period), _thread_us(robust_peer.period)
     listed = ", ".join(f"{name} {new:.1f} us ({old:.1f})" for name, (new, old) in times.items())
-    verdict = "met" if total <= 30.0 else "MISSED"
+    verdict = "met" if max(total, in_turn) <= 30.0 else "MISSED"
     return (
         f"same bits as the NumPy peer over 300 periods: {_same_bits()}; thread CPU per period "
-        f"(peer in brackets): {listed}; together {total:.1f} us ({total_peer:.1f}) "
-        f"(target <= 30 us: {verdict})"
+        f"(peer in brackets): {listed}; summed {total:.1f} us ({total_peer:.1f}), in turn in "
+        f"one period {in_turn:.1f} us ({in_turn_peer:.1f}) (target <= 30 us: {verdict})"
     )
 
 
