@@ -25,16 +25,23 @@ def _homogeneous(x: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_compiled_sampson_lm_matches_the_numpy_refinement(seed: int) -> None:
-    """The compiled LM takes the same steps as refine_sampson: the same E to rounding."""
-    from carote.vision._sampson_kernel import sampson_lm_kernel
+    """The estimator's compiled LM takes the steps of refine_sampson: the same E to rounding.
+
+    Two steps from a start 0.02 off in every chart coordinate, where each step gains far more
+    than the compiled loop's early-stop fraction, so both loops take exactly two.
+    """
+    from carote.vision._robust_essential_kernel import _compile
 
     scene = random_scene(60, 1.0, 0.0, seed % 2 == 0, seed=seed)
     a, b = (_homogeneous(x) for x in scene.matches(0, 1))
     R, t = relative_pose(scene.views[0], scene.views[1])
     start = retract(project_to_essential(essential_from_pose(R, t)), np.full(5, 0.02))
-    reference, _, _ = refine_sampson(start, a, b, None, 1e-12, 10)
-    U, V, steps = sampson_lm_kernel()(start.U, start.V, TANGENT_BASIS, a, b, 1e-12, 10)
-    assert steps >= 1
+    reference, history, _ = refine_sampson(start, a, b, None, 1e-12, 2)
+    assert history[0].cost - history[1].cost > 1e-6 * history[1].cost
+    assert history[1].cost - history[2].cost > 1e-6 * history[2].cost
+    U0, V0 = (np.ascontiguousarray(m) for m in (start.U, start.V))
+    U, V = _compile()["_lm"](U0, V0, TANGENT_BASIS, a, b, 2)
+    assert np.abs(EssentialFactors(U, V).E - start.E).max() > 1e-3
     np.testing.assert_allclose(EssentialFactors(U, V).E, reference.E, atol=1e-10)
 
 

@@ -161,7 +161,7 @@ def _derivatives(
     gradient: FloatArray,
     normal: FloatArray,
 ) -> float:
-    """As :func:`carote.vision._sampson_kernel._derivatives`, accumulated in the entries of ``E``.
+    """Cost ``1/(2N) sum rho^2``, gradient ``(5,)`` and Gauss-Newton matrix ``(5, 5)`` in the chart.
 
     Per correspondence the derivative ``g = d rho / d vec(E)`` (9,) is cheaper than the five chart
     derivatives (:func:`_entry_rows`); with ``rho`` as a tenth column, one matrix product of the
@@ -207,8 +207,8 @@ def _lm(
 ) -> tuple[FloatArray, FloatArray]:
     """Levenberg-Marquardt on the Sampson residuals, stopped once a step gains < ``RELATIVE_GAIN``.
 
-    The iteration of :func:`carote.vision._sampson_kernel._sampson_lm` (same chart, damping and
-    acceptance) with one more stopping rule: a step that lowers the cost by less than a fraction
+    The iteration of the numpy reference :func:`carote.vision.pair.refine_sampson` (same chart,
+    damping and acceptance) with one more stopping rule: a step that lowers the cost by less than a fraction
     :data:`RELATIVE_GAIN` of it ends the run (the later steps of a converged LM only polish
     digits that the noise makes meaningless).
     """
@@ -269,7 +269,7 @@ def _local_optimization(
 ) -> tuple[FloatArray, FloatArray, float]:
     """Inlier selection (``d < tau``) alternating with :func:`_lm`; the MSAC score of the result.
 
-    As :func:`carote.vision._sampson_kernel._local_optimization` with the early-stopping LM.
+    The score is :func:`carote.vision.robust_pair.msac_score` of the result at ``threshold``.
     """
     inliers = _sampson_kernel._distances(U, V, x_i, x_j) < threshold
     for _ in range(rounds):
@@ -843,7 +843,7 @@ def _compile() -> dict[str, Callable[..., Any]]:
     """Compile the loops (or load them from numba's cache) once per process."""
     if not _COMPILED:  # the kernels these loops call, compiled first
         _matrix3_kernel.compile_matrix3()
-        _sampson_kernel.local_optimization_kernel()
+        _sampson_kernel.noise_scale_kernel()
         _five_point_kernel.compile_five_point()
         _homography_kernel.homography_kernel()
     return jit_in_place(

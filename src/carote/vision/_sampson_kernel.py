@@ -1,10 +1,11 @@
-"""Compiled Levenberg-Marquardt on the Sampson residuals (thesis section 5.2.4, eqs. 5.11-5.15).
+"""Compiled Sampson-residual pieces of the robust pair estimator (thesis section 5.2.4).
 
-The same iteration as :func:`carote.vision.pair.refine_sampson` (unweighted), written as loops
-and compiled with numba on first use (cached on disk next to this file when the folder is
-writable): the robust pair estimator refines a dozen times per pair on about a hundred points,
-where numpy's per-call overhead costs more than the arithmetic. Everything here works on checked
-inputs: homogeneous points ``(N, 3)`` with ``z = 1`` and proper rotations ``U, V``.
+The per-correspondence epipolar terms, the Sampson distances, the essential matrix of its
+factors, the chart's retraction (Rodrigues), a small linear solve and the noise scale, written
+as loops and compiled with numba on first use (cached on disk next to this file when the folder
+is writable); :mod:`carote.vision._robust_essential_kernel` builds its Levenberg-Marquardt
+(the iteration of :func:`carote.vision.pair.refine_sampson`) on them. Everything here works on
+checked inputs: homogeneous points ``(N, 3)`` with ``z = 1`` and proper rotations ``U, V``.
 
 Per correspondence ``k`` with ``a = E x_j``, ``b = E^T x_i``, ``r = x_i^T a`` and
 ``s = a_1^2 + a_2^2 + b_1^2 + b_2^2``, the residual is ``rho = r / sqrt(s)`` and its derivative
@@ -23,9 +24,7 @@ import numpy as np
 from carote.numba_kernels import jit_in_place
 from carote.validation import FloatArray
 
-__all__ = ["local_optimization_kernel", "noise_scale_kernel", "sampson_lm_kernel"]
-
-_INV_SQRT2 = 1.0 / math.sqrt(2.0)
+__all__ = ["noise_scale_kernel"]
 
 
 def _essential(U: FloatArray, V: FloatArray) -> FloatArray:
@@ -78,54 +77,6 @@ def _so3_exp(x: float, y: float, z: float) -> FloatArray:
     return out
 
 
-def _derivatives(
-    U: FloatArray,
-    V: FloatArray,
-    basis: FloatArray,
-    x_i: FloatArray,
-    x_j: FloatArray,
-    gradient: FloatArray,
-    normal: FloatArray,
-) -> float:
-    """Cost ``1/(2N) sum rho^2``; fills the gradient ``(5,)`` and Gauss-Newton matrix ``(5, 5)``."""
-    E = _essential(U, V)
-    Vt = np.ascontiguousarray(V.T)
-    tangents = np.empty((5, 3, 3))
-    for k in range(5):
-        tangents[k] = U @ basis[k] @ Vt
-    gradient[:] = 0.0
-    normal[:, :] = 0.0
-    count = x_i.shape[0]
-    cost = 0.0
-    jac = np.empty(5)
-    for n in range(count):
-        p0, p1, p2 = x_i[n, 0], x_i[n, 1], x_i[n, 2]
-        q0, q1, q2 = x_j[n, 0], x_j[n, 1], x_j[n, 2]
-        a0, a1, _, b0, b1, r, s = _epipolar(E, p0, p1, p2, q0, q1, q2)
-        root = math.sqrt(s)
-        rho = r / root
-        factor = 0.5 * r / (s * root)
-        for m in range(5):
-            T = tangents[m]
-            da0 = T[0, 0] * q0 + T[0, 1] * q1 + T[0, 2] * q2
-            da1 = T[1, 0] * q0 + T[1, 1] * q1 + T[1, 2] * q2
-            da2 = T[2, 0] * q0 + T[2, 1] * q1 + T[2, 2] * q2
-            db0 = T[0, 0] * p0 + T[1, 0] * p1 + T[2, 0] * p2
-            db1 = T[0, 1] * p0 + T[1, 1] * p1 + T[2, 1] * p2
-            dr = p0 * da0 + p1 * da1 + p2 * da2
-            ds = 2.0 * (a0 * da0 + a1 * da1 + b0 * db0 + b1 * db1)
-            jac[m] = dr / root - factor * ds
-        cost += rho * rho
-        for m in range(5):
-            gradient[m] += jac[m] * rho
-            for c in range(5):
-                normal[m, c] += jac[m] * jac[c]
-    inv = 1.0 / count
-    gradient *= inv
-    normal *= inv
-    return float(0.5 * cost * inv)
-
-
 def _solve(A: FloatArray, b: FloatArray) -> FloatArray:
     """Gaussian elimination with partial pivoting for the small damped normal equations."""
     n = b.shape[0]
@@ -157,56 +108,6 @@ def _solve(A: FloatArray, b: FloatArray) -> FloatArray:
     return x
 
 
-def _sampson_lm(
-    U: FloatArray,
-    V: FloatArray,
-    basis: FloatArray,
-    x_i: FloatArray,
-    x_j: FloatArray,
-    gradient_tolerance: float,
-    max_iterations: int,
-) -> tuple[FloatArray, FloatArray, int]:
-    """Levenberg-Marquardt from ``(U, V)``: the refined factors and the steps taken."""
-    gradient = np.empty(5)
-    normal = np.empty((5, 5))
-    trial_gradient = np.empty(5)
-    trial_normal = np.empty((5, 5))
-    U = U.copy()
-    V = V.copy()
-    damping = 1e-9
-    cost = _derivatives(U, V, basis, x_i, x_j, gradient, normal)
-    steps = 0
-    for _ in range(max_iterations):
-        if math.sqrt(np.sum(gradient * gradient)) <= gradient_tolerance:
-            break
-        accepted = False
-        for _attempt in range(30):
-            scale = 1e-300
-            for k in range(5):
-                scale = max(scale, normal[k, k])
-            damped = normal.copy()
-            for k in range(5):
-                damped[k, k] += damping * scale
-            step = _solve(damped, -gradient)
-            trial_U = U @ _so3_exp(step[0] * _INV_SQRT2, step[1] * _INV_SQRT2, 0.5 * step[2])
-            trial_V = V @ _so3_exp(step[3] * _INV_SQRT2, step[4] * _INV_SQRT2, -0.5 * step[2])
-            trial_cost = _derivatives(
-                trial_U, trial_V, basis, x_i, x_j, trial_gradient, trial_normal
-            )
-            if trial_cost <= cost * (1.0 + 1e-12):
-                damping = max(damping / 10.0, 1e-12)
-                accepted = True
-                break
-            damping *= 10.0
-        if not accepted:
-            break
-        U, V, cost = trial_U, trial_V, trial_cost
-        gradient[:] = trial_gradient
-        normal[:, :] = trial_normal
-        steps += 1
-    return U, V, steps
-
-
 def _distances(U: FloatArray, V: FloatArray, x_i: FloatArray, x_j: FloatArray) -> FloatArray:
     """Sampson distances ``|rho_k|`` (as :func:`carote.vision.pair.sampson_distances`)."""
     E = _essential(U, V)
@@ -218,37 +119,6 @@ def _distances(U: FloatArray, V: FloatArray, x_i: FloatArray, x_j: FloatArray) -
         _, _, _, _, _, r, s = _epipolar(E, p0, p1, p2, q0, q1, q2)
         out[n] = abs(r) / math.sqrt(s)
     return out
-
-
-def _local_optimization(
-    U: FloatArray,
-    V: FloatArray,
-    basis: FloatArray,
-    x_i: FloatArray,
-    x_j: FloatArray,
-    threshold: float,
-    rounds: int,
-    iterations: int,
-) -> tuple[FloatArray, FloatArray, float]:
-    """Inlier selection (``d < tau``) alternating with :func:`_sampson_lm`; the MSAC score last.
-
-    As :func:`carote.vision.robust_pair.msac_score` of the result: ``sum_k min(d_k^2, tau^2)``.
-    """
-    inliers = _distances(U, V, x_i, x_j) < threshold
-    for _ in range(rounds):
-        index = np.nonzero(inliers)[0]
-        if index.size < 6:
-            break
-        U, V, _ = _sampson_lm(U, V, basis, x_i[index], x_j[index], 1e-12, iterations)
-        updated = _distances(U, V, x_i, x_j) < threshold
-        if np.all(updated == inliers):
-            break
-        inliers = updated
-    distances = _distances(U, V, x_i, x_j)
-    score = 0.0
-    for d in distances:
-        score += min(d * d, threshold * threshold)
-    return U, V, score
 
 
 def _noise_scale(distances: FloatArray, threshold: float, rounds: int) -> float:
@@ -276,35 +146,14 @@ def _compile() -> dict[str, Callable[..., Any]]:
             "_essential",
             "_epipolar",
             "_so3_exp",
-            "_derivatives",
             "_solve",
-            "_sampson_lm",
             "_noise_scale",
             "_distances",
-            "_local_optimization",
         ),
         _COMPILED,
     )
 
 
-def sampson_lm_kernel() -> Callable[..., tuple[FloatArray, FloatArray, int]]:
-    """The compiled :func:`_sampson_lm` (compiled, or loaded from numba's cache, on first call).
-
-    Call it as ``kernel(U, V, TANGENT_BASIS, x_i, x_j, gradient_tolerance, max_iterations)``
-    with C-contiguous float64 arrays; it returns ``(U, V, steps)``.
-    """
-    return _compile()["_sampson_lm"]
-
-
 def noise_scale_kernel() -> Callable[[FloatArray, float, int], float]:
     """The compiled :func:`_noise_scale`: ``kernel(distances, threshold, rounds)``."""
     return _compile()["_noise_scale"]
-
-
-def local_optimization_kernel() -> Callable[..., tuple[FloatArray, FloatArray, float]]:
-    """The compiled :func:`_local_optimization`.
-
-    ``kernel(U, V, TANGENT_BASIS, x_i, x_j, threshold, rounds, iterations)`` returns
-    ``(U, V, msac_score)``.
-    """
-    return _compile()["_local_optimization"]
