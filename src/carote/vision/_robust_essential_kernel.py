@@ -40,9 +40,9 @@ __all__ = [
     "NO_HYPOTHESIS",
     "PLANE_CANDIDATE",
     "SAME_BASIN",
+    "essential_result_kernel",
     "estimate_kernel",
     "final_refinement_kernel",
-    "inliers_and_pose_kernel",
     "plane_polish_kernel",
     "pose_scores_kernel",
     "robust_essential_kernel",
@@ -736,6 +736,35 @@ def _plane_screen(
     return inliers, H, True, h_inliers
 
 
+def _essential_result(
+    U: FloatArray,
+    V: FloatArray,
+    basis: FloatArray,
+    x_i: FloatArray,
+    x_j: FloatArray,
+    tau: float,
+    sigma: float,
+    clean_sigmas: float,
+    final_rounds: int,
+    scale_rounds: int,
+    cook_cutoff: float,
+    cook_min_points: int,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, npt.NDArray[np.bool_]]:
+    """Steps 4 and 6 for an essential-matrix model: ``(U, V, R, t, inliers)``.
+
+    The final refinement (:func:`_final_refinement`, skipped when ``sigma`` is undefined), the
+    ``tau`` inliers of the refined model and the pose chosen by chirality on them.
+    """
+    if sigma > 0.0:
+        U, V = _final_refinement(
+            U, V, basis, x_i, x_j, sigma, clean_sigmas, final_rounds, scale_rounds, cook_cutoff,
+            cook_min_points,
+        )  # fmt: skip
+    inliers, index = _inliers_and_pose(U, V, x_i, x_j, tau)
+    R, t = _pose(U, V, index)
+    return U, V, R, t, inliers
+
+
 #: :func:`_estimate`'s outcomes.
 NO_HYPOTHESIS = 0
 ESSENTIAL = 1
@@ -821,15 +850,10 @@ def _estimate(
             PLANE_CANDIDATE, U_start, V_start, U_start, V_start, R, t, inliers, score,
             hypotheses, sigma, H, h_inliers,
         )  # fmt: skip
-    U = U_start
-    V = V_start
-    if sigma > 0.0:
-        U, V = _final_refinement(
-            U, V, basis, x_i, x_j, sigma, clean_sigmas, final_rounds, scale_rounds, cook_cutoff,
-            cook_min_points,
-        )  # fmt: skip
-    inliers, index = _inliers_and_pose(U, V, x_i, x_j, tau)
-    R, t = _pose(U, V, index)
+    U, V, R, t, inliers = _essential_result(
+        U_start, V_start, basis, x_i, x_j, tau, sigma, clean_sigmas, final_rounds, scale_rounds,
+        cook_cutoff, cook_min_points,
+    )  # fmt: skip
     return (
         ESSENTIAL, U_start, V_start, U, V, R, t, inliers, score, hypotheses, sigma, H,
         h_inliers,
@@ -868,6 +892,7 @@ def _compile() -> dict[str, Callable[..., Any]]:
             "_final_refinement",
             "_plane_screen",
             "_inliers_and_pose",
+            "_essential_result",
             "_estimate",
             "_plane_polish",
             "_pose_scores",
@@ -917,6 +942,6 @@ def final_refinement_kernel() -> Callable[..., tuple[Any, ...]]:
     return _compile()["_final_refinement"]
 
 
-def inliers_and_pose_kernel() -> Callable[..., tuple[Any, ...]]:
-    """The compiled :func:`_inliers_and_pose`: ``kernel(U, V, x_i, x_j, tau)``."""
-    return _compile()["_inliers_and_pose"]
+def essential_result_kernel() -> Callable[..., tuple[Any, ...]]:
+    """The compiled :func:`_essential_result`, arguments and results as documented there."""
+    return _compile()["_essential_result"]

@@ -69,9 +69,8 @@ from carote.vision._homography_kernel import homography_kernel, transfer_lm_kern
 from carote.vision._robust_essential_kernel import (
     ESSENTIAL,
     NO_HYPOTHESIS,
+    essential_result_kernel,
     estimate_kernel,
-    final_refinement_kernel,
-    inliers_and_pose_kernel,
     plane_polish_kernel,
     pose_scores_kernel,
 )
@@ -79,7 +78,6 @@ from carote.vision._sampson_kernel import noise_scale_kernel
 from carote.vision.essential import (
     TANGENT_BASIS,
     EssentialFactors,
-    decompose,
     essential_from_pose,
     project_to_essential,
 )
@@ -371,15 +369,12 @@ def estimate_pair(
                 factors.E, R, t, factors, h_inliers, "homography", factors, score,
                 int(hypotheses), tau,
             )  # fmt: skip
-    U, V = U_start, V_start
-    if sigma > 0.0:
-        U, V = final_refinement_kernel()(
-            U, V, TANGENT_BASIS, a, b, sigma, CLEAN_DATA_SIGMAS, FINAL_ROUNDS, SCALE_ROUNDS,
-            COOK_CUTOFF, COOK_MIN_POINTS,
-        )  # fmt: skip
+    # No plane after all: the same final refinement and pose as the compiled call's.
+    U, V, R, t, inliers = essential_result_kernel()(
+        U_start, V_start, TANGENT_BASIS, a, b, tau, sigma, CLEAN_DATA_SIGMAS, FINAL_ROUNDS,
+        SCALE_ROUNDS, COOK_CUTOFF, COOK_MIN_POINTS,
+    )  # fmt: skip
     factors = EssentialFactors(U, V)
-    inliers, pose_index = inliers_and_pose_kernel()(U, V, a, b, tau)
-    R, t = decompose(factors)[int(pose_index)]
     return RobustPairResult(
         factors.E, R, t, factors, inliers, "essential", start, score, int(hypotheses), tau
     )
