@@ -189,26 +189,28 @@ class _RobustAdditions:
 
 
 predictor_command = np.full(robot.n_u, 0.1)
-robust = _RobustAdditions(
-    TargetEstimator(0.002), DelayPredictor(robot, 0.01), ReferenceShaper(30.0, 30.0, 0.1)
-)
-robust_peer = _RobustAdditions(
-    NumPyTargetEstimator(0.002),
-    NumPyDelayPredictor(robot, 0.01),
-    NumPyReferenceShaper(30.0, 30.0, 0.1),
-)
+
+
+def _additions_and_peer() -> tuple[_RobustAdditions, _RobustAdditions]:
+    """The robust additions and their NumPy peers of 655d8e7, with the same settings."""
+    return (
+        _RobustAdditions(
+            TargetEstimator(0.002), DelayPredictor(robot, 0.01), ReferenceShaper(30.0, 30.0, 0.1)
+        ),
+        _RobustAdditions(
+            NumPyTargetEstimator(0.002),
+            NumPyDelayPredictor(robot, 0.01),
+            NumPyReferenceShaper(30.0, 30.0, 0.1),
+        ),
+    )
+
+
+robust, robust_peer = _additions_and_peer()
 
 
 def _same_bits() -> bool:
     """Whether the additions and their NumPy peers give the same bits over 300 periods."""
-    mine = _RobustAdditions(
-        TargetEstimator(0.002), DelayPredictor(robot, 0.01), ReferenceShaper(30.0, 30.0, 0.1)
-    )
-    peer = _RobustAdditions(
-        NumPyTargetEstimator(0.002),
-        NumPyDelayPredictor(robot, 0.01),
-        NumPyReferenceShaper(30.0, 30.0, 0.1),
-    )
+    mine, peer = _additions_and_peer()
     for _ in range(300):
         a, b = mine.estimator_period(), peer.estimator_period()
         c, d = mine.predictor_period(), peer.predictor_period()
