@@ -13,7 +13,9 @@ from hypothesis import strategies as st
 from carote.errors import ScenarioError
 from carote.experiments.orbit import load_scenario, run_orbit
 from carote.robots import youbot
+from carote.sim import DelayedChannel
 from carote.teleop import OrbitCommand
+from carote.teleop.command_playout import CommandPlayout, playout_latency
 from carote.teleop.delay_predictor import DelayPredictor
 from carote.teleop.reference_playout import ReferencePlayout
 
@@ -25,6 +27,10 @@ BRIEF = "[operator]\nwaypoints = [[180.0, 0.0, 0.5, 0.2]]\n"
     [
         ('architecture = "robot-side"\ncompensation = "predictor"', "compensation must be 'none'"),
         ("remote_camera = true", "remote_camera applies to robot-side control only"),
+        (
+            'architecture = "robot-side"\ncommand_playout = true',
+            "command_playout applies to operator-side control only",
+        ),
         ('architecture = "robot"', "architecture must be 'operator-side' or 'robot-side'"),
         ("playout_delay_s = -0.1", "playout_delay_s must"),
         ("latency = 1", "unknown key 'latency'"),
@@ -41,6 +47,7 @@ def test_the_default_network_is_todays_operator_side_set_up() -> None:
     assert load_scenario(BRIEF).network == {
         "architecture": "operator-side",
         "compensation": "none",
+        "command_playout": False,
         "remote_camera": False,
         "playout_delay_s": None,
     }
@@ -60,7 +67,7 @@ def test_the_predictor_is_exact_for_a_kinematic_plant_on_a_symmetric_link(
     for k in range(steps + delay_periods):
         applied = sent[k - delay_periods] if k >= delay_periods else np.zeros(robot.n_u)
         q.append(robot.integrate(q[-1], applied, period))
-    predictor = DelayPredictor(robot, period)
+    predictor = DelayPredictor(robot, period, clamp_to_limits=False)
     for k in range(steps):
         if k >= delay_periods:
             stamp = (k - delay_periods) * period
@@ -116,3 +123,145 @@ def test_robot_side_playout_removes_the_chatter_of_a_jittery_reference(tmp_path:
     assert smooth["chatter_fraction"] <= reference["chatter_fraction"] + 0.01
     assert smooth["converged"]
     assert smooth["rcm_error_rms_m"] < 1.5 * reference["rcm_error_rms_m"] + 1e-4
+
+
+def test_playout_latency_is_the_next_multiple_of_the_period() -> None:
+    assert playout_latency(0.1, 0.02, 0.01) == pytest.approx(0.12)
+    assert playout_latency(0.1, 0.0, 0.01) == pytest.approx(0.1)  # exact: no extra period
+    assert playout_latency(0.101, 0.0, 0.01) == pytest.approx(0.11)
+    assert playout_latency(0.0, 0.0, 0.01) == 0.0
+
+
+@given(st.integers(0, 2**31 - 1), st.floats(0.0, 0.2), st.floats(0.0, 1.0))
+def test_command_playout_plays_each_command_in_its_slot_and_bridges_losses(
+    seed: int, delay_s: float, jitter_share: float
+) -> None:
+    """Through a jittery, lossy channel, the command applied at ``t`` is the one sent at
+    ``t - L`` when it arrived, else the newest one sent before; never a newer one."""
+    period, steps = 0.01, 120
+    jitter_s = jitter_share * delay_s
+    latency = playout_latency(delay_s, jitter_s, period)
+    channel: DelayedChannel[np.ndarray] = DelayedChannel(delay_s, jitter_s, 0.1, seed)
+    playout = CommandPlayout(latency, period)
+    delivered: set[int] = set()
+    for k in range(steps + 40):
+        t = k * period
+        if k < steps:
+            channel.send(t, np.array([float(k)]))
+        for stamp, command in channel.arrivals(t + 1e-9):
+            delivered.add(round(stamp / period))
+            playout.push(stamp, command)
+        sampled = playout.sample(t)
+        slot = k - round(latency / period)
+        if slot < 0 or not any(j <= slot for j in delivered):
+            assert sampled is None or sampled[1][0] <= max(slot, 0)
+            continue
+        assert sampled is not None
+        expected = max(j for j in delivered if j <= min(slot, steps - 1))
+        assert sampled[1][0] == expected
+        assert sampled[0] == pytest.approx(expected * period + latency)
+
+
+def test_a_command_arriving_after_its_slot_is_not_played() -> None:
+    playout = CommandPlayout(0.02, 0.01)
+    playout.push(0.0, np.array([0.0]))
+    playout.push(0.02, np.array([2.0]))
+    first = playout.sample(0.04)
+    assert first is not None
+    assert first[1][0] == 2.0
+    playout.push(0.01, np.array([1.0]))  # late: the slot of 0.01 has passed
+    again = playout.sample(0.05)
+    assert again is not None
+    assert again[1][0] == 2.0
+
+
+@given(st.integers(0, 2**31 - 1), st.integers(1, 12), st.floats(0.0, 1.0))
+def test_the_predictor_is_exact_through_the_command_playout_on_a_jittery_link(
+    seed: int, delay_periods: int, jitter_share: float
+) -> None:
+    """Jitter on both links and the playout's latency as the known downlink delay: the state
+    predicted from the (stamped, late) state equals the one at which the new command acts."""
+    robot = youbot()
+    period, steps = 0.01, 60
+    delay = delay_periods * period
+    jitter = jitter_share * delay
+    latency = playout_latency(delay, jitter, period)
+    rng = np.random.default_rng(seed)
+    sent = rng.uniform(-0.3, 0.3, (steps, robot.n_u)) * robot.velocity_limit
+    up: DelayedChannel[np.ndarray] = DelayedChannel(delay, jitter, 0.0, seed + 1)
+    down: DelayedChannel[np.ndarray] = DelayedChannel(delay, jitter, 0.0, seed + 2)
+    playout = CommandPlayout(latency, period)
+    predictor = DelayPredictor(robot, period, downlink_delay_s=latency, clamp_to_limits=False)
+    lag = round(latency / period)
+    # The plant's path is known in advance: command k acts in period k + lag.
+    path = [robot.home()]
+    for k in range(steps + lag + 1):
+        applied = sent[k - lag] if 0 <= k - lag < steps else np.zeros(robot.n_u)
+        path.append(robot.integrate(path[-1], applied, period))
+    for k in range(steps):
+        t = k * period
+        up.send(t, path[k])
+        received = up.receive(t)
+        if received is not None:
+            prediction = predictor.predict(t, received[0], received[1])
+            np.testing.assert_allclose(prediction.q, path[k + lag], atol=1e-9)
+        down.send(t, sent[k])
+        predictor.record(t, sent[k])
+        for stamp, command in down.arrivals(t + 1e-9):
+            playout.push(stamp, command)
+        played = playout.sample(t)
+        if k >= lag:
+            assert played is not None
+            np.testing.assert_array_equal(played[1], sent[k - lag])
+
+
+def test_the_predictor_holds_a_joint_at_its_limit_as_the_guard_does() -> None:
+    robot = youbot()
+    period = 0.01
+    q = robot.home()
+    q[0] = robot.position_upper[0] - 0.005
+    push = np.zeros(robot.n_u)
+    push[0] = robot.velocity_limit[0]  # 15 mm of travel asked for in 10 periods... and more
+    clamped = DelayPredictor(robot, period, downlink_delay_s=0.0)
+    summed = DelayPredictor(robot, period, downlink_delay_s=0.0, clamp_to_limits=False)
+    for k in range(10):
+        clamped.record(k * period, push)
+        summed.record(k * period, push)
+    held = clamped.predict(0.1, 0.0, q).q
+    free = summed.predict(0.1, 0.0, q).q
+    assert held[0] == robot.position_upper[0]
+    assert free[0] == pytest.approx(q[0] + 10 * period * push[0])
+    np.testing.assert_array_equal(held[1:], free[1:])
+
+
+OPERATOR_SIDE = """
+[operator]
+waypoints = [[180.0, -12.0, 0.5, 3.0], [160.0, -5.0, 0.5, 2.5], [160.0, -5.0, 0.5, 2.5]]
+[disturbances]
+delay_s = 0.1
+jitter_s = 0.02
+drop_rate = 0.05
+seed = 13
+[network]
+architecture = "operator-side"
+compensation = "predictor"
+"""
+
+
+def test_command_playout_makes_the_operator_side_predictor_hold_its_limits(
+    tmp_path: Path,
+) -> None:
+    """Closed loop in MuJoCo, the default gains, 100 +- 20 ms each way: commands applied as
+    they arrive leave the predictor guessing when each acted (limit steps on the plant, some
+    chatter); played back at a fixed latency, the same controller converges within its limits
+    with less chatter and a lower RMS."""
+    arriving = load_scenario(OPERATOR_SIDE, "arriving")
+    played = replace(arriving, name="played", network={**arriving.network, "command_playout": True})
+    rough = run_orbit(arriving, tmp_path, progress=False, plot=False)
+    smooth = run_orbit(played, tmp_path, progress=False, plot=False)
+    assert rough["joint_limit_violations"] > 0
+    assert smooth["converged"]
+    assert smooth["joint_limit_violations"] == 0
+    assert smooth["velocity_limit_violations"] == 0
+    assert smooth["chatter_fraction"] < 0.5 * rough["chatter_fraction"]
+    assert smooth["rcm_error_rms_m"] < rough["rcm_error_rms_m"]

@@ -38,14 +38,24 @@ def _reference_prediction(
     time_s: float,
     stamp_s: float,
     q: Array,
+    clamp: bool = False,
 ) -> tuple[Array, int]:
-    """The predictor's NumPy arithmetic: the pending commands' sum, and the base integrated."""
+    """The predictor's NumPy arithmetic: the pending commands' sum (with ``clamp``: each
+    command in turn, clipped to the arm's limits), and the base integrated."""
     age = max(time_s - stamp_s, 0.0)
     start = stamp_s - (age if downlink is None else downlink) - 1e-9
     pending = [command for sent, command in history if sent >= start]
     predicted = q.copy()
-    if pending:
+    n_a = robot.n_a
+    if pending and clamp:
+        for command in pending:
+            stepped = predicted[:n_a] + period * command[:n_a]
+            lower, upper = robot.position_lower[:n_a], robot.position_upper[:n_a]
+            stepped = np.where(stepped > upper, upper, stepped)
+            predicted[:n_a] = np.where(stepped < lower, lower, stepped)
+    elif pending:
         predicted[: robot.n_a] += period * np.sum(pending, axis=0)[: robot.n_a]
+    if pending:
         base = q[robot.n_a :]
         for command in pending:
             base = robot.base.integrate(base, command[robot.n_a :], period)
@@ -85,15 +95,16 @@ def _commands(rng: np.random.Generator, robot: MobileManipulator) -> Iterator[Ar
         yield u
 
 
+@pytest.mark.parametrize("clamp", [False, True])
 @pytest.mark.parametrize("base", sorted(ROBOTS))
 @pytest.mark.parametrize("downlink", [None, 0.0, 0.05])
 def test_the_prediction_repeats_the_numpy_arithmetic_bit_for_bit(
-    base: str, downlink: float | None
+    base: str, downlink: float | None, clamp: bool
 ) -> None:
     robot = ROBOTS[base]()
     rng = np.random.default_rng(13)
     period, history_s = 0.01, 0.5
-    predictor = DelayPredictor(robot, period, downlink, history_s)
+    predictor = DelayPredictor(robot, period, downlink, history_s, clamp_to_limits=clamp)
     history: list[tuple[float, Array]] = []
     commands = _commands(rng, robot)
     now = 0.0
@@ -111,7 +122,7 @@ def test_the_prediction_repeats_the_numpy_arithmetic_bit_for_bit(
             q = np.repeat(q, 2)[::2]
         prediction = predictor.predict(now + period * (k % 2), stamp, q)
         expected, used = _reference_prediction(
-            robot, history, period, downlink, now + period * (k % 2), stamp, q
+            robot, history, period, downlink, now + period * (k % 2), stamp, q, clamp
         )
         assert prediction.q.tobytes() == expected.tobytes()
         assert prediction.commands_used == used
@@ -121,7 +132,7 @@ def test_the_prediction_repeats_the_numpy_arithmetic_bit_for_bit(
 def test_a_long_history_at_one_time_grows_and_keeps_every_command() -> None:
     robot = youbot()
     rng = np.random.default_rng(3)
-    predictor = DelayPredictor(robot, 0.01)
+    predictor = DelayPredictor(robot, 0.01, clamp_to_limits=False)
     history = []
     for u in (rng.uniform(-0.1, 0.1, robot.n_u) for _ in range(1000)):
         predictor.record(1.0, u)

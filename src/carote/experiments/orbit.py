@@ -48,6 +48,7 @@ if TYPE_CHECKING:
     from carote.sim import DelayedChannel, LocalizationNoise, PlantState, YoubotPlant
     from carote.sim.camera_localization import CameraLocalizer
     from carote.teleop import OrbitCommand, OrbitController, OrbitParams
+    from carote.teleop.command_playout import CommandPlayout
     from carote.teleop.delay_predictor import DelayPredictor
     from carote.teleop.reference_playout import ReferencePlayout
     from carote.teleop.reference_shaping import ReferenceShaper
@@ -373,6 +374,8 @@ class _Rig:
         network: The scenario's ``[network]`` table.
         predictor: Operator-side delay compensation (``None``: none).
         playout: Robot-side playout of the operator's references (``None``: operator-side).
+        command_playout: Robot-side playout of an operator-side controller's commands
+            (``None``: each command acts as it arrives).
         estimator: Target estimator (``None``: raw fixes).
         shaper: Rate limiter of the operator's reference (``None``: none).
         camera: The eye-in-hand localization of the target (``None``: ground truth + noise).
@@ -389,6 +392,7 @@ class _Rig:
     network: NetworkTable
     predictor: DelayPredictor | None
     playout: ReferencePlayout | None
+    command_playout: CommandPlayout | None = None
     estimator: TargetEstimator | None = None
     shaper: ReferenceShaper | None = None
     camera: CameraLocalizer | None = None
@@ -402,6 +406,7 @@ def _set_up(
     from carote.robots.youbot_description import LINK_SHAPES
     from carote.sim import DelayedChannel, LocalizationNoise, YoubotPlant, build_youbot_scene
     from carote.teleop import OrbitController, orbit_params_from_mapping
+    from carote.teleop.command_playout import CommandPlayout, playout_latency
     from carote.teleop.delay_predictor import DelayPredictor
     from carote.teleop.reference_playout import ReferencePlayout
     from carote.teleop.reference_shaping import ReferenceShaper
@@ -432,9 +437,17 @@ def _set_up(
     )
     delay, jitter, drop = d.get("delay_s", 0.0), d.get("jitter_s", 0.0), d.get("drop_rate", 0.0)
     network = NetworkTable(**scenario.network)
+    command_playout = None
+    if network.command_playout:
+        latency = network.playout_delay_s
+        command_playout = CommandPlayout(
+            playout_latency(delay + jitter if latency is None else latency, 0.0, control_dt),
+            control_dt,
+        )
     predictor = None
     if network.compensation == "predictor":
-        predictor = DelayPredictor(robot, control_dt)
+        known = None if command_playout is None else command_playout.latency_s
+        predictor = DelayPredictor(robot, control_dt, downlink_delay_s=known)
     playout = None
     if network.architecture == "robot-side":
         latency = network.playout_delay_s
@@ -459,6 +472,7 @@ def _set_up(
         network,
         predictor,
         playout,
+        command_playout,
         estimator,
         shaper,
         _camera(plant, scenario, control_dt),
@@ -492,6 +506,10 @@ class _Counts:
 
 #: Cut-off of the logged clearance's pair search [m]: only the closest pair is wanted.
 _NEAREST_M = 1e-9
+#: Slack on a message's arrival time when the robot's playout buffer reads the channel [s]: a
+#: command that arrives exactly at its slot (no jitter, a delay that is a multiple of the
+#: period) must not miss it through the clock's rounding.
+_ARRIVAL_TOLERANCE_S = 1e-9
 
 
 class _Log:
@@ -728,8 +746,14 @@ def _control_loop(
             w = out_step.diagnostics.manipulability
             self_distance = out_step.diagnostics.self_distance_m
             diagnostics = out_step.diagnostics
-        latest = (t, out_step.u) if inputs is not None else None
-        latest = latest if robot_side else rig.commands.receive(t)
+        if robot_side:
+            latest = (t, out_step.u) if inputs is not None else None
+        elif rig.command_playout is None:
+            latest = rig.commands.receive(t)
+        else:  # every arrival buffered; the command whose slot this period is
+            for stamp, sent in rig.commands.arrivals(t + _ARRIVAL_TOLERANCE_S):
+                rig.command_playout.push(stamp, sent)
+            latest = rig.command_playout.sample(t)
         u = (
             np.zeros(robot.n_u)
             if latest is None or t - latest[0] > params.command_timeout_s

@@ -18,7 +18,7 @@ many the battery holds), as the TOML data of a scenario file (docs/scenarios.md)
 - **disturbances**: localization noise 0-5 mm with an outlier rate 0-2 %, one-way delay
   0-200 ms, jitter 0-20 ms (at most the delay), drops 0-10 %, each way;
 - **network**: robot-side or operator-side control with equal odds; operator-side with the
-  predictor half of the time; **filters**: the Kalman target estimator when there is noise.
+  predictor and the robot's command playout; **filters**: the Kalman target estimator when there is noise.
 
 :func:`run_orbit_battery` writes each scenario as ``DIR/scenarios/<name>.toml`` (re-run one with
 ``carote experiment orbit --scenario-file``), runs it (:func:`~carote.experiments.orbit.run_orbit`,
@@ -180,7 +180,12 @@ def random_orbit_scenario(seed: int, index: int, attempts: int = 50) -> dict[str
     architecture = ("robot-side", "operator-side")[int(rng.integers(2))]
     network: dict[str, Any] = {"architecture": architecture}
     if architecture == "operator-side":
-        network["compensation"] = ("none", "predictor")[int(rng.integers(2))]
+        # Operator-side control is judged with its delay compensation: the predictor, exact
+        # through the robot's command playout. (Earlier versions drew an uncompensated run half
+        # of the time; the draw is kept so that a seed's scenarios stay what they were.)
+        rng.integers(2)
+        network["compensation"] = "predictor"
+        network["command_playout"] = True
     data: dict[str, Any] = {
         "scenario": {"claim": f"random orbit battery {seed}, scenario {index} (issue 13)"},
         "operator": {"waypoints": waypoints},

@@ -285,6 +285,14 @@ class NetworkTable:
         "through the commands sent since (`carote.teleop.delay_predictor`); robot-side: `none`.",
         choices=COMPENSATIONS,
     )
+    command_playout: bool = param(
+        False,
+        Kind.BOOLEAN,
+        "Operator-side: the robot plays the stamped joint commands back at a fixed latency, one "
+        "a control period (`carote.teleop.command_playout`), instead of applying each as it "
+        "arrives; with `predictor`, the predictor is told that latency as the downlink delay, "
+        "which makes its prediction exact on a lossless link and a kinematic plant.",
+    )
     remote_camera: bool = param(
         False,
         Kind.BOOLEAN,
@@ -295,7 +303,9 @@ class NetworkTable:
         Kind.NUMBER,
         "Robot-side: latency at which the operator's stamped references are played back, "
         "interpolated (`carote.teleop.reference_playout`); default: `delay_s + jitter_s` plus "
-        "one control period.",
+        "one control period. Operator-side with `command_playout`: the commands' playout "
+        "latency, rounded up to a multiple of the control period; default: `delay_s + "
+        "jitter_s` rounded up so.",
         unit="s",
         bounds=Bounds(0.0, 1.0),
         optional=True,
@@ -305,13 +315,19 @@ class NetworkTable:
         """Refuse combinations that mean nothing.
 
         Raises:
-            ConfigurationError: A compensation with robot-side control, or a remote camera with
-                operator-side control (whose fixes always cross the channel).
+            ConfigurationError: A compensation or a command playout with robot-side control,
+                or a remote camera with operator-side control (whose fixes always cross the
+                channel).
         """
         if self.architecture == "robot-side" and self.compensation != "none":
             raise ConfigurationError(
                 f"compensation must be 'none' with robot-side control (the controller sees "
                 f"fresh state), got {self.compensation!r}"
+            )
+        if self.architecture == "robot-side" and self.command_playout:
+            raise ConfigurationError(
+                "command_playout applies to operator-side control only (robot-side, the "
+                "controller's commands do not cross the channel)"
             )
         if self.architecture == "operator-side" and self.remote_camera:
             raise ConfigurationError(

@@ -106,6 +106,22 @@ class DelayedChannel(Generic[Payload]):
         self._count += 1
         heapq.heappush(self._queue, (time_s + self.delay_s + jitter, self._count, time_s, payload))
 
+    def arrivals(self, time_s: float) -> list[tuple[float, Payload]]:
+        """Every message arrived by ``time_s`` since the last call, oldest send time first.
+
+        For a receiver that buffers and reorders (a playout buffer) rather than keeping the
+        newest message only; a message overtaken in flight is returned too. Use either this or
+        :meth:`receive` on one channel: both take the arrived messages off the queue.
+        """
+        arrived: list[tuple[float, Payload]] = []
+        while self._queue and self._queue[0][0] <= time_s:
+            _, _, sent, payload = heapq.heappop(self._queue)
+            arrived.append((sent, payload))
+            if self._latest is None or sent >= self._latest[0]:
+                self._latest = (sent, payload)
+        arrived.sort(key=lambda message: message[0])
+        return arrived
+
     def receive(self, time_s: float) -> tuple[float, Payload] | None:
         """``(send_time, payload)`` of the newest message arrived by ``time_s``; ``None`` if none yet."""
         while self._queue and self._queue[0][0] <= time_s:

@@ -156,13 +156,19 @@ def _predict(
     n_a: int,
     base_kind: int,
     predicted: FloatArray,
+    arm_lower: FloatArray,
+    arm_upper: FloatArray,
+    clamp: bool,
 ) -> int:
     """``q`` carried through the commands ``front <= k < end`` sent at ``times[k] >= start``.
 
     The arm coordinates add ``T`` times the commands' sum, summed one after the other from
-    ``+0.0``; the base, for ``BASE_HOLONOMIC`` and ``BASE_UNICYCLE``, composes the recorded
-    steps one after the other, each rotated by the heading it starts from (``BASE_FIXED`` has
-    no base coordinates; ``BASE_OTHER``'s are left as received).
+    ``+0.0``; with ``clamp``, they are instead stepped command by command and held within
+    ``[arm_lower, arm_upper]`` after each step (a robot-side guard stops a joint at its
+    position limit, whatever it was sent). The base, for ``BASE_HOLONOMIC`` and
+    ``BASE_UNICYCLE``, composes the recorded steps one after the other, each rotated by the
+    heading it starts from (``BASE_FIXED`` has no base coordinates; ``BASE_OTHER``'s are left
+    as received).
 
     Args:
         q: Received configuration ``(n,)``.
@@ -176,6 +182,9 @@ def _predict(
         n_a: Number of arm coordinates (the first ones of ``q`` and of a command).
         base_kind: ``BASE_*``.
         predicted: The predicted configuration ``(n,)``, written here.
+        arm_lower: Lower position limits of the arm coordinates ``(n_a,)``.
+        arm_upper: Their upper limits ``(n_a,)``.
+        clamp: Whether the arm is held within those limits step by step.
 
     Returns:
         The number of commands integrated, or -1 when ``q`` is not finite (then nothing is
@@ -193,8 +202,19 @@ def _predict(
             used += 1
     if used == 0:
         return 0
-    for j in range(n_a):
-        predicted[j] = q[j] + dt * total[j]
+    if clamp:
+        for k in range(front, end):
+            if times[k] >= start:
+                for j in range(n_a):
+                    stepped = predicted[j] + dt * commands[k, j]
+                    if stepped > arm_upper[j]:
+                        stepped = arm_upper[j]
+                    elif stepped < arm_lower[j]:
+                        stepped = arm_lower[j]
+                    predicted[j] = stepped
+    else:
+        for j in range(n_a):
+            predicted[j] = q[j] + dt * total[j]
     if base_kind in (BASE_HOLONOMIC, BASE_UNICYCLE):
         x, y, theta = q[n_a], q[n_a + 1], q[n_a + 2]
         for k in range(front, end):

@@ -14,9 +14,14 @@ the new one:
 
 with ``T`` the control period and ``t_k`` the send times. The downlink delay is not observable
 from one message; unless it is given, it is taken equal to the uplink delay just measured,
-``t - t_s`` (a symmetric link). The prediction ignores the servo lag, the robot-side clip and
-lost commands, so its error grows with them; it is exact for a kinematic plant on a lossless
-link of known delay.
+``t - t_s`` (a symmetric link); with the robot's command playout
+(:mod:`carote.teleop.command_playout`) it is known exactly. The robot-side guard stops a joint
+at its position limit whatever it was sent, so the prediction, by default, holds each arm
+joint within its limits after every command (``clamp_to_limits``): without that, a command the
+guard cut at a limit would be carried into a predicted state past the limit, from which the
+controller would command the joint back, and the next command forward again. The prediction
+ignores the servo lag, the guard's other clips and lost commands, so its error grows with
+them; it is exact for a kinematic plant on a lossless link of known delay.
 """
 
 from __future__ import annotations
@@ -90,18 +95,23 @@ class DelayPredictor:
         downlink_delay_s: Known delay of the command link [s]; ``None``: taken equal to the
             measured age of each received state.
         history_s: Commands older than this are forgotten [s].
+        clamp_to_limits: Hold each predicted arm joint within its position limits after
+            every command (``False``: sum the commands, as a plant without limits would).
     """
 
     robot: MobileManipulator
     control_dt: float
     downlink_delay_s: float | None = None
     history_s: float = 2.0
+    clamp_to_limits: bool = True
     _times: FloatArray = field(init=False, repr=False)
     _commands: FloatArray = field(init=False, repr=False)
     _steps: FloatArray = field(init=False, repr=False)
     _front: int = field(init=False, repr=False, default=0)
     _end: int = field(init=False, repr=False, default=0)
     _base_kind: int = field(init=False, repr=False, default=BASE_OTHER)
+    _arm_lower: FloatArray = field(init=False, repr=False)
+    _arm_upper: FloatArray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         """Check the periods and empty the history.
@@ -117,6 +127,9 @@ class DelayPredictor:
         self._commands = np.zeros((_INITIAL_CAPACITY, self.robot.n_u))
         self._steps = np.zeros((_INITIAL_CAPACITY, STEP_COLUMNS))
         self._base_kind = _base_kind(self.robot.base)
+        n_a = self.robot.n_a
+        self._arm_lower = np.ascontiguousarray(self.robot.position_lower[:n_a], dtype=np.float64)
+        self._arm_upper = np.ascontiguousarray(self.robot.position_upper[:n_a], dtype=np.float64)
 
     def record(self, time_s: float, u: npt.ArrayLike) -> None:
         """Remember the command ``u`` ``(n_u,)`` sent at ``time_s`` [s]."""
@@ -185,6 +198,9 @@ class DelayPredictor:
             robot.n_a,
             self._base_kind,
             predicted,
+            self._arm_lower,
+            self._arm_upper,
+            self.clamp_to_limits,
         )
         if used < 0:  # not finite: the check names the entries
             robot.check_configuration(q)
