@@ -293,14 +293,13 @@ def test_noise_free_scenarios_meet_the_orbit_bounds(
         assert summary["min_clearance_m"] > 0.0
 
 
-#: The delay scenario: operator-side control over 100 ms each way, the arm bang-bang at its
-#: velocity limits; the guard's braking still lets ``arm_joint_2`` pass its upper limit.
+#: The delay scenario: operator-side control over 100 ms each way; the guard still lets a joint
+#: pass a limit on a few physics steps.
 _DELAY_PASSES_A_LIMIT = pytest.mark.xfail(
     strict=True,
-    reason="issue 13: in `delay` arm_joint_2 still passes its upper limit by 4.2 mrad (42 "
-    "physics steps) and arm_joint_4 its velocity limit by 5.3e-3 rad/s (53): motors 2 and 4 "
-    "saturate while joints 3-4 reverse at full rate and joint 2 brakes against gravity, which "
-    "the guard's unsaturated servo model does not cover (carote.teleop.ServoGuard).",
+    reason="issue 13: in `delay` (predictor and command playout at the default gains) the "
+    "plant still passes a limit on a few physics steps (5 joint-limit, 2 velocity-limit steps, "
+    "up to 1.5e-3 rad/s over): the guard's servo model (carote.teleop.ServoGuard).",
 )
 
 
@@ -379,18 +378,20 @@ def _combined(network: dict[str, Any], tmp_path_factory: pytest.TempPathFactory)
     return _RUNS[name][0]
 
 
-def test_combined_course_robot_side_control_recovers_what_the_delay_costs(
+def test_combined_course_compensation_recovers_what_the_delay_costs(
     tmp_path_factory: pytest.TempPathFactory,
 ) -> None:
-    """Issue 13's combined course: with the controller at the operator the round trip costs the
-    camera its target; the delay predictor recovers most of it and robot-side control (fresh
-    state, played-back references) all of it (its RCM RMS within 1.2x that of a clean link).
+    """Issue 13's combined course: with the controller at the operator and no compensation the
+    round trip costs the camera its target; the delay predictor (as shipped, with the robot's
+    command playout) recovers it, and so does robot-side control (fresh state, played-back
+    references): both within 1.2x the RCM RMS of the same course on a clean link.
 
-    The predictor is judged on the RCM RMS over the whole run: operator-side, the run converges
-    late (19.9 s), so its RMS after convergence covers only the final hold."""
-    operator = _combined({}, tmp_path_factory)
-    predicted = _combined({"compensation": "predictor"}, tmp_path_factory)
-    robot = _combined({"architecture": "robot-side"}, tmp_path_factory)
+    The uncompensated run is judged on the RCM RMS over the whole run: it converges late
+    (19.9 s), so its RMS after convergence covers only the final hold."""
+    raw = {"compensation": "none", "command_playout": False}
+    operator = _combined(raw, tmp_path_factory)
+    predicted = _combined({}, tmp_path_factory)
+    robot = _combined({**raw, "architecture": "robot-side"}, tmp_path_factory)
     clean = run_orbit(
         replace(load_scenario("combined"), name="combined_clean", disturbances={}),
         tmp_path_factory.mktemp("clean"),
@@ -398,16 +399,22 @@ def test_combined_course_robot_side_control_recovers_what_the_delay_costs(
     )
     assert all(s["converged"] for s in (operator, predicted, robot, clean))
     assert predicted["whole_run_rcm_rms_m"] < 0.5 * operator["whole_run_rcm_rms_m"]
+    assert predicted["rcm_error_rms_m"] < 1.2 * clean["rcm_error_rms_m"]
     assert robot["rcm_error_rms_m"] < 1.2 * clean["rcm_error_rms_m"]
-    assert robot["joint_limit_violations"] <= operator["joint_limit_violations"]
-    assert robot["min_clearance_m"] > 0.0
+    assert predicted["convergence_time_s"] < 0.5 * operator["convergence_time_s"]
+    for compensated in (predicted, robot):
+        assert compensated["joint_limit_violations"] <= operator["joint_limit_violations"]
+        assert compensated["chatter_fraction"] < operator["chatter_fraction"]
+        assert compensated["min_clearance_m"] > 0.0
 
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 13: on the combined course, operator-side as shipped, the run converges only "
-    "at 19.9 s (RCM RMS 1.4 mm from then on) with 16 joint-limit and 25 velocity-limit steps on "
-    "the plant (up to 1.9 mrad and 4.8e-3 rad/s over) and 11 % chatter.",
+    reason="issue 13: on the combined course as shipped (predictor, command playout, target "
+    "estimator) the run converges at 2.4 s with no limit step and 0.6 % chatter, but its RCM "
+    "RMS from then on is 5.8 mm (max 16 mm): in the fourth move arm_joint_2 reaches its limit "
+    "and SNS scales the sagittal orbit level to 0 for 3.5 s. The same course on a clean link "
+    "gives 7.9 mm (max 21 mm): the course, not the disturbances.",
 )
 def test_combined_course_meets_the_issue_13_bar(tmp_path_factory: pytest.TempPathFactory) -> None:
     summary = _combined({}, tmp_path_factory)
