@@ -192,15 +192,11 @@ predictor_command = np.full(robot.n_u, 0.1)
 
 
 def _additions_and_peer() -> tuple[_RobustAdditions, _RobustAdditions]:
-    """The robust additions and their NumPy peers of 655d8e7, with the same settings.
-
-    The predictor sums the commands, as the peer does (``clamp_to_limits=False``): the
-    comparison is of one arithmetic in two implementations.
-    """
+    """The robust additions and their NumPy peers of 655d8e7, with the same settings."""
     return (
         _RobustAdditions(
             TargetEstimator(0.002),
-            DelayPredictor(robot, 0.01, clamp_to_limits=False),
+            DelayPredictor(robot, 0.01),
             ReferenceShaper(30.0, 30.0, 0.1),
         ),
         _RobustAdditions(

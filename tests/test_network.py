@@ -67,7 +67,7 @@ def test_the_predictor_is_exact_for_a_kinematic_plant_on_a_symmetric_link(
     for k in range(steps + delay_periods):
         applied = sent[k - delay_periods] if k >= delay_periods else np.zeros(robot.n_u)
         q.append(robot.integrate(q[-1], applied, period))
-    predictor = DelayPredictor(robot, period, clamp_to_limits=False)
+    predictor = DelayPredictor(robot, period)
     for k in range(steps):
         if k >= delay_periods:
             stamp = (k - delay_periods) * period
@@ -191,7 +191,7 @@ def test_the_predictor_is_exact_through_the_command_playout_on_a_jittery_link(
     up: DelayedChannel[np.ndarray] = DelayedChannel(delay, jitter, 0.0, seed + 1)
     down: DelayedChannel[np.ndarray] = DelayedChannel(delay, jitter, 0.0, seed + 2)
     playout = CommandPlayout(latency, period)
-    predictor = DelayPredictor(robot, period, downlink_delay_s=latency, clamp_to_limits=False)
+    predictor = DelayPredictor(robot, period, downlink_delay_s=latency)
     lag = round(latency / period)
     # The plant's path is known in advance: command k acts in period k + lag.
     path = [robot.home()]
@@ -222,8 +222,8 @@ def test_the_predictor_holds_a_joint_at_its_limit_as_the_guard_does() -> None:
     q[0] = robot.position_upper[0] - 0.005
     push = np.zeros(robot.n_u)
     push[0] = robot.velocity_limit[0]  # 15 mm of travel asked for in 10 periods... and more
-    clamped = DelayPredictor(robot, period, downlink_delay_s=0.0)
-    summed = DelayPredictor(robot, period, downlink_delay_s=0.0, clamp_to_limits=False)
+    clamped = DelayPredictor(robot, period, downlink_delay_s=0.0, clamp_to_limits=True)
+    summed = DelayPredictor(robot, period, downlink_delay_s=0.0)
     for k in range(10):
         clamped.record(k * period, push)
         summed.record(k * period, push)

@@ -132,7 +132,7 @@ def test_the_prediction_repeats_the_numpy_arithmetic_bit_for_bit(
 def test_a_long_history_at_one_time_grows_and_keeps_every_command() -> None:
     robot = youbot()
     rng = np.random.default_rng(3)
-    predictor = DelayPredictor(robot, 0.01, clamp_to_limits=False)
+    predictor = DelayPredictor(robot, 0.01)
     history = []
     for u in (rng.uniform(-0.1, 0.1, robot.n_u) for _ in range(1000)):
         predictor.record(1.0, u)

@@ -16,12 +16,13 @@ with ``T`` the control period and ``t_k`` the send times. The downlink delay is 
 from one message; unless it is given, it is taken equal to the uplink delay just measured,
 ``t - t_s`` (a symmetric link); with the robot's command playout
 (:mod:`carote.teleop.command_playout`) it is known exactly. The robot-side guard stops a joint
-at its position limit whatever it was sent, so the prediction, by default, holds each arm
-joint within its limits after every command (``clamp_to_limits``): without that, a command the
-guard cut at a limit would be carried into a predicted state past the limit, from which the
-controller would command the joint back, and the next command forward again. The prediction
-ignores the servo lag, the guard's other clips and lost commands, so its error grows with
-them; it is exact for a kinematic plant on a lossless link of known delay.
+at its position limit whatever it was sent; ``clamp_to_limits`` holds each predicted arm joint
+within its limits after every command, as the guard would. It is off by default: on the
+operator-side runs of batteries 2026 and 7 (first 40 each, `docs/orbit_battery.md`) it changed
+the median chatter by less than 0.01 and added joint-limit steps on the plant (55 -> 78 and
+231 -> 275), since the guard brakes a joint before its limit, not at it. The prediction
+ignores the servo lag, the robot-side clip and lost commands, so its error grows with them; it
+is exact for a kinematic plant on a lossless link of known delay.
 """
 
 from __future__ import annotations
@@ -96,14 +97,14 @@ class DelayPredictor:
             measured age of each received state.
         history_s: Commands older than this are forgotten [s].
         clamp_to_limits: Hold each predicted arm joint within its position limits after
-            every command (``False``: sum the commands, as a plant without limits would).
+            every command (``False``, the default: sum the commands).
     """
 
     robot: MobileManipulator
     control_dt: float
     downlink_delay_s: float | None = None
     history_s: float = 2.0
-    clamp_to_limits: bool = True
+    clamp_to_limits: bool = False
     _times: FloatArray = field(init=False, repr=False)
     _commands: FloatArray = field(init=False, repr=False)
     _steps: FloatArray = field(init=False, repr=False)
