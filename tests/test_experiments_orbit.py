@@ -367,7 +367,7 @@ def test_the_robots_layer_does_not_import_control() -> None:
 def _combined(network: dict[str, Any], tmp_path_factory: pytest.TempPathFactory) -> Any:
 
     scenario = load_scenario("combined")
-    name = f"combined_{network.get('architecture', '')}_{network.get('compensation', '')}"
+    name = "combined_" + "_".join(f"{key}-{value}" for key, value in sorted(network.items()))
     variant = replace(scenario, name=name, network={**scenario.network, **network})
     if name not in _RUNS:
         out = tmp_path_factory.mktemp(name)

@@ -31,6 +31,7 @@ BRIEF = "[operator]\nwaypoints = [[180.0, 0.0, 0.5, 0.2]]\n"
             'architecture = "robot-side"\ncommand_playout = true',
             "command_playout applies to operator-side control only",
         ),
+        ("playout_delay_s = 0.2", "playout_delay_s applies to robot-side control or to"),
         ('architecture = "robot"', "architecture must be 'operator-side' or 'robot-side'"),
         ("playout_delay_s = -0.1", "playout_delay_s must"),
         ("latency = 1", "unknown key 'latency'"),
@@ -154,12 +155,55 @@ def test_command_playout_plays_each_command_in_its_slot_and_bridges_losses(
         sampled = playout.sample(t)
         slot = k - round(latency / period)
         if slot < 0 or not any(j <= slot for j in delivered):
-            assert sampled is None or sampled[1][0] <= max(slot, 0)
+            assert sampled is None
             continue
         assert sampled is not None
         expected = max(j for j in delivered if j <= min(slot, steps - 1))
         assert sampled[1][0] == expected
         assert sampled[0] == pytest.approx(expected * period + latency)
+
+
+def test_a_playout_latency_off_the_period_grid_and_a_bad_stamp_are_refused() -> None:
+    from carote.errors import ConfigurationError, NonFiniteError
+
+    with pytest.raises(ConfigurationError, match="whole number of control periods"):
+        CommandPlayout(0.015, 0.01)
+    playout = CommandPlayout(0.02, 0.01)
+    with pytest.raises(NonFiniteError):
+        playout.push(float("nan"), np.zeros(1))
+
+
+def test_a_playout_shorter_than_the_link_is_refused_naming_the_key() -> None:
+    text = (
+        BRIEF
+        + "[disturbances]\ndelay_s = 0.1\njitter_s = 0.02\n"
+        + '[network]\ncompensation = "predictor"\ncommand_playout = true\n'
+        + "playout_delay_s = 0.05\n"
+    )
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(text, "short")
+    assert info.value.path == "network.playout_delay_s"
+    assert "at least delay_s + jitter_s = 0.12 s" in info.value.problem
+
+
+def test_the_robot_stops_a_command_timeout_after_the_last_slot() -> None:
+    """The age a caller compares with ``command_timeout_s`` counts from the slot's start: with
+    the stream cut after the command sent at 0.5 s, the held command is ``timeout`` old at
+    ``0.5 + L + timeout``."""
+    period, latency, timeout = 0.01, 0.1, 0.25
+    playout = CommandPlayout(latency, period)
+    for k in range(51):
+        playout.push(k * period, np.array([float(k)]))
+    ages = {}
+    for k in range(100):
+        t = k * period
+        sampled = playout.sample(t)
+        if sampled is not None:
+            ages[k] = (sampled[1][0], t - sampled[0])
+    assert ages[60] == (50.0, pytest.approx(0.0))  # the last command's own slot
+    assert ages[85][0] == 50.0
+    assert ages[85][1] == pytest.approx(timeout)  # stopped from here on by a 0.25 s timeout
+    assert min(k for k, (_, age) in ages.items() if age > timeout + 1e-9) == 86
 
 
 def test_a_command_arriving_after_its_slot_is_not_played() -> None:
@@ -221,7 +265,7 @@ def test_the_predictor_holds_a_joint_at_its_limit_as_the_guard_does() -> None:
     q = robot.home()
     q[0] = robot.position_upper[0] - 0.005
     push = np.zeros(robot.n_u)
-    push[0] = robot.velocity_limit[0]  # 15 mm of travel asked for in 10 periods... and more
+    push[0] = robot.velocity_limit[0]  # 0.157 rad asked for in 10 periods, 0.005 rad left
     clamped = DelayPredictor(robot, period, downlink_delay_s=0.0, clamp_to_limits=True)
     summed = DelayPredictor(robot, period, downlink_delay_s=0.0)
     for k in range(10):
@@ -251,14 +295,19 @@ compensation = "predictor"
 def test_command_playout_makes_the_operator_side_predictor_hold_its_limits(
     tmp_path: Path,
 ) -> None:
-    """Closed loop in MuJoCo, the default gains, 100 +- 20 ms each way: commands applied as
-    they arrive leave the predictor guessing when each acted (limit steps on the plant, some
-    chatter); played back at a fixed latency, the same controller converges within its limits
-    with less chatter and a lower RMS."""
+    """Closed loop in MuJoCo, the default gains, 100 +- 20 ms each way: uncompensated, the loop
+    oscillates and never converges; with the predictor alone, commands applied as they arrive
+    leave it guessing when each acted (limit steps on the plant, some chatter); played back at a
+    fixed latency, the same controller converges within its limits with less chatter and a
+    lower RMS."""
     arriving = load_scenario(OPERATOR_SIDE, "arriving")
     played = replace(arriving, name="played", network={**arriving.network, "command_playout": True})
+    raw = replace(arriving, name="raw", network={**arriving.network, "compensation": "none"})
     rough = run_orbit(arriving, tmp_path, progress=False, plot=False)
     smooth = run_orbit(played, tmp_path, progress=False, plot=False)
+    ringing = run_orbit(raw, tmp_path, progress=False, plot=False)
+    assert not ringing["converged"]
+    assert ringing["rcm_error_rms_m"] > 0.05
     assert rough["joint_limit_violations"] > 0
     assert smooth["converged"]
     assert smooth["joint_limit_violations"] == 0

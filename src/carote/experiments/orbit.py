@@ -447,7 +447,9 @@ def _set_up(
     predictor = None
     if network.compensation == "predictor":
         known = None if command_playout is None else command_playout.latency_s
-        predictor = DelayPredictor(robot, control_dt, downlink_delay_s=known)
+        # Commands are needed back to the received state's stamp minus the downlink delay.
+        history = max(2.0, 2.0 * (delay + jitter) + 2.0 * control_dt + (known or 0.0))
+        predictor = DelayPredictor(robot, control_dt, downlink_delay_s=known, history_s=history)
     playout = None
     if network.architecture == "robot-side":
         latency = network.playout_delay_s
@@ -845,7 +847,11 @@ def _network_marks(scenario: Scenario) -> dict[str, Any]:
     network = NetworkTable(**scenario.network)
     if network == NetworkTable():
         return {}
-    return {"architecture": network.architecture, "compensation": network.compensation}
+    return {
+        "architecture": network.architecture,
+        "compensation": network.compensation,
+        "command_playout": network.command_playout,
+    }
 
 
 def _write_outputs(

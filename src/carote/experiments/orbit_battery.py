@@ -182,7 +182,7 @@ def random_orbit_scenario(seed: int, index: int, attempts: int = 50) -> dict[str
     if architecture == "operator-side":
         # Operator-side control is judged with its delay compensation: the predictor, exact
         # through the robot's command playout. (Earlier versions drew an uncompensated run half
-        # of the time; the draw is kept so that a seed's scenarios stay what they were.)
+        # of the time; the draw is kept so that the other draws of a seed stay the same.)
         rng.integers(2)
         network["compensation"] = "predictor"
         network["command_playout"] = True

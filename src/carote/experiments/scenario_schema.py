@@ -266,7 +266,9 @@ class NetworkTable:
     """``[network]``: where the controller runs and what crosses the channel of ``[disturbances]``.
 
     Every message is stamped with its send time; a command (or, robot-side, an operator
-    reference) older than the controller's ``command_timeout_s`` stops the robot.
+    reference) older than the controller's ``command_timeout_s`` stops the robot. With the
+    command playout a command's age counts from the start of its slot (its stamp plus the
+    playout latency), so the robot stops ``command_timeout_s`` after the last command's slot.
     """
 
     architecture: str = param(
@@ -316,13 +318,22 @@ class NetworkTable:
 
         Raises:
             ConfigurationError: A compensation or a command playout with robot-side control,
-                or a remote camera with operator-side control (whose fixes always cross the
-                channel).
+                a playout latency operator-side without the command playout, or a remote
+                camera with operator-side control (whose fixes always cross the channel).
         """
         if self.architecture == "robot-side" and self.compensation != "none":
             raise ConfigurationError(
                 f"compensation must be 'none' with robot-side control (the controller sees "
                 f"fresh state), got {self.compensation!r}"
+            )
+        if (
+            self.architecture == "operator-side"
+            and not self.command_playout
+            and self.playout_delay_s is not None
+        ):
+            raise ConfigurationError(
+                "playout_delay_s applies to robot-side control or to command_playout (it would "
+                "be ignored)"
             )
         if self.architecture == "robot-side" and self.command_playout:
             raise ConfigurationError(
@@ -606,9 +617,25 @@ def check_scenario_file(
             f"durations), got {list(file.sweep.times)}",
         )
     _check_camera_rate(source, file.localization.rate_hz, control_dt)
+    _check_command_playout(source, file)
     _check_reach(source, file, robot, q)
     _check_obstacles_clear(source, file, robot, q)
     _check_controller(source, file, robot)
+
+
+def _check_command_playout(source: str, file: ScenarioFile) -> None:
+    """Refuse a command playout latency shorter than the link's largest one-way delay."""
+    latency = file.network.playout_delay_s
+    if not file.network.command_playout or latency is None:
+        return
+    worst = file.disturbances.delay_s + file.disturbances.jitter_s
+    if latency < worst - 1e-12:
+        raise ScenarioError(
+            source,
+            "network.playout_delay_s",
+            f"with command_playout the latency must be at least delay_s + jitter_s = "
+            f"{worst:g} s (commands would arrive after their slot), got {latency!r}",
+        )
 
 
 def _check_camera_rate(source: str, rate_hz: float, control_dt: float) -> None:

@@ -68,6 +68,8 @@ class DelayedChannel(Generic[Payload]):
     :meth:`send` stamps a message at time ``t``; :meth:`receive` returns, at time ``t``, the newest
     message that has arrived by then (with its send time), or the previous one when nothing new
     arrived; messages overtaken by a newer arrival are dropped, as a UDP teleoperation link does.
+    :meth:`arrivals` instead returns every message arrived, overtaken ones too, for a receiver
+    that buffers and reorders them.
     """
 
     delay_s: float = 0.0

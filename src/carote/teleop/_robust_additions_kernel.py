@@ -197,8 +197,9 @@ def _predict(
     used = 0
     for k in range(front, end):
         if times[k] >= start:
-            for j in range(n_a):
-                total[j] = total[j] + commands[k, j]
+            if not clamp:
+                for j in range(n_a):
+                    total[j] = total[j] + commands[k, j]
             used += 1
     if used == 0:
         return 0

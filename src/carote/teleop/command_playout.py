@@ -10,10 +10,11 @@ multiple of the period and at least the link's largest one-way delay. Every comm
 for exactly one period, in order, and a predictor told ``L`` as the downlink delay integrates
 exactly the commands that act before a new one does.
 
-A lost command (or one that arrives after its slot) is bridged by holding the one before; the
-stamp returned with a command is the start of its slot, ``t_k + L``, so a caller that stops the
-robot once ``t`` minus that stamp passes its command timeout stops it that long after the
-stream's last slot.
+A lost command is bridged by holding the one before. One that arrives after its slot (a
+latency shorter than the link's delay) is played only if nothing newer has reached its own
+slot by then, for a period, as the newest command there is. The stamp returned with a command
+is the start of its slot, ``t_k + L``, so a caller that stops the robot once ``t`` minus that
+stamp passes its command timeout stops it that long after the stream's last slot.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from carote import validation as check
+from carote.errors import ConfigurationError
 from carote.validation import FloatArray
 
 __all__ = ["CommandPlayout", "playout_latency"]
@@ -58,18 +60,28 @@ class CommandPlayout:
 
         Raises:
             InputError: A negative latency or a non-positive period.
+            ConfigurationError: A latency that is not a whole number of periods.
         """
-        check.scalar("latency_s", self.latency_s, minimum=0.0)
-        check.scalar("control_dt", self.control_dt, minimum=0.0, strict=True)
+        latency = check.scalar("latency_s", self.latency_s, minimum=0.0)
+        period = check.scalar("control_dt", self.control_dt, minimum=0.0, strict=True)
+        periods = latency / period
+        if abs(periods - round(periods)) > 1e-9:
+            raise ConfigurationError(
+                f"latency_s must be a whole number of control periods ({period:g} s), got "
+                f"{latency!r} (see playout_latency)"
+            )
         self._pending = deque()
 
     def push(self, stamp_s: float, u: FloatArray) -> None:
         """Store the command ``u`` sent at ``stamp_s`` [s].
 
-        A command whose slot has passed (it is not newer than the one playing) is ignored, and
-        so is a stamp seen before; otherwise it is inserted in stamp order.
+        A command not newer than the one playing is ignored, and so is a stamp seen before;
+        otherwise it is inserted in stamp order.
+
+        Raises:
+            NonFiniteError: A stamp that is not finite.
         """
-        stamp = float(stamp_s)
+        stamp = check.scalar("stamp_s", stamp_s)
         if stamp <= self._played_stamp or any(s == stamp for s, _ in self._pending):
             return
         command = np.array(u, dtype=np.float64)

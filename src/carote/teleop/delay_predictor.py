@@ -18,9 +18,10 @@ from one message; unless it is given, it is taken equal to the uplink delay just
 (:mod:`carote.teleop.command_playout`) it is known exactly. The robot-side guard stops a joint
 at its position limit whatever it was sent; ``clamp_to_limits`` holds each predicted arm joint
 within its limits after every command, as the guard would. It is off by default: on the
-operator-side runs of batteries 2026 and 7 (first 40 each, `docs/orbit_battery.md`) it changed
-the median chatter by less than 0.01 and added joint-limit steps on the plant (55 -> 78 and
-231 -> 275), since the guard brakes a joint before its limit, not at it. The prediction
+operator-side runs of batteries 2026 and 7 (first 40 each, with the command playout) it
+changed the median chatter by less than 0.01 and left more joint-limit steps on the plant (78
+against 55 and 275 against 231 without it), since the guard brakes a joint before its limit,
+not at it. The prediction
 ignores the servo lag, the robot-side clip and lost commands, so its error grows with them; it
 is exact for a kinematic plant on a lossless link of known delay.
 """
