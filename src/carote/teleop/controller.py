@@ -102,7 +102,7 @@ class OrbitController:
         fit = fit_to_robot(self.robot, params)  # the checks that need the robot
         self._params = params
         self._box = CommandBox(self.robot, params, fit.locked)
-        self._solver = StackSolver(fit.metric)
+        self._solver = StackSolver(fit.metric, params.scale_motion_weight)
         previous = getattr(self, "_orbit", None)
         self._orbit = OrbitTask(params, fit.moving, fit.metric)
         if previous is not None:  # new parameters keep the feed-forward's memory

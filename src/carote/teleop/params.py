@@ -267,6 +267,25 @@ class OrbitParams:
         "``mu_max`` of that damping, reached at a singular value of zero.",
         bounds=NON_NEGATIVE,
     )
+    scale_motion_weight: float = param(
+        100.0,
+        Kind.NUMBER,
+        "``c``: the motion a whole unit of a scaled SNS level's scale is worth; where a level "
+        "is scaled below 1, each scale may give up ``Delta s`` for a motion smaller by about "
+        "``c Delta s``; 0 keeps the greedy SNS solution.",
+        unit="rad/s",
+        bounds=NON_NEGATIVE,
+        notes="The greedy SNS maximizes each level's scale. On a level almost singular on the "
+        "joints it leaves free (the sagittal orbit level once a joint brakes at its position "
+        "limit, nearly parallel collision rows), the last percent of a small scale can cost a "
+        "full-speed motion whose sign flips from period to period (issue 13's chatter at scale "
+        "near 0). The trade (:meth:`carote.teleop.stack_solver.StackSolver.trade_scale`) "
+        "minimizes ``|y - y_ref|^2 + c^2 sum (s_k - s_k*)^2`` with every level's residual kept "
+        "and no scale above the SNS one; with ``c = 100`` a 1 % scale is worth 1 rad/s, so a "
+        "well-conditioned scaled level loses well under 0.1 % of its scale. Runs only in "
+        "periods where some level is scaled; elsewhere the SNS solution is kept bit for bit. "
+        "See docs/orbit_battery.md, 'Chatter under task scaling'.",
+    )
     clearance_gain: float = param(
         0.0,
         Kind.NUMBER,

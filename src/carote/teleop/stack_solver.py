@@ -14,6 +14,12 @@ period's solution no longer violated them, and the arm alternated between the tw
 full rate (issue 13's box beside the path: ``chatter_fraction`` 0.27 on a kinematic plant). The
 row the most violated one does not already satisfy joins in a later round.
 
+When a level ends scaled below one, the greedy SNS can have bought the last bit of its scale with
+a full-speed motion (a level almost singular on the joints left free, e.g. the sagittal orbit
+level once a joint brakes at its position limit): :meth:`StackSolver.trade_scale` then gives up
+a little of each scaled level's scale for much less motion (:mod:`carote.teleop.least_motion`,
+``scale_motion_weight``). Where every level is met the SNS solution is kept as it is.
+
 The solve happens in the metric of ``command_weights``: with ``u = S y``, ``S = W^-1/2``, the
 weighted least-norm problem becomes the plain one in ``y`` (eq. 2.20).
 """
@@ -26,6 +32,7 @@ import numpy as np
 
 from carote.errors import NonFiniteError
 from carote.redundancy import SNSStackResult, sns_stack
+from carote.teleop.least_motion import least_motion
 from carote.teleop.levels import TaskLevel
 from carote.validation import FloatArray
 
@@ -33,6 +40,14 @@ __all__ = ["ACTIVE_SET_ROUNDS", "StackSolver"]
 
 #: Rounds of the collision active set: the most violated row joins, and SNS runs again.
 ACTIVE_SET_ROUNDS = 6
+#: A level's scale below ``1 - SCALED`` counts as scaled (the trade of scale for motion runs).
+SCALED = 1e-9
+#: A level's residual above this [m/s, rad/s] makes it a least-squares level in the trade.
+RESIDUAL = 1e-9
+#: Violation [m/s] of a collision row tolerated by the trade (the active set's own tolerance).
+ROW_TOLERANCE = 1e-9
+import os
+RESIDUAL_WEIGHT = float(os.environ.get("RW", "1.0"))
 
 
 class StackSolver:
@@ -40,11 +55,15 @@ class StackSolver:
 
     Args:
         metric: ``S`` per column of ``(u, d alpha / dt)``, or ``None`` for unit weights.
+        scale_motion_weight: ``c`` [rad/s, m/s in the metric]: the motion a whole unit of a
+            scaled level's scale is worth (``scale_motion_weight`` of :class:`OrbitParams`);
+            0 keeps the greedy SNS solution.
     """
 
-    def __init__(self, metric: FloatArray | None) -> None:
-        """Keep the metric."""
+    def __init__(self, metric: FloatArray | None, scale_motion_weight: float = 0.0) -> None:
+        """Keep the metric and the weight of the scale against the motion."""
         self.metric = metric
+        self.scale_motion_weight = scale_motion_weight
 
     def solve(
         self,
@@ -85,12 +104,103 @@ class StackSolver:
                 top = TaskLevel("collision", J_c[active], rates_c[active])
                 levels = [top, *equalities]
                 solution = self._sns(levels, lower, upper, dq_null)
+        if self.scale_motion_weight > 0.0 and min(solution.scales) < 1.0 - SCALED:
+            solution = self.trade_scale(solution, levels, inequalities, lower, upper, dq_null)
         if not np.isfinite(solution.dq).all():  # never send NaN to a robot
             raise NonFiniteError(
                 "computed command (u, d alpha/dt)",
                 np.flatnonzero(~np.isfinite(solution.dq)).tolist(),
             )
         return solution, levels
+
+    def trade_scale(
+        self,
+        solution: SNSStackResult,
+        levels: Sequence[TaskLevel],
+        inequalities: Sequence[TaskLevel],
+        lower: FloatArray,
+        upper: FloatArray,
+        dq_null: FloatArray,
+    ) -> SNSStackResult:
+        r"""Give up a little of the scaled levels' scales for much less motion.
+
+        With ``y = dq / S`` and one variable ``sigma_k = c s_k`` per level ``k`` that SNS met
+        at a scale ``s_k^* > 0``, the QP of :func:`carote.teleop.least_motion.least_motion`
+
+        .. math:: \min \tfrac12 \lVert y - y_{ref} \rVert^2
+           + \tfrac12 \sum_k c^2 (s_k - s_k^*)^2 \quad \text{s.t.} \quad
+           J_k S y - s_k \dot x_k = r_k, \; 0 \le s_k \le s_k^*, \; l \le S y \le u
+
+        keeps every exactly met level exact, lets a level SNS met in the least-squares sense
+        (a conflict, DLS) change its residual ``r_k`` at a cost ``c^2 |r_k|^2 / 2``, never raises a
+        scale above what SNS gave it (a lower level cannot take a higher one's freedom) and
+        starts from the SNS solution, which is feasible. Levels at scale 1 cost their scale
+        like any other; a level SNS left at scale 0 is not constrained. Collision rows that
+        were not active stay satisfied: the step from the SNS solution is shortened where one
+        would be violated.
+
+        Args:
+            solution: The SNS solution of ``levels``.
+            levels: The levels solved (the active collision rows first).
+            inequalities: Every collision level (its rows that were not active are checked).
+            lower: Lower bounds of the box ``(n_u + 1,)``.
+            upper: Upper bounds of the box ``(n_u + 1,)``.
+            dq_null: The null-space reference ``(n_u + 1,)``.
+
+        Returns:
+            The solution with the new command and scales (residuals and paths as SNS gave them).
+        """
+        S = np.ones(lower.size) if self.metric is None else self.metric
+        c = self.scale_motion_weight
+        kept = [k for k, scale in enumerate(solution.scales) if scale > 0.0]
+        soft = [k for k in kept if np.abs(solution.residuals[k]).max(initial=0.0) > RESIDUAL]
+        n = lower.size
+        sizes = [levels[k].jacobian.shape[0] for k in kept]
+        m, n_soft = sum(sizes), sum(levels[k].jacobian.shape[0] for k in soft)
+        A = np.zeros((m, n + len(kept) + n_soft))
+        row, extra = 0, n + len(kept)
+        for column, (k, size) in enumerate(zip(kept, sizes, strict=True)):
+            A[row : row + size, :n] = levels[k].jacobian * S
+            A[row : row + size, n + column] = -levels[k].rate / c
+            if k in soft:  # epsilon = c r: the residual, free, costs like a scale
+                A[row : row + size, extra : extra + size] = -np.eye(size) / RESIDUAL_WEIGHT
+                extra += size
+            row += size
+        sigma = np.array([c * solution.scales[k] for k in kept])
+        residuals = [RESIDUAL_WEIGHT * solution.residuals[k] for k in soft]
+        start = np.concatenate([solution.dq / S, sigma, *residuals])
+        free = np.full(n_soft, np.inf)
+        z = least_motion(
+            A,
+            start,
+            np.concatenate([lower / S, np.zeros(len(kept)), -free]),
+            np.concatenate([upper / S, sigma, free]),
+            np.concatenate([S * dq_null, sigma, np.zeros(n_soft)]),
+        )
+        length = 1.0
+        if inequalities:  # the rows SNS did not need may not be violated on the way
+            J_c = np.vstack([level.jacobian for level in inequalities])
+            rates_c = np.concatenate([level.rate for level in inequalities])
+            dq0 = solution.dq
+            before = J_c @ dq0 - rates_c
+            change = J_c @ (z[:n] * S - dq0)
+            for gap, slope in zip(before, change, strict=True):
+                if gap + slope < -ROW_TOLERANCE:  # this row would end violated
+                    length = min(length, max(gap + ROW_TOLERANCE, 0.0) / -slope)
+        z = start + length * (z - start)
+        scales = list(solution.scales)
+        for column, k in enumerate(kept):
+            scales[k] = float(z[n + column] / c)
+        dq = np.minimum(np.maximum(z[:n] * S, lower), upper)
+        saturated = (dq >= upper - 1e-12) | (dq <= lower + 1e-12)
+        return SNSStackResult(
+            dq,
+            tuple(scales),
+            solution.residuals,
+            saturated,
+            solution.iterations,
+            solution.paths,
+        )
 
     def _sns(
         self, levels: Sequence[TaskLevel], lower: FloatArray, upper: FloatArray, dq_null: FloatArray
