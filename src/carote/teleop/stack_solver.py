@@ -178,14 +178,19 @@ class StackSolver:
             np.concatenate([S * dq_null, sigma, np.zeros(n_soft)]),
         )
         length = 1.0
-        if inequalities:  # the rows SNS did not need may not be violated on the way
+        if inequalities:  # no collision row may end worse than its floor on the way
             J_c = np.vstack([level.jacobian for level in inequalities])
             rates_c = np.concatenate([level.rate for level in inequalities])
             dq0 = solution.dq
-            before = J_c @ dq0 - rates_c
+            achieved = J_c @ dq0
+            # A row SNS met stays met; a row it could not meet (a scaled collision level)
+            # may give up its push, but its pair may not approach any faster.
+            met = achieved >= rates_c - ROW_TOLERANCE
+            floor = np.minimum(np.where(met, rates_c, np.minimum(rates_c, 0.0)), achieved)
+            before = achieved - floor
             change = J_c @ (z[:n] * S - dq0)
             for gap, slope in zip(before, change, strict=True):
-                if gap + slope < -ROW_TOLERANCE:  # this row would end violated
+                if gap + slope < -ROW_TOLERANCE:  # this row would end below its floor
                     length = min(length, max(gap + ROW_TOLERANCE, 0.0) / -slope)
         z = start + length * (z - start)
         scales = list(solution.scales)
