@@ -46,8 +46,9 @@ SCALED = 1e-9
 RESIDUAL = 1e-9
 #: Violation [m/s] of a collision row tolerated by the trade (the active set's own tolerance).
 ROW_TOLERANCE = 1e-9
-import os
-RESIDUAL_WEIGHT = float(os.environ.get("RW", "1.0"))
+#: Weight [rad/s per m/s] of a least-squares level's residual against the motion in the trade:
+#: a conflicting level may give up 1 m/s of its task rate for 1 rad/s less motion.
+RESIDUAL_WEIGHT = 1.0
 
 
 class StackSolver:
@@ -104,7 +105,7 @@ class StackSolver:
                 top = TaskLevel("collision", J_c[active], rates_c[active])
                 levels = [top, *equalities]
                 solution = self._sns(levels, lower, upper, dq_null)
-        if self.scale_motion_weight > 0.0 and min(solution.scales) < 1.0 - SCALED:
+        if self.scale_motion_weight > 0.0 and self._greedy(solution, lower, upper):
             solution = self.trade_scale(solution, levels, inequalities, lower, upper, dq_null)
         if not np.isfinite(solution.dq).all():  # never send NaN to a robot
             raise NonFiniteError(
@@ -112,6 +113,13 @@ class StackSolver:
                 np.flatnonzero(~np.isfinite(solution.dq)).tolist(),
             )
         return solution, levels
+
+    @staticmethod
+    def _greedy(solution: SNSStackResult, lower: FloatArray, upper: FloatArray) -> bool:
+        """Whether SNS scaled a level or held a joint that can move at a bound."""
+        if min(solution.scales) < 1.0 - SCALED:
+            return True
+        return bool(np.any(solution.saturated & (upper - lower > SCALED)))
 
     def trade_scale(
         self,
