@@ -82,6 +82,8 @@ def least_motion(
             V_r = Vt[: int(np.count_nonzero(sigma > _RANK_RATIO * sigma[0]))]
             step = residual - V_r.T @ (V_r @ residual)
         if np.abs(step).max(initial=0.0) <= _TOLERANCE:
+            if not active.any():
+                break  # the unconstrained optimum
             # Stationary on the working set: release the bound whose multiplier has the wrong
             # sign, the one that most wants to move back inside.
             gradient = y - reference

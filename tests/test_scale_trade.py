@@ -1,0 +1,119 @@
+"""The trade of a scaled SNS level's scale for less motion (issue 13, chatter under task scaling).
+
+Closed loop on the kinematic plant (exact integration, no servo lag): the battery scenarios
+``random-2026-0030`` (the sagittal orbit level at scale 0.002-0.02 while ``arm_joint_2`` brakes
+at its position limit) and ``random-2026-0015`` (five collision rows scaled to 0.004) chatter
+with the greedy SNS solution and settle with the trade.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from carote.control.link_shapes import link_shapes
+from carote.experiments.orbit import experiment_params, scenario_from_data, scripted_command
+from carote.experiments.orbit_battery import random_orbit_scenario
+from carote.experiments.orbit_measures import chatter_measure
+from carote.experiments.scenario_schema import control_obstacles
+from carote.robots import youbot
+from carote.robots.youbot_description import LINK_SHAPES
+from carote.teleop import OrbitController
+from carote.teleop.least_motion import least_motion
+from carote.teleop.levels import TaskLevel
+from carote.teleop.stack_solver import StackSolver
+
+
+def _kinematic_chatter(index: int, weight: float) -> tuple[float, float]:
+    """``(chatter_fraction, RMS joint rate over the last second)`` of battery 2026's run."""
+    scenario = scenario_from_data(random_orbit_scenario(2026, index), "s", "s")
+    robot = youbot()
+    params = dataclasses.replace(experiment_params(), scale_motion_weight=weight)
+    obstacles = control_obstacles(scenario.obstacles)
+    controller = OrbitController(robot, params, links=link_shapes(LINK_SHAPES))
+    q = robot.home() if scenario.initial_q is None else np.asarray(scenario.initial_q)
+    target = np.asarray(scenario.target, dtype=np.float64)
+    dt = 0.01
+    commands = []
+    for k in range(round(scenario.duration_s / dt)):
+        command = scripted_command(scenario, k * dt)
+        out = controller.step(q, command, target, dt, obstacles=obstacles)
+        q = robot.integrate(q, out.u, dt)
+        commands.append(out.u)
+    u = np.array(commands)
+    measure = chatter_measure(u, robot.velocity_limit, robot.command_names, scenario.duration_s)
+    last = u[-round(1.0 / dt) :] / np.asarray(robot.velocity_limit)
+    return measure.chatter_fraction, float(np.sqrt(np.mean(last**2)))
+
+
+@pytest.mark.parametrize("index", [30, 15])
+def test_trade_removes_the_chatter_of_a_level_scaled_to_zero(index: int) -> None:
+    """Greedy SNS: > 30 % of the periods chatter; with the trade at most 2 % (the bar)."""
+    greedy, _ = _kinematic_chatter(index, 0.0)
+    traded, hold = _kinematic_chatter(index, experiment_params().scale_motion_weight)
+    assert greedy > 0.3
+    assert traded <= 0.02
+    assert hold <= 0.02  # the unreachable course ends holding still
+
+
+def test_least_motion_matches_a_general_solver() -> None:
+    """Feasible, the equalities kept, and the optimum of the QP (SLSQP as the reference)."""
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        m, n = 3, 8
+        A = rng.normal(size=(m, n))
+        lower, upper = -rng.uniform(0.2, 1.0, n), rng.uniform(0.2, 1.0, n)
+        start = rng.uniform(lower, upper)
+        start[:2] = upper[:2]  # start on bounds, as SNS does
+        reference = rng.normal(scale=2.0, size=n)
+        y = least_motion(A, start, lower, upper, reference)
+        assert np.all(y >= lower - 1e-12) and np.all(y <= upper + 1e-12)
+        np.testing.assert_allclose(A @ y, A @ start, atol=1e-9)
+        result = minimize(
+            lambda x: 0.5 * np.sum((x - reference) ** 2),
+            start,
+            jac=lambda x: x - reference,
+            bounds=list(zip(lower, upper, strict=True)),
+            constraints=[{"type": "eq", "fun": lambda x: A @ x - A @ start}],
+            method="SLSQP",
+            options={"ftol": 1e-14, "maxiter": 500},
+        )
+        best = 0.5 * np.sum((result.x - reference) ** 2)
+        ours = 0.5 * np.sum((y - reference) ** 2)
+        assert ours <= best + 1e-7
+
+
+def test_no_trade_where_every_level_is_met_freely() -> None:
+    """No level scaled, no joint at a bound: the SNS solution, bit for bit."""
+    rng = np.random.default_rng(3)
+    J = rng.normal(size=(2, 6))
+    level = TaskLevel("orbit", J, np.array([0.01, -0.02]))
+    lower, upper = -np.ones(6), np.ones(6)
+    reference = np.zeros(6)
+    greedy, _ = StackSolver(None, 0.0).solve([], [level], lower, upper, reference)
+    traded, _ = StackSolver(None, 100.0).solve([], [level], lower, upper, reference)
+    assert traded.scales == (1.0,)
+    np.testing.assert_array_equal(traded.dq, greedy.dq)
+
+
+def test_trade_gives_up_a_sliver_of_scale_for_a_full_speed_motion() -> None:
+    """The last 1 % of a small scale bought with a full-speed motion is given up."""
+    # The first column is capped at 0.1 (a joint braking for its limit); the second moves the
+    # task a thousand times less: SNS saturates the first, then runs the second at full speed
+    # for a scale of 0.101 instead of 0.1.
+    J = np.array([[1.0, 1e-3, 0.0]])
+    level = TaskLevel("orbit", J, np.array([1.0]))
+    lower, upper = -np.ones(3), np.ones(3)
+    upper[0] = 0.1
+    reference = np.zeros(3)
+    greedy, _ = StackSolver(None, 0.0).solve([], [level], lower, upper, reference)
+    traded, _ = StackSolver(None, 100.0).solve([], [level], lower, upper, reference)
+    assert greedy.scales[0] == pytest.approx(0.101)
+    assert abs(greedy.dq[1]) == pytest.approx(1.0)
+    # min y1^2 / 2 + c^2 (s* - s)^2 / 2 with s = 0.1 + 1e-3 y1: y1 = 0.01 / 1.01
+    assert traded.dq[1] == pytest.approx(0.01 / 1.01, rel=1e-6)
+    assert traded.scales[0] == pytest.approx(0.1 + 1e-5 / 1.01, rel=1e-9)
+    np.testing.assert_allclose(J @ traded.dq, traded.scales[0] * level.rate, atol=1e-12)
