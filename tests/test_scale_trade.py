@@ -49,6 +49,23 @@ def _kinematic_chatter(index: int, weight: float) -> tuple[float, float]:
     return measure.chatter_fraction, float(np.sqrt(np.mean(last**2)))
 
 
+def _slsqp_optimum(
+    A: np.ndarray, start: np.ndarray, lower: np.ndarray, upper: np.ndarray, reference: np.ndarray
+) -> float:
+    """The QP's optimal value by SciPy's SLSQP (the reference solver)."""
+    target = A @ start
+    result = minimize(
+        lambda x: 0.5 * np.sum((x - reference) ** 2),
+        start,
+        jac=lambda x: x - reference,
+        bounds=list(zip(lower, upper, strict=True)),
+        constraints=[{"type": "eq", "fun": lambda x: A @ x - target}],
+        method="SLSQP",
+        options={"ftol": 1e-14, "maxiter": 500},
+    )
+    return float(0.5 * np.sum((result.x - reference) ** 2))
+
+
 @pytest.mark.parametrize("index", [30, 15])
 def test_trade_removes_the_chatter_of_a_level_scaled_to_zero(index: int) -> None:
     """Greedy SNS: > 30 % of the periods chatter; with the trade at most 2 % (the bar)."""
@@ -70,18 +87,10 @@ def test_least_motion_matches_a_general_solver() -> None:
         start[:2] = upper[:2]  # start on bounds, as SNS does
         reference = rng.normal(scale=2.0, size=n)
         y = least_motion(A, start, lower, upper, reference)
-        assert np.all(y >= lower - 1e-12) and np.all(y <= upper + 1e-12)
+        assert np.all(y >= lower - 1e-12)
+        assert np.all(y <= upper + 1e-12)
         np.testing.assert_allclose(A @ y, A @ start, atol=1e-9)
-        result = minimize(
-            lambda x: 0.5 * np.sum((x - reference) ** 2),
-            start,
-            jac=lambda x: x - reference,
-            bounds=list(zip(lower, upper, strict=True)),
-            constraints=[{"type": "eq", "fun": lambda x: A @ x - A @ start}],
-            method="SLSQP",
-            options={"ftol": 1e-14, "maxiter": 500},
-        )
-        best = 0.5 * np.sum((result.x - reference) ** 2)
+        best = _slsqp_optimum(A, start, lower, upper, reference)
         ours = 0.5 * np.sum((y - reference) ** 2)
         assert ours <= best + 1e-7
 

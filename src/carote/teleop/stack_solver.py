@@ -18,7 +18,8 @@ When a level ends scaled below one, the greedy SNS can have bought the last bit 
 a full-speed motion (a level almost singular on the joints left free, e.g. the sagittal orbit
 level once a joint brakes at its position limit): :meth:`StackSolver.trade_scale` then gives up
 a little of each scaled level's scale for much less motion (:mod:`carote.teleop.least_motion`,
-``scale_motion_weight``). Where every level is met the SNS solution is kept as it is.
+``scale_motion_weight``). Where every level is met with no joint held at a bound, the SNS
+solution is kept as it is.
 
 The solve happens in the metric of ``command_weights``: with ``u = S y``, ``S = W^-1/2``, the
 weighted least-norm problem becomes the plain one in ``y`` (eq. 2.20).
@@ -132,20 +133,23 @@ class StackSolver:
     ) -> SNSStackResult:
         r"""Give up a little of the scaled levels' scales for much less motion.
 
-        With ``y = dq / S`` and one variable ``sigma_k = c s_k`` per level ``k`` that SNS met
-        at a scale ``s_k^* > 0``, the QP of :func:`carote.teleop.least_motion.least_motion`
+        Runs where SNS scaled a level or held a movable joint at a bound (where the greedy
+        saturation can have left a full-speed motion). With ``y = dq / S``, one variable
+        ``sigma_k = c s_k`` per level ``k`` that SNS met at a scale ``s_k^* > 0`` and, for a
+        level it met in the least-squares sense (a conflict, DLS), its residual ``r_k``, the QP
+        of :func:`carote.teleop.least_motion.least_motion` is
 
         .. math:: \min \tfrac12 \lVert y - y_{ref} \rVert^2
-           + \tfrac12 \sum_k c^2 (s_k - s_k^*)^2 \quad \text{s.t.} \quad
-           J_k S y - s_k \dot x_k = r_k, \; 0 \le s_k \le s_k^*, \; l \le S y \le u
+           + \tfrac12 \sum_k c^2 (s_k - s_k^*)^2 + \tfrac12 \sum_k w^2 \lVert r_k \rVert^2
+           \quad \text{s.t.} \quad J_k S y - s_k \dot x_k = r_k, \;
+           0 \le s_k \le s_k^*, \; l \le S y \le u,
 
-        keeps every exactly met level exact, lets a level SNS met in the least-squares sense
-        (a conflict, DLS) change its residual ``r_k`` at a cost ``c^2 |r_k|^2 / 2``, never raises a
-        scale above what SNS gave it (a lower level cannot take a higher one's freedom) and
-        starts from the SNS solution, which is feasible. Levels at scale 1 cost their scale
-        like any other; a level SNS left at scale 0 is not constrained. Collision rows that
-        were not active stay satisfied: the step from the SNS solution is shortened where one
-        would be violated.
+        with ``r_k = 0`` for a level met exactly and ``w`` = :data:`RESIDUAL_WEIGHT`. No scale
+        rises above what SNS gave it (a lower level cannot take a higher one's freedom); a
+        level SNS left at scale 0 is not constrained; the QP starts from the SNS solution,
+        which is feasible. A collision row SNS met stays met; a row of a scaled collision
+        level may give up its push, but its pair may not approach (rate ``min(rate, 0)``):
+        the step from the SNS solution is shortened where a row would end below that floor.
 
         Args:
             solution: The SNS solution of ``levels``.
