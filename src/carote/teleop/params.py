@@ -283,8 +283,7 @@ class OrbitParams:
         "minimizes ``|y - y_ref|^2 + c^2 sum (s_k - s_k*)^2`` with every level's residual kept "
         "and no scale above the SNS one; with ``c = 100`` a 1 % scale is worth 1 rad/s, so a "
         "well-conditioned scaled level loses well under 0.1 % of its scale. Runs only in "
-        "periods where some level is scaled or a movable joint is held at a bound; elsewhere "
-        "the SNS solution is kept bit for bit. "
+        "periods where some level is scaled; elsewhere the SNS solution is kept bit for bit. "
         "See docs/orbit_battery.md, 'Chatter under task scaling'.",
     )
     clearance_gain: float = param(

@@ -18,8 +18,9 @@ When a level ends scaled below one, the greedy SNS can have bought the last bit 
 a full-speed motion (a level almost singular on the joints left free, e.g. the sagittal orbit
 level once a joint brakes at its position limit): :meth:`StackSolver.trade_scale` then gives up
 a little of each scaled level's scale for much less motion (:mod:`carote.teleop.least_motion`,
-``scale_motion_weight``). Where every level is met with no joint held at a bound, the SNS
-solution is kept as it is.
+``scale_motion_weight``). Where every level is met the SNS solution is kept as it is (also
+with joints held at a bound: trading there too made the unreachable-command runs of
+``tests/test_orbit_reachability.py`` switch between two far-apart solutions).
 
 The solve happens in the metric of ``command_weights``: with ``u = S y``, ``S = W^-1/2``, the
 weighted least-norm problem becomes the plain one in ``y`` (eq. 2.20).
@@ -106,7 +107,7 @@ class StackSolver:
                 top = TaskLevel("collision", J_c[active], rates_c[active])
                 levels = [top, *equalities]
                 solution = self._sns(levels, lower, upper, dq_null)
-        if self.scale_motion_weight > 0.0 and self._greedy(solution, lower, upper):
+        if self.scale_motion_weight > 0.0 and min(solution.scales) < 1.0 - SCALED:
             solution = self.trade_scale(solution, levels, inequalities, lower, upper, dq_null)
         if not np.isfinite(solution.dq).all():  # never send NaN to a robot
             raise NonFiniteError(
@@ -114,13 +115,6 @@ class StackSolver:
                 np.flatnonzero(~np.isfinite(solution.dq)).tolist(),
             )
         return solution, levels
-
-    @staticmethod
-    def _greedy(solution: SNSStackResult, lower: FloatArray, upper: FloatArray) -> bool:
-        """Whether SNS scaled a level or held a joint that can move at a bound."""
-        if min(solution.scales) < 1.0 - SCALED:
-            return True
-        return bool(np.any(solution.saturated & (upper - lower > SCALED)))
 
     def trade_scale(
         self,
@@ -133,8 +127,8 @@ class StackSolver:
     ) -> SNSStackResult:
         r"""Give up a little of the scaled levels' scales for much less motion.
 
-        Runs where SNS scaled a level or held a movable joint at a bound (where the greedy
-        saturation can have left a full-speed motion). With ``y = dq / S``, one variable
+        Runs where SNS scaled a level below 1 (where the greedy saturation can have bought the
+        last bit of a scale with a full-speed motion). With ``y = dq / S``, one variable
         ``sigma_k = c s_k`` per level ``k`` that SNS met at a scale ``s_k^* > 0`` and, for a
         level it met in the least-squares sense (a conflict, DLS), its residual ``r_k``, the QP
         of :func:`carote.teleop.least_motion.least_motion` is
