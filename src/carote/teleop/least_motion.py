@@ -78,8 +78,9 @@ def least_motion(
         # equalities stay met, and no small singular value amplifies anything.
         step = residual
         if A.shape[0]:
-            _, sigma, Vt = svd(np.ascontiguousarray(A_F))
-            V_r = Vt[: int(np.count_nonzero(sigma > _RANK_RATIO * sigma[0]))]
+            U, sigma, Vt = svd(np.ascontiguousarray(A_F))
+            rank = int(np.count_nonzero(sigma > _RANK_RATIO * sigma[0]))
+            V_r = Vt[:rank]
             step = residual - V_r.T @ (V_r @ residual)
         if np.abs(step).max(initial=0.0) <= _TOLERANCE:
             if not active.any():
@@ -91,7 +92,8 @@ def least_motion(
             # (y - ref)_F = A_F^T lambda on the free columns; least squares when rank deficient.
             pull = -gradient[active]
             if A.shape[0]:
-                multipliers = np.linalg.lstsq(A_F.T, gradient[free], rcond=None)[0]
+                # lambda = U_r diag(1 / sigma_r) V_r (y - ref)_F, from the same SVD.
+                multipliers = U[:, :rank] @ ((V_r @ gradient[free]) / sigma[:rank])
                 pull += rows @ multipliers
             wrong = np.where(at_upper[active], -pull, pull)
             wrong[pinned[active]] = -np.inf  # a joint held at zero (locked) never moves
