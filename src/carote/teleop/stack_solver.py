@@ -168,7 +168,7 @@ class StackSolver:
         for column, (k, size) in enumerate(zip(kept, sizes, strict=True)):
             A[row : row + size, :n] = levels[k].jacobian * S
             A[row : row + size, n + column] = -levels[k].rate / c
-            if k in soft:  # epsilon = c r: the residual, free, costs like a scale
+            if k in soft:  # epsilon = w r: the residual, free, at a cost |epsilon|^2 / 2
                 A[row : row + size, extra : extra + size] = -np.eye(size) / RESIDUAL_WEIGHT
                 extra += size
             row += size
