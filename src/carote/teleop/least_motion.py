@@ -1,25 +1,18 @@
-r"""The least motion that achieves what an SNS solution achieves: no idle full-speed self-motion.
+r"""The point nearest a reference on an affine set within a box, from a feasible start.
 
-The prioritized SNS (:func:`carote.redundancy.sns_stack`) is greedy: when a level cannot be met
-in the box, it holds the most violating joint at a bound, solves again with the others, and keeps
-the saturation set of the largest scale it met on the way. When that scale is near zero (a joint
-braking at its position limit leaves the level almost no room), the joints it saturated stay at
-their full-speed bounds while the free joints cancel their effect on the tasks: a motion of up
-to the velocity limits that achieves nothing. Which bound is held follows the sign of the
-unscaled solution of an almost singular system, which flips from period to period: issue 13's
-battery showed ``arm_joint_3/4`` switching between ``+-1.571`` rad/s (and the base between
-``+-0.2`` m/s) at 12.5 Hz while the orbit task moved at a scale of 0.002-0.02.
+.. math:: \min_z \tfrac12 \lVert z - z_{ref} \rVert^2 \quad \text{s.t.} \quad A z = A z_0,
+   \quad l \le z \le u
 
-:func:`least_motion` keeps what every level achieved, ``A y = A y_0``, and the box, and takes
-the point closest to the null-space reference,
+is a strictly convex QP. :func:`least_motion` solves it by a primal active set started at the
+feasible point ``z_0``: each step is the residual ``z_ref - z`` projected on the null space of
+the free columns of ``A`` (so no small singular value amplifies anything), shortened at the first
+bound it meets; on a stationary point the bound whose multiplier has the wrong sign is released.
+Every iterate is feasible and no farther from the reference than the one before, so a run cut
+short by the iteration cap still returns a valid command.
 
-.. math:: \min_y \tfrac12 \lVert y - y_{ref} \rVert^2 \quad \text{s.t.} \quad A y = A y_0,
-   \quad l \le y \le u,
-
-a strictly convex QP solved by a primal active set from the feasible SNS solution ``y_0``: each
-iterate is feasible and no worse than the one before, so a run cut short by the iteration cap
-still returns a valid, feasible command. Where the levels are met without saturation the SNS
-solution is already this point (the prioritized least-norm solution, eq. 2.19).
+:meth:`carote.teleop.stack_solver.StackSolver.trade_scale` uses it with ``z`` the command in the
+metric of the command weights, extended by one variable per scaled level (its scale) and per
+least-squares level (its residual): issue 13's chatter under task scaling (docs/orbit_battery.md).
 """
 
 from __future__ import annotations
@@ -48,14 +41,14 @@ def least_motion(
     """The point closest to ``reference`` with ``A y = A start`` within ``[lower, upper]``.
 
     On checked inputs from a control loop: ``A`` ``(m, n)`` finite, ``start`` ``(n,)`` within
-    the box (the SNS solution), ``reference`` ``(n,)`` finite.
+    the box, ``reference`` ``(n,)`` finite; bounds may be infinite.
 
     Args:
-        A: Rows of every solved level ``(m, n)`` (kept at their achieved values).
-        start: A feasible point ``(n,)``: the SNS solution.
+        A: The equality rows ``(m, n)`` (kept at their values at ``start``).
+        start: A feasible point ``(n,)`` (the SNS solution, extended).
         lower: Lower bounds ``(n,)``.
         upper: Upper bounds ``(n,)``.
-        reference: The velocity to stay closest to ``(n,)`` (the null-space reference).
+        reference: The point to come closest to ``(n,)``.
         max_iterations: Cap on active-set iterations (default ``4 n + 8``).
 
     Returns:
