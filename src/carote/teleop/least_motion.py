@@ -3,12 +3,14 @@ r"""The point nearest a reference on an affine set within a box, from a feasible
 .. math:: \min_z \tfrac12 \lVert z - z_{ref} \rVert^2 \quad \text{s.t.} \quad A z = A z_0,
    \quad l \le z \le u
 
-is a strictly convex QP. :func:`least_motion` solves it by a primal active set started at the
-feasible point ``z_0``: each step is the residual ``z_ref - z`` projected on the null space of
-the free columns of ``A`` (so no small singular value amplifies anything), shortened at the first
-bound it meets; on a stationary point the bound whose multiplier has the wrong sign is released.
-Every iterate is feasible and no farther from the reference than the one before, so a run cut
-short by the iteration cap still returns a valid command.
+is a strictly convex QP. :func:`least_motion_reference` (NumPy) and :func:`least_motion` (its
+compiled twin, :mod:`carote.teleop._least_motion_kernel`, the one the controller runs) solve it
+by a primal active set started at the feasible point ``z_0``: each step is the residual
+``z_ref - z`` projected on the null space of the free columns of ``A`` (so no small singular
+value amplifies anything), shortened at the first bound it meets; on a stationary point the
+bound whose multiplier has the wrong sign is released. Every iterate is feasible and no farther
+from the reference than the one before, so a run cut short by the iteration cap still returns a
+valid command.
 
 :meth:`carote.teleop.stack_solver.StackSolver.trade_scale` uses it with ``z`` the command in the
 metric of the command weights, extended by one variable per scaled level (its scale) and per
@@ -20,9 +22,10 @@ from __future__ import annotations
 import numpy as np
 
 from carote.redundancy.inverses import svd
+from carote.teleop._least_motion_kernel import least_motion_kernel
 from carote.validation import FloatArray
 
-__all__ = ["least_motion"]
+__all__ = ["least_motion", "least_motion_reference"]
 
 #: Singular values of the free columns below this fraction of the largest count as zero.
 _RANK_RATIO = 1e-9
@@ -38,10 +41,50 @@ def least_motion(
     reference: FloatArray,
     max_iterations: int | None = None,
 ) -> FloatArray:
-    """The point closest to ``reference`` with ``A y = A start`` within ``[lower, upper]``.
+    """The point closest to ``reference`` with ``A y = A start`` within ``[lower, upper]``, compiled.
 
-    On checked inputs from a control loop: ``A`` ``(m, n)`` finite, ``start`` ``(n,)`` within
-    the box, ``reference`` ``(n,)`` finite; bounds may be infinite.
+    :func:`least_motion_reference` as one numba loop (:mod:`carote.teleop._least_motion_kernel`):
+    the same working sets, the same tolerances, the same result to rounding.
+
+    Args:
+        A: The equality rows ``(m, n)`` (kept at their values at ``start``).
+        start: A feasible point ``(n,)`` (the SNS solution, extended).
+        lower: Lower bounds ``(n,)``.
+        upper: Upper bounds ``(n,)``.
+        reference: The point to come closest to ``(n,)``.
+        max_iterations: Cap on active-set iterations (default ``4 n + 8``).
+
+    Returns:
+        The solution ``(n,)``, feasible and at most as far from ``reference`` as ``start``.
+    """
+    n = start.size
+    limit = 4 * n + 8 if max_iterations is None else max_iterations
+    kernel = least_motion_kernel()
+    return kernel(
+        np.ascontiguousarray(A, dtype=np.float64),
+        np.ascontiguousarray(start, dtype=np.float64),
+        np.ascontiguousarray(lower, dtype=np.float64),
+        np.ascontiguousarray(upper, dtype=np.float64),
+        np.ascontiguousarray(reference, dtype=np.float64),
+        limit,
+        _TOLERANCE,
+        _RANK_RATIO,
+    )
+
+
+def least_motion_reference(
+    A: FloatArray,
+    start: FloatArray,
+    lower: FloatArray,
+    upper: FloatArray,
+    reference: FloatArray,
+    max_iterations: int | None = None,
+) -> FloatArray:
+    """The point closest to ``reference`` with ``A y = A start`` within ``[lower, upper]``, NumPy.
+
+    The reference the compiled :func:`least_motion` is tested against. On checked inputs
+    from a control loop: ``A`` ``(m, n)`` finite, ``start`` ``(n,)`` within the box,
+    ``reference`` ``(n,)`` finite; bounds may be infinite.
 
     Args:
         A: The equality rows ``(m, n)`` (kept at their values at ``start``).
