@@ -81,5 +81,6 @@ class CollisionTask(ControlTask):
                 rates.append(-params.collision_approach_speed * (pair.distance - d0) / band)
         # One row per pair over (u, d alpha / dt); the last column, d alpha / dt, is 0.
         rows = np.array([[*pair.jacobian.tolist(), 0.0] for pair in near])
-        level = TaskLevel("collision", rows, np.array(rates), inequality=True)
+        keys = tuple(f"{pair.link}|{pair.obstacle}" for pair in near)
+        level = TaskLevel("collision", rows, np.array(rates), inequality=True, keys=keys)
         return CollisionTaskResult((level,), min_clearance)

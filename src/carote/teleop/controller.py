@@ -102,7 +102,9 @@ class OrbitController:
         fit = fit_to_robot(self.robot, params)  # the checks that need the robot
         self._params = params
         self._box = CommandBox(self.robot, params, fit.locked)
-        self._solver = StackSolver(fit.metric, params.scale_motion_weight)
+        self._solver = StackSolver(
+            fit.metric, params.scale_motion_weight, params.collision_release_rate
+        )
         previous = getattr(self, "_orbit", None)
         self._orbit = OrbitTask(params, fit.moving, fit.metric)
         if previous is not None:  # new parameters keep the feed-forward's memory
@@ -123,6 +125,7 @@ class OrbitController:
         self._previous_u = np.zeros(self.robot.n_u)
         self._orbit.reset()
         self._reach.reset()
+        self._solver.reset()
 
     def step(
         self,

@@ -35,6 +35,10 @@ class TaskLevel(NamedTuple):
         inequality: Whether the rows are lower bounds ``J (u, d alpha/dt) >= rate`` that join
             the top of the stack only where the solution violates them (an active set, as the
             collision rows of eq. 3.5), instead of equalities.
+        keys: For an inequality level, one name per row that stays the same from one period to
+            the next while the row stands for the same constraint (a collision row: its link
+            and obstacle), so that the solver can keep a row active across periods; empty
+            where rows have no such identity.
     """
 
     name: str
@@ -42,6 +46,7 @@ class TaskLevel(NamedTuple):
     rate: FloatArray
     damping: float = 0.0
     inequality: bool = False
+    keys: tuple[str, ...] = ()
 
 
 class OrbitPeriod(NamedTuple):

@@ -286,6 +286,21 @@ class OrbitParams:
         "periods where some level is scaled; elsewhere the SNS solution is kept bit for bit. "
         "See docs/orbit_battery.md, 'Chatter under task scaling'.",
     )
+    collision_release_rate: float = param(
+        0.02,
+        Kind.NUMBER,
+        "A collision row that was active in the last period stays active until the solution "
+        "without it separates its pair faster than the row asks by at least this rate; 0 "
+        "releases it as soon as it is met.",
+        unit="m/s",
+        bounds=NON_NEGATIVE,
+        notes="Hysteresis on the collision active set (issue 13, section 3): a row joins the "
+        "stack where the solution violates it (by more than 1e-9 m/s) and, once active, is "
+        "released only past this margin, so that a row does not flip in and out while the "
+        "solution without it meets it only just. Where it is held, the pair separates at the "
+        "rate the row asks, at most this much slower than it would without the row. "
+        "See docs/orbit_battery.md, 'Branch switching'.",
+    )
     clearance_gain: float = param(
         0.0,
         Kind.NUMBER,

@@ -14,6 +14,12 @@ period's solution no longer violated them, and the arm alternated between the tw
 full rate (issue 13's box beside the path: ``chatter_fraction`` 0.27 on a kinematic plant). The
 row the most violated one does not already satisfy joins in a later round.
 
+The active set keeps a memory of one period (:meth:`StackSolver.reset` forgets it): a row that
+was active in the last period and that this period's solution meets, but separates its pair by
+less than ``collision_release_rate`` faster than the row asks, stays active. Without it a row
+near the edge of being met joined in one period and left in the next, and the command jumped
+between the two solutions (issue 13's branch switching, docs/orbit_battery.md).
+
 When a level ends scaled below one, the greedy SNS can have bought the last bit of its scale with
 a full-speed motion (a level almost singular on the joints left free, e.g. the sagittal orbit
 level once a joint brakes at its position limit): :meth:`StackSolver.trade_scale` then gives up
@@ -63,12 +69,27 @@ class StackSolver:
         scale_motion_weight: ``c`` [rad/s, m/s in the metric]: the motion a whole unit of a
             scaled level's scale is worth (``scale_motion_weight`` of :class:`OrbitParams`);
             0 keeps the greedy SNS solution.
+        collision_release_rate: Separation rate [m/s] beyond a collision row's own that the
+            solution must reach before a row active in the last period is released
+            (``collision_release_rate`` of :class:`OrbitParams`); 0 keeps no memory.
     """
 
-    def __init__(self, metric: FloatArray | None, scale_motion_weight: float = 0.0) -> None:
-        """Keep the metric and the weight of the scale against the motion."""
+    def __init__(
+        self,
+        metric: FloatArray | None,
+        scale_motion_weight: float = 0.0,
+        collision_release_rate: float = 0.0,
+    ) -> None:
+        """Keep the metric, the weight of the scale against the motion and the release rate."""
         self.metric = metric
         self.scale_motion_weight = scale_motion_weight
+        self.collision_release_rate = collision_release_rate
+        #: The keys of the collision rows active in the last period.
+        self._active_keys: frozenset[str] = frozenset()
+
+    def reset(self) -> None:
+        """Forget the collision rows active in the last period."""
+        self._active_keys = frozenset()
 
     def solve(
         self,
@@ -95,6 +116,8 @@ class StackSolver:
         """
         levels = list(equalities)
         solution = self._sns(levels, lower, upper, dq_null)
+        active: list[int] = []  # the rows that joined, in the order of the rows
+        keys: list[str] = []
         if inequalities:
             if len(inequalities) == 1:  # the usual case: one collision level, no copy
                 J_c, rates_c = inequalities[0].jacobian, inequalities[0].rate
@@ -102,23 +125,30 @@ class StackSolver:
                 J_c = np.vstack([level.jacobian for level in inequalities])
                 rates_c = np.concatenate([level.rate for level in inequalities])
             norms = np.maximum(np.linalg.norm(J_c, axis=1), 1e-12)
-            active: list[int] = []  # the rows that joined, in the order of the rows
-            for _ in range(ACTIVE_SET_ROUNDS):
-                # The gaps as NumPy computes them, then the search in Python floats: the
-                # first largest gap of a row not yet active (NumPy's argmax), or none
-                # where a gap is NaN (argmax would pick the NaN, which is not > 1e-9).
-                gaps = ((rates_c - J_c @ solution.dq) / norms).tolist()
-                for index in active:
-                    gaps[index] = -math.inf
-                if any(gap != gap for gap in gaps):
-                    break
-                worst = max(range(len(gaps)), key=gaps.__getitem__)
-                if not gaps[worst] > 1e-9:
-                    break
-                bisect.insort(active, worst)
-                top = TaskLevel("collision", J_c[active], rates_c[active])
-                levels = [top, *equalities]
-                solution = self._sns(levels, lower, upper, dq_null)
+            box = (lower, upper, dq_null)
+            solution, levels = self._rounds(equalities, J_c, rates_c, norms, active, solution, box)
+            if self.collision_release_rate > 0.0:
+                keys = _row_keys(inequalities)
+            if self._active_keys and keys:
+                # The rows active in the last period that this solution meets by less than
+                # the release rate stay active; then the rounds go on from there.
+                slack = ((J_c @ solution.dq - rates_c) / norms).tolist()
+                held = [
+                    index
+                    for index, key in enumerate(keys)
+                    if key in self._active_keys
+                    and index not in active
+                    and slack[index] < self.collision_release_rate
+                ]
+                if held:
+                    for index in held:
+                        bisect.insort(active, index)
+                    levels = [TaskLevel("collision", J_c[active], rates_c[active]), *equalities]
+                    solution = self._sns(levels, lower, upper, dq_null)
+                    solution, levels = self._rounds(
+                        equalities, J_c, rates_c, norms, active, solution, box
+                    )
+        self._active_keys = frozenset(keys[index] for index in active if keys and keys[index])
         if self.scale_motion_weight > 0.0 and min(solution.scales) < 1.0 - SCALED:
             solution = self.trade_scale(solution, levels, inequalities, lower, upper, dq_null)
         if not np.isfinite(solution.dq).all():  # never send NaN to a robot
@@ -126,6 +156,52 @@ class StackSolver:
                 "computed command (u, d alpha/dt)",
                 np.flatnonzero(~np.isfinite(solution.dq)).tolist(),
             )
+        return solution, levels
+
+    def _rounds(
+        self,
+        equalities: Sequence[TaskLevel],
+        J_c: FloatArray,
+        rates_c: FloatArray,
+        norms: FloatArray,
+        active: list[int],
+        solution: SNSStackResult,
+        box: tuple[FloatArray, FloatArray, FloatArray],
+    ) -> tuple[SNSStackResult, list[TaskLevel]]:
+        """The rounds of the active set from the rows ``active`` (extended in place).
+
+        Args:
+            equalities: The equality levels.
+            J_c: Every collision row ``(m, n_u + 1)``.
+            rates_c: Their lower bounds ``(m,)`` [m/s].
+            norms: Their norms ``(m,)``.
+            active: The rows active so far, in order; ``solution`` is the stack's with them.
+            solution: The SNS solution with ``active`` on top.
+            box: ``(lower, upper, dq_null)``.
+
+        Returns:
+            The solution and the levels it solved (the active rows first).
+        """
+        lower, upper, dq_null = box
+        levels = list(equalities)
+        if active:
+            levels = [TaskLevel("collision", J_c[active], rates_c[active]), *equalities]
+        for _ in range(ACTIVE_SET_ROUNDS):
+            # The gaps as NumPy computes them, then the search in Python floats: the
+            # first largest gap of a row not yet active (NumPy's argmax), or none
+            # where a gap is NaN (argmax would pick the NaN, which is not > 1e-9).
+            gaps = ((rates_c - J_c @ solution.dq) / norms).tolist()
+            for index in active:
+                gaps[index] = -math.inf
+            if any(gap != gap for gap in gaps):
+                break
+            worst = max(range(len(gaps)), key=gaps.__getitem__)
+            if not gaps[worst] > 1e-9:
+                break
+            bisect.insort(active, worst)
+            top = TaskLevel("collision", J_c[active], rates_c[active])
+            levels = [top, *equalities]
+            solution = self._sns(levels, lower, upper, dq_null)
         return solution, levels
 
     def trade_scale(
@@ -250,3 +326,12 @@ class StackSolver:
             scaled.iterations,
             scaled.paths,
         )
+
+
+def _row_keys(inequalities: Sequence[TaskLevel]) -> list[str]:
+    """One key per collision row (the pair it stands for), ``""`` for a row without one."""
+    keys: list[str] = []
+    for level in inequalities:
+        rows = level.jacobian.shape[0]
+        keys.extend(level.keys if len(level.keys) == rows else [""] * rows)
+    return keys
