@@ -8,7 +8,8 @@ equations and by SVD; the smallest singular value of a task), the manipulability
 (:mod:`carote.vehicles.kernels`) and the orbit run's robot-side guard, plant servos and limit
 monitor (:mod:`carote.teleop._servo_guard_kernel`, :mod:`carote.sim._plant_kernel`,
 :mod:`carote.experiments._measures_kernel`) and its robust additions' delay predictor and
-target estimator (:mod:`carote.teleop._robust_additions_kernel`) are compiled by numba on their
+target estimator (:mod:`carote.teleop._robust_additions_kernel`) and the orbit controller's
+least-motion QP (:mod:`carote.teleop._least_motion_kernel`) are compiled by numba on their
 first call, which takes seconds, and the machine code is cached on disk (``cache=True``). Running
 ``python -m carote.compile_kernels`` once after installing, as ``make run`` and
 ``make test`` do, moves that cost out of the first controller step: later processes load the
@@ -61,7 +62,16 @@ def compile_kernels() -> float:
     _compile_vehicle_kernels()
     _compile_orbit_kernels()
     _compile_robust_additions(robot)
+    _compile_least_motion()
     return time.perf_counter() - started
+
+
+def _compile_least_motion() -> None:
+    """Warm the least-motion QP on a problem that releases a bound and blocks at another."""
+    from carote.teleop.least_motion import least_motion
+
+    box = np.ones(3)
+    least_motion(np.array([[1.0, 1.0, 0.0]]), np.array([1.0, 0.0, 0.0]), -box, box, -2.0 * box)
 
 
 def _compile_robust_additions(robot: MobileManipulator) -> None:
