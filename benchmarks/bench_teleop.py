@@ -18,6 +18,7 @@ from carote.kinematics import frame_pose
 from carote.robots import youbot
 from carote.teleop import OrbitCommand, OrbitController, OrbitParams, ServoGuard
 from carote.teleop.delay_predictor import DelayPredictor
+from carote.teleop.least_motion import least_motion, least_motion_reference
 from carote.teleop.reference_shaping import ReferenceShaper
 from carote.teleop.target_estimator import TargetEstimator
 from harness import Case
@@ -257,6 +258,27 @@ CASES += [
     Case(_SHAPING, robust.shaper_period, peer=_SHAPING + _PEER),
     Case(_TOGETHER + _PEER, robust_peer.period),
     Case(_TOGETHER, robust.period, target_us=30.0, peer=_TOGETHER + _PEER, note=_robust_note),
+]
+
+
+# The least-motion QP of the trade of scale for motion (issue 13, chatter under task scaling):
+# the size a scaled period of the split orbit task builds (9 commands and the line parameter's
+# rate in the metric, one scale per orbit level; 4 + 2 rows), from a start on two bounds and a
+# reference outside the box, so that the active set blocks and releases a few times. The NumPy
+# reference it was written from is the peer.
+_qp_rng = np.random.default_rng(2026)
+QP_ARGS = (
+    _qp_rng.normal(size=(6, 11)),
+    np.concatenate([[1.0, -1.0], np.zeros(9)]),
+    -np.ones(11),
+    np.ones(11),
+    _qp_rng.normal(scale=2.0, size=11),
+)
+_QP = "teleop: least-motion QP of the scale trade, 11 variables x 6 rows"
+_QP_PEER = _QP + " [NumPy reference]"
+CASES += [
+    Case(_QP_PEER, lambda: least_motion_reference(*QP_ARGS)),
+    Case(_QP, lambda: least_motion(*QP_ARGS), peer=_QP_PEER),
 ]
 
 
