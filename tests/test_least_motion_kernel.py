@@ -10,11 +10,22 @@ rows and no rows at all.
 
 from __future__ import annotations
 
+import dataclasses
+from typing import Any
+
 import numpy as np
 import pytest
 from scipy.optimize import minimize
 
+from carote.control.link_shapes import link_shapes
+from carote.experiments.orbit import experiment_params, scenario_from_data, scripted_command
+from carote.experiments.orbit_battery import random_orbit_scenario
+from carote.experiments.scenario_schema import control_obstacles
+from carote.robots import youbot
+from carote.robots.youbot_description import LINK_SHAPES
+from carote.teleop import OrbitController
 from carote.teleop.least_motion import least_motion, least_motion_reference
+from carote.teleop.stack_solver import StackSolver
 
 
 def _problem(
@@ -33,6 +44,21 @@ def _problem(
     start[1:3] = np.where(np.isfinite(upper[1:3]), upper[1:3], start[1:3])  # on bounds, as SNS
     reference = rng.normal(scale=2.0, size=n)
     return A, start, lower, upper, reference
+
+
+def _kinematic_chatter(index: int) -> None:
+    """Battery 2026's run ``index`` with the controller alone on the kinematic plant."""
+    scenario = scenario_from_data(random_orbit_scenario(2026, index), "s", "s")
+    robot = youbot()
+    params = dataclasses.replace(experiment_params(), collision_release_rate=0.0)
+    controller = OrbitController(robot, params, links=link_shapes(LINK_SHAPES))
+    obstacles = control_obstacles(scenario.obstacles)
+    q = robot.home() if scenario.initial_q is None else np.asarray(scenario.initial_q)
+    target = np.asarray(scenario.target, dtype=np.float64)
+    for k in range(round(scenario.duration_s / 0.01)):
+        command = scripted_command(scenario, k * 0.01)
+        out = controller.step(q, command, target, 0.01, obstacles=obstacles)
+        q = robot.integrate(q, out.u, 0.01)
 
 
 def _slsqp(
@@ -89,3 +115,32 @@ def test_an_iteration_cap_still_returns_a_feasible_point_no_farther() -> None:
         assert np.all(y <= upper)
         np.testing.assert_allclose(A @ y, A @ start, atol=1e-9)
         assert np.sum((y - reference) ** 2) <= np.sum((start - reference) ** 2) + 1e-12
+
+
+@pytest.mark.parametrize("index", [30, 15])
+def test_compiled_trade_matches_the_numpy_trade(index: int) -> None:
+    """The whole trade, compiled, against :meth:`StackSolver.trade_scale_reference`.
+
+    On the periods of battery 2026's runs 0030 (the sagittal level scaled near 0, a joint at
+    its limit) and 0015 (five collision rows scaled, the floors of the rows checked), both
+    recorded in the kinematic closed loop with the compiled trade.
+    """
+    calls: list[tuple[Any, ...]] = []
+    original = StackSolver.trade_scale
+
+    def record(self: StackSolver, *args: Any) -> Any:
+        calls.append((self, *args))
+        return original(self, *args)
+
+    StackSolver.trade_scale = record  # type: ignore[method-assign]
+    try:
+        _kinematic_chatter(index)
+    finally:
+        StackSolver.trade_scale = original  # type: ignore[method-assign]
+    assert len(calls) > 100
+    for solver, *args in calls[::7]:
+        compiled = solver.trade_scale(*args)
+        numpy = solver.trade_scale_reference(*args)
+        np.testing.assert_allclose(compiled.dq, numpy.dq, rtol=0.0, atol=1e-9)
+        np.testing.assert_allclose(compiled.scales, numpy.scales, rtol=0.0, atol=1e-11)
+        np.testing.assert_array_equal(compiled.saturated, numpy.saturated)

@@ -26,19 +26,20 @@ import numpy as np
 from carote.numba_kernels import jit_in_place
 from carote.validation import FloatArray
 
-__all__ = ["least_motion_kernel"]
+__all__ = ["least_motion_kernel", "trade_kernel"]
 
 
-def _orthogonal_columns(W: FloatArray) -> FloatArray:
+def _orthogonal_columns(W: FloatArray, V: FloatArray) -> None:
     """One-sided Jacobi (Hestenes): rotate the columns of ``W`` ``(p, q)`` in place until orthogonal.
 
-    Returns the rotation ``V`` ``(q, q)``: the columns of the rotated ``W`` are ``sigma_k u_k``
-    of the ``W`` given (its singular values times its left singular vectors), those of ``V``
-    its right singular vectors. For the few columns here (one per equality row) this costs a
-    fraction of LAPACK's SVD and is accurate to the last digits in the small singular values.
+    Every rotation is applied to the columns of ``V`` ``(q, q)`` too: from ``W = B V_0`` with
+    ``V_0`` orthogonal, the rotated ``W`` has columns ``sigma_k u_k`` (the singular values of
+    ``B`` times its left singular vectors) and ``V`` holds its right singular vectors. For the
+    few columns here (one per equality row) this costs a fraction of LAPACK's SVD and is
+    accurate to the last digits in the small singular values; started from the last
+    iteration's ``V``, when the matrix has changed by one row, it takes a sweep or two.
     """
     p, q = W.shape
-    V = np.eye(q)
     for _ in range(60):  # quadratic convergence: a handful of sweeps in practice
         rotated = False
         for i in range(q - 1):
@@ -63,7 +64,6 @@ def _orthogonal_columns(W: FloatArray) -> FloatArray:
                     V[r, i], V[r, j] = c * v_i - s * v_j, s * v_i + c * v_j
         if not rotated:
             break
-    return V
 
 
 def _least_motion(
@@ -105,6 +105,7 @@ def _least_motion(
         pinned[j] = upper[j] - lower[j] <= tolerance
     free = np.empty(n, dtype=np.int64)
     active = np.empty(n, dtype=np.int64)
+    V = np.eye(m)
     for _ in range(limit):
         n_free = 0
         n_active = 0
@@ -120,14 +121,18 @@ def _least_motion(
         step = np.empty(n_free)
         for i in range(n_free):
             step[i] = reference[free[i]] - y[free[i]]
-        # The free columns' rows as columns (n_free, m), rotated until orthogonal: then
-        # W = A_F^T V has columns sigma_k v_k (v_k the right singular vectors of A_F) and
-        # V holds the left ones, so the null space of A_F is what the kept w_k do not span.
-        W = np.empty((n_free, m))
+        # The free columns' rows as columns (n_free, m), times the last iteration's rotation
+        # and rotated until orthogonal: then W = A_F^T V has columns sigma_k v_k (v_k the
+        # right singular vectors of A_F) and V holds the left ones, so the null space of A_F
+        # is what the kept w_k do not span.
+        W = np.zeros((n_free, m))
         for i in range(n_free):
-            for r in range(m):
-                W[i, r] = A[r, free[i]]
-        V = _orthogonal_columns(W)
+            for c in range(m):
+                total = 0.0
+                for r in range(m):
+                    total += A[r, free[i]] * V[r, c]
+                W[i, c] = total
+        _orthogonal_columns(W, V)
         norms2 = np.zeros(m)
         largest2 = 0.0
         for k in range(m):
@@ -209,14 +214,125 @@ def _least_motion(
     return y
 
 
+def _trade(
+    J: FloatArray,
+    rates: FloatArray,
+    row_level: Any,
+    soft: Any,
+    sigma: FloatArray,
+    residual: FloatArray,
+    metric: FloatArray,
+    box: FloatArray,
+    dq0: FloatArray,
+    weights: FloatArray,
+    J_c: FloatArray,
+    rates_c: FloatArray,
+    limit: int,
+    scales: FloatArray,
+) -> FloatArray:
+    """The trade of :meth:`carote.teleop.stack_solver.StackSolver.trade_scale`, whole.
+
+    Builds the QP over ``(y, sigma, epsilon)``, solves it (:func:`_least_motion`), shortens
+    the step from the SNS solution where a collision row would end below its floor, and maps
+    back to the command.
+
+    Args:
+        J: The kept levels' rows, stacked ``(m, n)``.
+        rates: Their rates ``(m,)``.
+        row_level: The kept level of each row ``(m,)`` (int64).
+        soft: Whether each kept level is met in the least-squares sense ``(k,)`` (bool).
+        sigma: ``c`` times each kept level's SNS scale ``(k,)``.
+        residual: The SNS residual of each row ``(m,)`` (read for the soft levels' rows).
+        metric: ``S`` ``(n,)``.
+        box: ``(lower, upper, dq_null)`` as rows ``(3, n)``.
+        dq0: The SNS solution ``(n,)``.
+        weights: ``(c, w, tolerance, rank ratio, row tolerance)``.
+        J_c: Every collision row ``(m_c, n)`` (``(0, n)`` without obstacles).
+        rates_c: Their lower bounds ``(m_c,)``.
+        limit: Cap on the QP's active-set iterations.
+        scales: Output: each kept level's scale ``(k,)``.
+
+    Returns:
+        The command ``(n,)`` within the box.
+    """
+    m, n = J.shape
+    kept = sigma.size
+    c, w, tolerance, rank_ratio, row_tolerance = (
+        weights[0],
+        weights[1],
+        weights[2],
+        weights[3],
+        weights[4],
+    )
+    n_soft = 0
+    for r in range(m):
+        if soft[row_level[r]]:
+            n_soft += 1
+    size = n + kept + n_soft
+    A = np.zeros((m, size))
+    start = np.empty(size)
+    lower = np.empty(size)
+    upper = np.empty(size)
+    reference = np.empty(size)
+    for j in range(n):
+        start[j] = dq0[j] / metric[j]
+        lower[j] = box[0, j] / metric[j]
+        upper[j] = box[1, j] / metric[j]
+        reference[j] = metric[j] * box[2, j]
+    for k in range(kept):
+        start[n + k] = sigma[k]
+        lower[n + k] = 0.0
+        upper[n + k] = sigma[k]
+        reference[n + k] = sigma[k]
+    extra = n + kept
+    for r in range(m):
+        for j in range(n):
+            A[r, j] = J[r, j] * metric[j]
+        A[r, n + row_level[r]] = -rates[r] / c
+        if soft[row_level[r]]:  # epsilon = w r: the residual, free, at a cost |epsilon|^2 / 2
+            A[r, extra] = -1.0 / w
+            start[extra] = w * residual[r]
+            lower[extra] = -math.inf
+            upper[extra] = math.inf
+            reference[extra] = 0.0
+            extra += 1
+    z = _least_motion(A, start, lower, upper, reference, limit, tolerance, rank_ratio)
+    length = 1.0
+    for i in range(J_c.shape[0]):
+        achieved = 0.0
+        slope = 0.0
+        for j in range(n):
+            achieved += J_c[i, j] * dq0[j]
+            slope += J_c[i, j] * (z[j] * metric[j] - dq0[j])
+        # A row SNS met stays met; a row it could not meet (a scaled collision level) may
+        # give up its push, but its pair may not approach any faster.
+        floor = rates_c[i] if achieved >= rates_c[i] - row_tolerance else min(rates_c[i], 0.0)
+        gap = achieved - min(floor, achieved)
+        if gap + slope < -row_tolerance:  # this row would end below its floor
+            length = min(length, max(gap + row_tolerance, 0.0) / -slope)
+    dq = np.empty(n)
+    for j in range(n):
+        value = (start[j] + length * (z[j] - start[j])) * metric[j]
+        value = value if value > box[0, j] else box[0, j]
+        dq[j] = value if value < box[1, j] else box[1, j]
+    for k in range(kept):
+        scales[k] = (start[n + k] + length * (z[n + k] - start[n + k])) / c
+    return dq
+
+
 _COMPILED: dict[str, Callable[..., Any]] = {}
 
 
 def _compile() -> dict[str, Callable[..., Any]]:
     """Compile the loop (or load it from numba's cache) once per process."""
-    return jit_in_place(globals(), ("_orthogonal_columns", "_least_motion"), _COMPILED)
+    return jit_in_place(globals(), ("_orthogonal_columns", "_least_motion", "_trade"), _COMPILED)
 
 
 def least_motion_kernel() -> Callable[..., FloatArray]:
     """The compiled :func:`_least_motion` (compiled, or loaded from numba's cache, on first call)."""
     return _compile()["_least_motion"]
+
+
+def trade_kernel() -> Callable[..., FloatArray]:
+    """The compiled :func:`_trade`."""
+    return _compile()["_trade"]

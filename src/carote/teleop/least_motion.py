@@ -25,12 +25,12 @@ from carote.redundancy.inverses import svd
 from carote.teleop._least_motion_kernel import least_motion_kernel
 from carote.validation import FloatArray
 
-__all__ = ["least_motion", "least_motion_reference"]
+__all__ = ["QP_RANK_RATIO", "QP_TOLERANCE", "least_motion", "least_motion_reference"]
 
 #: Singular values of the free columns below this fraction of the largest count as zero.
-_RANK_RATIO = 1e-9
+QP_RANK_RATIO = 1e-9
 #: A step or a multiplier smaller than this [same unit as y] counts as zero.
-_TOLERANCE = 1e-10
+QP_TOLERANCE = 1e-10
 
 
 def least_motion(
@@ -67,8 +67,8 @@ def least_motion(
         np.ascontiguousarray(upper, dtype=np.float64),
         np.ascontiguousarray(reference, dtype=np.float64),
         limit,
-        _TOLERANCE,
-        _RANK_RATIO,
+        QP_TOLERANCE,
+        QP_RANK_RATIO,
     )
 
 
@@ -99,9 +99,9 @@ def least_motion_reference(
     """
     n = start.size
     y = np.minimum(np.maximum(start, lower), upper)
-    at_upper = y >= upper - _TOLERANCE
-    at_lower = (y <= lower + _TOLERANCE) & ~at_upper
-    pinned = upper - lower <= _TOLERANCE
+    at_upper = y >= upper - QP_TOLERANCE
+    at_lower = (y <= lower + QP_TOLERANCE) & ~at_upper
+    pinned = upper - lower <= QP_TOLERANCE
     limit = 4 * n + 8 if max_iterations is None else max_iterations
     for _ in range(limit):
         active = at_upper | at_lower
@@ -115,10 +115,10 @@ def least_motion_reference(
         step = residual
         if A.shape[0]:
             U, sigma, Vt = svd(np.ascontiguousarray(A_F))
-            rank = int(np.count_nonzero(sigma > _RANK_RATIO * sigma[0]))
+            rank = int(np.count_nonzero(sigma > QP_RANK_RATIO * sigma[0]))
             V_r = Vt[:rank]
             step = residual - V_r.T @ (V_r @ residual)
-        if np.abs(step).max(initial=0.0) <= _TOLERANCE:
+        if np.abs(step).max(initial=0.0) <= QP_TOLERANCE:
             if not active.any():
                 break  # the unconstrained optimum
             # Stationary on the working set: release the bound whose multiplier has the wrong
@@ -134,7 +134,7 @@ def least_motion_reference(
             wrong = np.where(at_upper[active], -pull, pull)
             wrong[pinned[active]] = -np.inf  # a joint held at zero (locked) never moves
             worst = int(np.argmax(wrong))
-            if wrong[worst] <= _TOLERANCE:
+            if wrong[worst] <= QP_TOLERANCE:
                 break
             index = int(np.flatnonzero(active)[worst])
             at_upper[index] = at_lower[index] = False

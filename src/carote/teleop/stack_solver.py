@@ -42,7 +42,8 @@ import numpy as np
 
 from carote.errors import NonFiniteError
 from carote.redundancy import SNSStackResult, sns_stack
-from carote.teleop.least_motion import least_motion
+from carote.teleop._least_motion_kernel import trade_kernel
+from carote.teleop.least_motion import QP_RANK_RATIO, QP_TOLERANCE, least_motion_reference
 from carote.teleop.levels import TaskLevel
 from carote.validation import FloatArray
 
@@ -243,6 +244,86 @@ class StackSolver:
 
         Returns:
             The solution with the new command and scales (residuals and paths as SNS gave them).
+
+        Runs as one compiled call (:func:`carote.teleop._least_motion_kernel._trade`: the QP's
+        assembly, :func:`carote.teleop.least_motion.least_motion` and the floor of the
+        collision rows); :meth:`trade_scale_reference` is the same in NumPy.
+        """
+        S = np.ones(lower.size) if self.metric is None else self.metric
+        kept = [k for k, scale in enumerate(solution.scales) if scale > 0.0]
+        n = lower.size
+        soft = np.array(
+            [np.abs(solution.residuals[k]).max(initial=0.0) > RESIDUAL for k in kept], dtype=bool
+        )
+        if kept:
+            J = np.vstack([levels[k].jacobian for k in kept])
+            rates = np.concatenate([levels[k].rate for k in kept])
+            residual = np.concatenate([solution.residuals[k] for k in kept])
+        else:  # every level at scale 0: the reference alone, within the box and the floors
+            J, rates, residual = np.zeros((0, n)), np.zeros(0), np.zeros(0)
+        sizes = [levels[k].jacobian.shape[0] for k in kept]
+        row_level = np.repeat(np.arange(len(kept), dtype=np.int64), sizes)
+        c = self.scale_motion_weight
+        sigma = np.array([c * solution.scales[k] for k in kept], dtype=np.float64)
+        if not inequalities:
+            J_c, rates_c = np.zeros((0, n)), np.zeros(0)
+        elif len(inequalities) == 1:
+            J_c, rates_c = inequalities[0].jacobian, inequalities[0].rate
+        else:
+            J_c = np.vstack([level.jacobian for level in inequalities])
+            rates_c = np.concatenate([level.rate for level in inequalities])
+        traded = np.empty(len(kept))
+        dq = trade_kernel()(
+            J,
+            rates,
+            row_level,
+            soft,
+            sigma,
+            residual,
+            np.ascontiguousarray(S, dtype=np.float64),
+            np.array([lower, upper, dq_null]),
+            solution.dq,
+            np.array([c, RESIDUAL_WEIGHT, QP_TOLERANCE, QP_RANK_RATIO, ROW_TOLERANCE]),
+            np.ascontiguousarray(J_c),
+            rates_c,
+            4 * (n + len(kept) + sum(size for size, met in zip(sizes, soft, strict=True) if met))
+            + 8,  # the QP's default cap: 4 per variable and 8
+            traded,
+        )
+        scales = list(solution.scales)
+        for column, k in enumerate(kept):
+            scales[k] = float(traded[column])
+        saturated = (dq >= upper - 1e-12) | (dq <= lower + 1e-12)
+        return SNSStackResult(
+            dq,
+            tuple(scales),
+            solution.residuals,
+            saturated,
+            solution.iterations,
+            solution.paths,
+        )
+
+    def trade_scale_reference(
+        self,
+        solution: SNSStackResult,
+        levels: Sequence[TaskLevel],
+        inequalities: Sequence[TaskLevel],
+        lower: FloatArray,
+        upper: FloatArray,
+        dq_null: FloatArray,
+    ) -> SNSStackResult:
+        """:meth:`trade_scale` in NumPy, with :func:`least_motion_reference` (for the tests).
+
+        Args:
+            solution: The SNS solution of ``levels``.
+            levels: The levels solved (the active collision rows first).
+            inequalities: Every collision level (its rows that were not active are checked).
+            lower: Lower bounds of the box ``(n_u + 1,)``.
+            upper: Upper bounds of the box ``(n_u + 1,)``.
+            dq_null: The null-space reference ``(n_u + 1,)``.
+
+        Returns:
+            The solution with the new command and scales.
         """
         S = np.ones(lower.size) if self.metric is None else self.metric
         c = self.scale_motion_weight
@@ -264,7 +345,7 @@ class StackSolver:
         residuals = [RESIDUAL_WEIGHT * solution.residuals[k] for k in soft]
         start = np.concatenate([solution.dq / S, sigma, *residuals])
         free = np.full(n_soft, np.inf)
-        z = least_motion(
+        z = least_motion_reference(
             A,
             start,
             np.concatenate([lower / S, np.zeros(len(kept)), -free]),
