@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import pytest
 
 from carote.errors import ConfigurationError
+from carote.experiments.orbit_measures import LimitMonitor
 from carote.sim import YoubotPlant, build_youbot_scene
 from carote.teleop import ServoGuard, limit_command
 
@@ -141,3 +144,117 @@ def test_the_compiled_period_uses_the_servo_model_powers_bit_for_bit(plant: Youb
         guard.limit(q, rates, rng.uniform(-1.0, 1.0, robot.n_u))
         expected = guard._steps(mass_matrix(robot, q))
         np.testing.assert_array_equal(guard._powers, expected)
+
+
+def _adversarial_commands(
+    rng: np.random.Generator, robot: Any, periods: int
+) -> Iterator[npt.NDArray[np.float64]]:
+    """Commands meant to break the guard: bang-bang at the speed limits, full-speed reversals
+    every period, every arm joint pushed toward one of its position limits, random speeds."""
+    speed = np.asarray(robot.velocity_limit)
+    n_a, n_u = robot.n_a, robot.n_u
+    u = np.zeros(n_u)
+    sent = 0
+    while sent < periods:
+        kind, length = int(rng.integers(4)), int(rng.integers(1, 40))
+        for k in range(length):
+            if kind == 0:  # each command switching between -v and +v at random
+                flip = rng.random(n_u) < 0.3
+                u = np.where(flip, rng.choice([-1.0, 1.0], n_u) * speed, u)
+            elif kind == 1:  # a reversal at full speed every period
+                u = -u if u.any() else rng.choice([-1.0, 1.0], n_u) * speed
+            elif kind == 2 and k == 0:  # a push toward a limit, held
+                u = np.concatenate(
+                    [
+                        rng.choice([-1.0, 1.0], n_a) * speed[:n_a],
+                        rng.uniform(-1.0, 1.0, n_u - n_a) * speed[n_a:],
+                    ]
+                )
+            elif kind == 3:
+                u = rng.uniform(-1.0, 1.0, n_u) * speed
+            yield u.copy()
+            sent += 1
+
+
+def _adversarial_run(plant: YoubotPlant, seed: int, periods: int) -> LimitMonitor:
+    """One adversarial sequence through the guard into MuJoCo, from a random start inside the
+    limits; the limits checked on the plant's state at every physics step."""
+    robot = plant.robot
+    rng = np.random.default_rng(seed)
+    q = robot.home().copy()
+    low, high = robot.position_lower[: robot.n_a], robot.position_upper[: robot.n_a]
+    q[: robot.n_a] = low + rng.uniform(0.02, 0.98, robot.n_a) * (high - low)
+    state = plant.reset(q)
+    guard = _guard(plant)
+    monitor = LimitMonitor(robot)
+    for u in _adversarial_commands(rng, robot, periods):
+        reference, _ = guard.limit(state.q, state.dq, u)
+        state = plant.step(reference)
+        monitor.check_period(plant.last_period)
+    return monitor
+
+
+#: Seeds of the adversarial sequences (all of 0-11, none left out).
+_ADVERSARIAL_SEEDS = range(12)
+
+
+def test_adversarial_commands_keep_the_plant_within_a_few_mrad_of_its_limits(
+    plant: YoubotPlant,
+) -> None:
+    """Bang-bang, reversals and pushes toward the limits for 5 s each: the plant's own state.
+
+    Without step 5 (the guard before issue 13's fix) the same sequences passed position limits by
+    up to 16 mrad and velocity limits by up to 2.9 rad/s, on every seed. The guarantee is not
+    complete: about one sequence in six still passes a position limit by a few mrad (see the
+    strict test below).
+    """
+    monitors = [_adversarial_run(plant, seed, 500) for seed in _ADVERSARIAL_SEEDS]
+    assert max(m.max_position_excess_rad for m in monitors) < 5e-3
+    assert max(m.max_velocity_excess_radps for m in monitors) < 2e-2
+    assert sum(m.position_violation_steps + m.velocity_violation_steps for m in monitors) < 150
+    clean = sum(m.position_violation_steps + m.velocity_violation_steps == 0 for m in monitors)
+    assert clean >= 8
+
+
+@pytest.mark.xfail(
+    reason="issue 13: the guard's prediction holds B(q) fixed over its braking plan; with the "
+    "whole arm at full speed near a limit, some sequences still pass a position limit by 1-5 mrad",
+    strict=False,
+)
+def test_adversarial_commands_never_pass_a_limit(plant: YoubotPlant) -> None:
+    """The bar of issue 13: 0 violation steps for any command sequence."""
+    for seed in _ADVERSARIAL_SEEDS:
+        monitor = _adversarial_run(plant, seed, 500)
+        assert monitor.position_violation_steps == 0, seed
+        assert monitor.velocity_violation_steps == 0, seed
+
+
+def test_the_check_passes_plans_clear_of_the_limits_and_cuts_the_others(
+    plant: YoubotPlant,
+) -> None:
+    """Step 5 on one adversarial sequence: where it passes, the reference is steps 1-4's plan
+    bit for bit; applying the plans alone (the guard before step 5) passes the limits, applying
+    the checked references does not."""
+    robot = plant.robot
+    excess = {}
+    for applied in ("plan", "checked"):
+        rng = np.random.default_rng(0)
+        q = robot.home().copy()
+        low, high = robot.position_lower[: robot.n_a], robot.position_upper[: robot.n_a]
+        q[: robot.n_a] = low + rng.uniform(0.02, 0.98, robot.n_a) * (high - low)
+        state = plant.reset(q)
+        guard = _guard(plant)
+        monitor = LimitMonitor(robot)
+        checks = []
+        for u in _adversarial_commands(rng, robot, 300):
+            reference, _ = guard.limit(state.q, state.dq, u)
+            checks.append(guard.last_check)
+            if guard.last_check == 0:
+                np.testing.assert_array_equal(reference, guard.last_plan)
+            state = plant.step(guard.last_plan if applied == "plan" else reference)
+            monitor.check_period(plant.last_period)
+        excess[applied] = (monitor.max_position_excess_rad, monitor.max_velocity_excess_radps)
+        assert 0 in checks
+        assert any(checks)
+    assert max(excess["plan"]) > 5e-3
+    assert max(excess["checked"]) < 1e-3

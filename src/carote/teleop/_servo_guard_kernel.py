@@ -44,6 +44,9 @@ def _min(a: float, b: float) -> float:
 ROW_SPEED, ROW_LIMIT, ROW_VISCOUS, ROW_EFFORT = 0, 1, 2, 3
 #: ... and per arm joint (the first ``n_a`` entries of the row).
 ROW_DDQ_MAX, ROW_Q_MIN, ROW_Q_MAX, ROW_FINITE_SPEED = 4, 5, 6, 7
+#: ... and per command: the rate at which the check's braking plan ramps it to zero (step 5).
+ROW_BRAKING = 8
+TABLE_ROWS = 9
 #: Entries of the ``scalars`` argument of the parts of a period.
 (
     SCALAR_BANDWIDTH,
@@ -54,7 +57,16 @@ ROW_DDQ_MAX, ROW_Q_MIN, ROW_Q_MAX, ROW_FINITE_SPEED = 4, 5, 6, 7
     SCALAR_TOLERANCE,
     SCALAR_BRAKING_SHARE,
     SCALAR_MIN_BRAKING,
-) = range(8)
+    SCALAR_POSITION_SLACK,
+    SCALAR_CHECK_SPEED,
+    SCALAR_STOP_IMPEDANCE,
+    SCALAR_STOP_DAMPING,
+    SCALAR_STOP_STIFFNESS,
+    SCALAR_BISECTIONS,
+    SCALAR_POSITION_GRACE,
+    SCALAR_VELOCITY_GRACE,
+) = range(16)
+SCALAR_COUNT = 16
 #: Entries of the ``flags`` argument of the parts of a period.
 FLAG_N_A, FLAG_SUBSTEPS, FLAG_CHECK_EFFORT, FLAG_EFFORT_BOX = range(4)
 #: Matrices of the work space ``(WORK_ROWS, n, n)`` the parts of a period share.
@@ -568,6 +580,290 @@ def _effort_period(
     _finish(inverse, reference, table[ROW_LIMIT], safe)
 
 
+def _ramped(command: FloatArray, braking: FloatArray, elapsed: float, out: FloatArray) -> None:
+    """``out = sgn(u) max(|u| - a t, 0)``: each command ramped toward zero at its braking rate."""
+    for j in range(command.size):
+        size = abs(command[j]) - braking[j] * elapsed
+        size = size if size > 0.0 else 0.0
+        out[j] = size if command[j] > 0.0 else -size
+
+
+def _braking_periods(command: FloatArray, braking: FloatArray, period: float) -> int:
+    """Control periods the braking plan takes to ramp every command to zero."""
+    periods = 0
+    for j in range(command.size):
+        if command[j] != 0.0:
+            need = math.ceil(abs(command[j]) / (braking[j] * period))
+            if need > periods:
+                periods = need
+    return periods
+
+
+def _predicted_excess(
+    q: FloatArray,
+    rates: FloatArray,
+    inertia: FloatArray,
+    gravity: FloatArray,
+    coriolis: FloatArray,
+    carry: FloatArray,
+    push: FloatArray,
+    mapping: FloatArray,
+    inverse: FloatArray,
+    command: FloatArray,
+    table: FloatArray,
+    scalars: FloatArray,
+    flags: Any,
+    position_excess: FloatArray,
+    velocity_excess: FloatArray,
+) -> None:
+    """Step 5's prediction: ``command`` for one period, then the braking plan, step by step.
+
+    The drive efforts clipped to what the motors have beyond the bias forces
+    ``n_k = g + C dq_k`` (gravity and the Coriolis matrix of the period's start),
+    ``(B + h F_v) dq_{k+1} = B dq_k + h sat(a_k) + h f_k``, positions
+    ``q_{k+1} = q_k + h dq_{k+1}``; ``f_k`` is the plant's soft
+    joint-limit stop on a joint past its limit, which sets that joint's acceleration to
+    ``(1 - d) a_0 + d (-b dq - k r)`` (``a_0`` its acceleration without the stop, ``r`` how far
+    it is past). After the period, every command ramps to zero at its braking rate, one
+    control period at a time, and the arm ends at its lag's rest ``q + dq / omega``.
+
+    Args:
+        q: Configuration ``(n,)``.
+        rates: Rates ``dq_0`` ``(n,)``.
+        inertia: ``B(q)`` ``(n, n)``.
+        gravity: ``g(q)`` ``(n,)``.
+        coriolis: ``C(q, dq_0)`` ``(n, n)``.
+        carry: ``(B + h F_v)^-1 B`` ``(n, n)``.
+        push: ``h (B + h F_v)^-1`` ``(n, n)``.
+        mapping: ``G(q)`` ``(n, n_u)``.
+        inverse: ``G(q)^+`` ``(n_u, n)``.
+        command: The period's command ``(n_u,)``.
+        table: The guard's rows (``ROW_*``).
+        scalars: The guard's scalars (``SCALAR_*``).
+        flags: ``FLAG_*`` entries.
+        position_excess: Output: each arm joint's largest excess over its position limits
+            ``(n_a,)`` [rad] (negative: its least room).
+        velocity_excess: Output: each command's largest excess over the check's speed
+            ``(n_u,)`` (negative: its least room).
+    """
+    n, n_u, n_a = rates.size, command.size, flags[FLAG_N_A]
+    substeps = flags[FLAG_SUBSTEPS]
+    bandwidth, h = scalars[SCALAR_BANDWIDTH], scalars[SCALAR_PHYSICS_DT]
+    period, speed_share = scalars[SCALAR_CONTROL_DT], scalars[SCALAR_CHECK_SPEED]
+    impedance = scalars[SCALAR_STOP_IMPEDANCE]
+    damping, stiffness = scalars[SCALAR_STOP_DAMPING], scalars[SCALAR_STOP_STIFFNESS]
+    viscous, effort, limit = table[ROW_VISCOUS], table[ROW_EFFORT], table[ROW_LIMIT]
+    braking, q_min, q_max = table[ROW_BRAKING], table[ROW_Q_MIN], table[ROW_Q_MAX]
+    gain = np.empty(n)
+    drive_gain = np.empty(n)
+    for i in range(n):
+        gain[i] = bandwidth * inertia[i, i]
+        drive_gain[i] = viscous[i] + gain[i]
+    for i in range(n_a):
+        position_excess[i] = -math.inf
+    for j in range(n_u):
+        velocity_excess[j] = -math.inf
+    position = q.copy()
+    dq = rates.copy()
+    drive = np.empty(n)
+    ramped = np.empty(n_u)
+    for step in range(_braking_periods(command, braking, period) + 1):
+        _ramped(command, braking, step * period, ramped)
+        reference = np.dot(mapping, ramped)
+        for _ in range(substeps):
+            bias = gravity + np.dot(coriolis, dq)
+            for i in range(n):
+                drive[i] = _min(
+                    _max(drive_gain[i] * reference[i] - gain[i] * dq[i], -effort[i] - bias[i]),
+                    effort[i] - bias[i],
+                )
+            new = np.dot(carry, dq) + np.dot(push, drive)
+            for i in range(n_a):  # the soft stop of a joint past its limit
+                past = position[i] - q_max[i]
+                sign = 1.0
+                if past <= 0.0:
+                    past = q_min[i] - position[i]
+                    sign = -1.0
+                if past > 0.0:
+                    free = (new[i] - dq[i]) / h
+                    held = (1.0 - impedance) * free + impedance * (
+                        -damping * dq[i] - sign * stiffness * past
+                    )
+                    if sign * (held - free) < 0.0:
+                        scale = h * (held - free) / push[i, i]
+                        for m in range(n):
+                            new[m] += push[m, i] * scale
+            dq = new
+            for i in range(n):
+                position[i] += h * dq[i]
+            for i in range(n_a):
+                excess = _max(position[i] - q_max[i], q_min[i] - position[i])
+                if excess > position_excess[i]:
+                    position_excess[i] = excess
+            commands = np.dot(inverse, dq)
+            for j in range(n_u):
+                excess = abs(commands[j]) - speed_share * limit[j]
+                if excess > velocity_excess[j]:
+                    velocity_excess[j] = excess
+    for i in range(n_a):
+        rest = position[i] + dq[i] / bandwidth
+        excess = _max(rest - q_max[i], q_min[i] - rest)
+        if excess > position_excess[i]:
+            position_excess[i] = excess
+
+
+def _within(
+    position_excess: FloatArray,
+    velocity_excess: FloatArray,
+    position_bound: FloatArray,
+    velocity_bound: FloatArray,
+) -> bool:
+    """Whether every predicted excess is within its bound."""
+    for i in range(position_excess.size):
+        if position_excess[i] > position_bound[i]:
+            return False
+    within = True
+    for j in range(velocity_excess.size):
+        within = within and velocity_excess[j] <= velocity_bound[j]
+    return within
+
+
+def _blend(
+    fallback: FloatArray,
+    wanted: FloatArray,
+    cut: Any,
+    stage: int,
+    fraction: float,
+    out: FloatArray,
+) -> None:
+    """A candidate between the fallback and the wanted commands.
+
+    Stage 1: the ``cut`` commands moved ``fraction`` of the way from the fallback, the others as
+    wanted; stage 2: the ``cut`` commands at the fallback, the others ``fraction`` of the way.
+    """
+    for j in range(out.size):
+        moved = fallback[j] + fraction * (wanted[j] - fallback[j])
+        if cut[j]:
+            out[j] = moved if stage == 1 else fallback[j]
+        else:
+            out[j] = wanted[j] if stage == 1 else moved
+
+
+def _checked(
+    q: FloatArray,
+    rates: FloatArray,
+    gravity: FloatArray,
+    coriolis: FloatArray,
+    damped_inverse: FloatArray,
+    mapping: FloatArray,
+    inverse: FloatArray,
+    applied: FloatArray,
+    table: FloatArray,
+    scalars: FloatArray,
+    flags: Any,
+    work: FloatArray,
+    vectors: FloatArray,
+    safe: FloatArray,
+) -> int:
+    """Step 5: the planned reference checked by prediction, and cut back where it fails.
+
+    The plan passes when :func:`_predicted_excess` keeps every joint within its position
+    limits (up to the position slack) and every command within the check's speed. Else the
+    fallback, the last applied command ramped one period toward zero (the first period of the
+    braking plan the last check passed), is predicted too, and each excess may be as large as
+    the fallback's (or the slack). The commands that break their bound are moved toward the
+    fallback by the largest fraction that passes (bisection); where no fraction of them does
+    (a joint dragged by the others), they are held at the fallback and all the others are
+    scaled toward it instead.
+
+    Args:
+        q: Configuration ``(n,)``.
+        rates: Rates ``dq_0`` ``(n,)``.
+        gravity: ``g(q)`` ``(n,)``.
+        coriolis: ``C(q, dq_0)`` ``(n, n)``.
+        damped_inverse: ``(B + h F_v)^-1`` ``(n, n)``.
+        mapping: ``G(q)`` ``(n, n_u)``.
+        inverse: ``G(q)^+`` ``(n_u, n)``.
+        applied: The command the guard gave the period before ``(n_u,)``.
+        table: The guard's rows (``ROW_*``).
+        scalars: The guard's scalars (``SCALAR_*``).
+        flags: ``FLAG_*`` entries.
+        work: The work space (``WORK_INERTIA`` read).
+        vectors: The shared vectors (unused; kept for the parts' common signature).
+        safe: The planned reference in command space ``(n_u,)``; overwritten where cut.
+
+    Returns:
+        0 where the plan passed, 1 where the breaking commands alone were cut, 2 where all were.
+    """
+    n, n_u, n_a = rates.size, safe.size, flags[FLAG_N_A]
+    inertia = work[WORK_INERTIA]
+    h = scalars[SCALAR_PHYSICS_DT]
+    carry = np.dot(damped_inverse, inertia)
+    push = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            push[i, j] = h * damped_inverse[i, j]
+    position_excess = np.empty(n_a)
+    velocity_excess = np.empty(n_u)
+    arguments = (q, rates, inertia, gravity, coriolis, carry, push, mapping, inverse)
+    _predicted_excess(*arguments, safe, table, scalars, flags, position_excess, velocity_excess)
+    slack = scalars[SCALAR_POSITION_SLACK]
+    position_bound = np.full(n_a, slack)
+    velocity_bound = np.zeros(n_u)
+    if _within(position_excess, velocity_excess, position_bound, velocity_bound):
+        return 0
+    fallback = np.empty(n_u)
+    _ramped(applied, table[ROW_BRAKING], scalars[SCALAR_CONTROL_DT], fallback)
+    fallback_position = np.empty(n_a)
+    fallback_velocity = np.empty(n_u)
+    _predicted_excess(
+        *arguments, fallback, table, scalars, flags, fallback_position, fallback_velocity
+    )
+    position_grace, velocity_grace = scalars[SCALAR_POSITION_GRACE], scalars[SCALAR_VELOCITY_GRACE]
+    for i in range(n_a):
+        position_bound[i] = _max(fallback_position[i] + position_grace, slack)
+    for j in range(n_u):
+        velocity_bound[j] = _max(fallback_velocity[j] + velocity_grace, 0.0)
+    if _within(position_excess, velocity_excess, position_bound, velocity_bound):
+        return 0
+    cut = np.zeros(n_u, dtype=np.bool_)
+    for j in range(n_u):
+        cut[j] = velocity_excess[j] > velocity_bound[j] or (
+            j < n_a and position_excess[j] > position_bound[j]
+        )
+    wanted = safe.copy()
+    candidate = np.empty(n_u)
+    bisections = int(scalars[SCALAR_BISECTIONS])
+    for stage in (1, 2):
+        _blend(fallback, wanted, cut, stage, 0.0, candidate)
+        _predicted_excess(
+            *arguments, candidate, table, scalars, flags, position_excess, velocity_excess
+        )
+        if stage == 1 and not _within(
+            position_excess, velocity_excess, position_bound, velocity_bound
+        ):
+            continue
+        passed = 0.0
+        failed = 1.0
+        if stage == 2 and not _within(
+            position_excess, velocity_excess, position_bound, velocity_bound
+        ):
+            failed = 0.0  # nothing passes: the fallback itself
+        for _ in range(bisections if failed > 0.0 else 0):
+            middle = 0.5 * (passed + failed)
+            _blend(fallback, wanted, cut, stage, middle, candidate)
+            _predicted_excess(
+                *arguments, candidate, table, scalars, flags, position_excess, velocity_excess
+            )
+            if _within(position_excess, velocity_excess, position_bound, velocity_bound):
+                passed = middle
+            else:
+                failed = middle
+        _blend(fallback, wanted, cut, stage, passed, safe)
+        return stage
+    return 2  # not reached: stage 2 always returns
+
+
 _COMPILED: dict[str, Callable[..., Any]] = {}
 
 
@@ -589,6 +885,12 @@ def _compile() -> dict[str, Callable[..., Any]]:
             "_finish",
             "_reference",
             "_effort_period",
+            "_ramped",
+            "_braking_periods",
+            "_predicted_excess",
+            "_within",
+            "_blend",
+            "_checked",
         ),
         _COMPILED,
     )
@@ -597,7 +899,7 @@ def _compile() -> dict[str, Callable[..., Any]]:
 def guard_kernels() -> dict[str, Callable[..., Any]]:
     """The compiled parts of a period by name (compiled, or loaded, on first call).
 
-    ``_prepare``, ``_servo_steps``, ``_reference`` and ``_effort_period``, called in turn by
-    :meth:`carote.teleop.ServoGuard.limit` with NumPy's inverses in between.
+    ``_prepare``, ``_servo_steps``, ``_reference``, ``_effort_period`` and ``_checked``,
+    called in turn by :meth:`carote.teleop.ServoGuard.limit` with NumPy's inverses in between.
     """
     return _compile()

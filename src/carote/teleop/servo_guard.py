@@ -35,12 +35,30 @@ a joint that brakes for its position limit is pushed on by the others.
 4. where the linear prediction needs more effort than a motor has (``|n + a_k| > E``), predicts
    the period step by step with that motor's effort clipped and cuts the free joints' change
    back where that keeps a joint dragged by the others' coupling within its velocity limit.
-   The braking plans of step 1 are not re-checked under saturation: cutting the free joints
-   for them cost the ``delay`` scenario its convergence.
+   The braking plans of step 1 are not re-checked here (step 5 does);
+5. checks the planned reference by predicting the plant, and cuts it where the prediction
+   passes a limit. Steps 1-4 hold for one period and for the decoupled lag's rest point; they
+   miss what follows the period (a joint pressed against its limit by the others' coupling,
+   a motor saturated while the others brake, the plant's own joint-limit stop). Step 5
+   predicts the period step by step with the efforts clipped (the bias ``g(q) + C(q, dq_0)
+   dq_k`` of every step), the plant's soft stop on a joint past its limit, and then a braking
+   plan: every command ramped to zero at :attr:`ServoGuard.braking_rates` (``ddq_max`` for
+   the arm), one control period at a time, ending at the lag's rest. The plan passes when no
+   joint passes a position limit by more than :data:`POSITION_SLACK` and no command the box's
+   speed. Else the fallback, the last reference ramped one period toward zero (the first
+   period of the braking plan the last check passed), is predicted too; each excess may then
+   be as large as the fallback's, and the commands that break their bound are moved toward
+   the fallback by the largest fraction that passes (bisection); where none does (a joint
+   dragged by the others), they are held at the fallback and the others scaled toward it.
+
+The prediction holds ``B(q)``, ``g(q)`` and ``C(q, dq_0)`` fixed over the braking plan (up to
+0.2 s): with the whole arm at full speed near a limit it can be millimetres off, and some
+command sequences still pass a limit by a few mrad (``tests/test_orbit_servo_guard.py``).
 
 The reference is what the robot's drives receive (within the velocity limits); the box is what
-the controller's command is held to. Steps 1-4 run as compiled code
-(:mod:`carote.teleop._servo_guard_kernel`), the inverses in NumPy between its parts.
+the controller's command is held to. Steps 1-5 run as compiled code
+(:mod:`carote.teleop._servo_guard_kernel`), the inverses and Pinocchio's terms in NumPy between
+its parts.
 """
 
 from __future__ import annotations
@@ -72,6 +90,25 @@ _SHORTFALL_TOLERANCE = 1e-4
 _SHARES = (0.75, 0.5, 0.25, 0.0)
 #: Slope of a predicted rate in the step's fraction below which the rate counts as not moving.
 _SLOPE_THRESHOLD = 1e-12
+#: Predicted excess over a position limit [rad, m] that step 5 accepts: half the 1 mrad the
+#: limit measure (:data:`carote.experiments.orbit_measures.LIMIT_TOLERANCE`) counts as a
+#: violation, for a joint held against its stop (whose compliance the prediction models).
+POSITION_SLACK = 5e-4
+#: Time [s] in which the braking plan ramps a base command from its limit to zero (and an
+#: arm joint's, when no ``ddq_max`` is given).
+BRAKING_TIME_S = 0.2
+#: The plant's soft joint-limit stop, as MuJoCo's default ``solref = (0.02, 1)`` and
+#: ``solimp = (0.9, 0.95, ...)`` make it: impedance ``d`` (its smaller end: more give),
+#: damping ``b = 2 / (d_max tau)`` [1/s] and stiffness ``k = d / (d_max^2 tau^2)`` [1/s^2].
+_STOP_TIME, _STOP_IMPEDANCE, _STOP_IMPEDANCE_MAX = 0.02, 0.9, 0.95
+_STOP_DAMPING = 2.0 / (_STOP_IMPEDANCE_MAX * _STOP_TIME)
+_STOP_STIFFNESS = _STOP_IMPEDANCE / (_STOP_IMPEDANCE_MAX**2 * _STOP_TIME**2)
+#: Halvings of the fraction in step 5's search.
+_BISECTIONS = 6
+#: How much more than the fallback's predicted excess a cut command may have [rad; rad/s, m/s]:
+#: without it, a joint pressed against its stop by the others' coupling freezes the whole arm
+#: for micro-radians of difference between two plans that brake the same way.
+_POSITION_GRACE, _VELOCITY_GRACE = 1e-5, 1e-4
 
 
 class ServoGuard:
@@ -146,7 +183,7 @@ class ServoGuard:
         self._columns = np.asarray(robot.velocity_columns, dtype=np.int64)
         n, n_a, n_u = robot.n, robot.n_a, robot.n_u
         # What the compiled period (carote.teleop._servo_guard_kernel) reads, packed once.
-        table = np.zeros((8, max(n, n_u)))
+        table = np.zeros((kernel.TABLE_ROWS, max(n, n_u)))
         table[kernel.ROW_SPEED, :n_u] = self._speed
         table[kernel.ROW_LIMIT, :n_u] = self._limit
         table[kernel.ROW_VISCOUS, :n] = self._viscous
@@ -157,9 +194,17 @@ class ServoGuard:
         table[kernel.ROW_Q_MIN, :n_a] = self._limits.q_min
         table[kernel.ROW_Q_MAX, :n_a] = self._limits.q_max
         table[kernel.ROW_FINITE_SPEED, :n_a] = self._limits.finite_speed
+        if self._effort is None:  # the prediction's efforts are then unbounded
+            table[kernel.ROW_EFFORT, :n] = np.inf
+        braking = np.where(np.isfinite(self._limit), self._limit, 0.0) / BRAKING_TIME_S
+        if self.ddq_max is not None:
+            braking[:n_a] = self.ddq_max
+        #: Rate at which step 5's braking plan ramps each command to zero ``(n_u,)``.
+        self.braking_rates = braking
+        table[kernel.ROW_BRAKING, :n_u] = braking
         self._table = table
         self._matrices = np.stack([self.physics_dt * np.diag(self._viscous), np.eye(n)])
-        scalars = np.empty(8)
+        scalars = np.empty(kernel.SCALAR_COUNT)
         scalars[kernel.SCALAR_BANDWIDTH] = self.bandwidth
         scalars[kernel.SCALAR_PHYSICS_DT] = self.physics_dt
         scalars[kernel.SCALAR_CONTROL_DT] = self.control_dt
@@ -168,6 +213,14 @@ class ServoGuard:
         scalars[kernel.SCALAR_TOLERANCE] = _SHORTFALL_TOLERANCE
         scalars[kernel.SCALAR_BRAKING_SHARE] = BRAKING_SHARE
         scalars[kernel.SCALAR_MIN_BRAKING] = _MIN_BRAKING
+        scalars[kernel.SCALAR_POSITION_SLACK] = POSITION_SLACK
+        scalars[kernel.SCALAR_CHECK_SPEED] = 1.0 - margin  # the box's speeds
+        scalars[kernel.SCALAR_STOP_IMPEDANCE] = _STOP_IMPEDANCE
+        scalars[kernel.SCALAR_STOP_DAMPING] = _STOP_DAMPING
+        scalars[kernel.SCALAR_STOP_STIFFNESS] = _STOP_STIFFNESS
+        scalars[kernel.SCALAR_BISECTIONS] = _BISECTIONS
+        scalars[kernel.SCALAR_POSITION_GRACE] = _POSITION_GRACE
+        scalars[kernel.SCALAR_VELOCITY_GRACE] = _VELOCITY_GRACE
         self._scalars = scalars
         self._shares = np.asarray(_SHARES, dtype=np.float64)
         # The box brakes on the motors' spare effort when both limits are known (else it is
@@ -191,15 +244,23 @@ class ServoGuard:
         self.last_fraction = 1.0
         #: The last command as the box holds it ``(n_u,)`` (the reference serves it).
         self.last_command = np.zeros(robot.n_u)
+        #: The last reference the guard gave ``(n_u,)``: step 5's fallback brakes from it.
+        self.last_reference = np.zeros(robot.n_u)
+        #: What step 5 did in the last period: 0 the plan passed, 1 the commands that broke a
+        #: bound were cut, 2 all were.
+        self.last_check = 0
+        #: The reference steps 1-4 planned in the last period, before step 5's check ``(n_u,)``.
+        self.last_plan = np.zeros(robot.n_u)
 
     def limit(
         self, q: npt.ArrayLike, dq: npt.ArrayLike, u: npt.ArrayLike
     ) -> tuple[FloatArray, bool]:
         """The servo reference to apply for the next period, and whether it differs from ``u``.
 
-        One inertia ``B(q)`` (CRBA) and one ``n(q, dq)`` (RNEA) per call; everything else is
-        a handful of ``(n, n)`` products and solves, run as one compiled function
-        (:mod:`carote.teleop._servo_guard_kernel`).
+        One inertia ``B(q)`` (CRBA), one ``n(q, dq)`` (RNEA), ``g(q)`` and ``C(q, dq)`` per
+        call; everything else is ``(n, n)`` products and solves run as compiled code
+        (:mod:`carote.teleop._servo_guard_kernel`): a handful for steps 1-4, and step 5's
+        prediction (one for a plan clear of the limits, up to sixteen where it cuts).
 
         Args:
             q: Measured configuration ``(n,)`` [rad, m].
@@ -207,7 +268,8 @@ class ServoGuard:
             u: Received command ``(n_u,)``.
 
         Returns:
-            ``(u_safe, clipped)``: the reference in command space (within the velocity limits).
+            ``(u_safe, clipped)``: the reference in command space (within the velocity limits),
+            and whether the box or step 5 cut the command.
         """
         robot = self.robot
         q = robot.check_configuration(q)
@@ -281,9 +343,10 @@ class ServoGuard:
             vectors,
             safe,
         )
+        damped = np.linalg.inv(work[kernel.WORK_DAMPED])  # (B + h F_v)^-1
         if saturated:
             parts["_effort_period"](
-                np.linalg.inv(work[kernel.WORK_DAMPED]),  # (B + h F_v)^-1
+                damped,
                 inverse,
                 rates,
                 self._table,
@@ -294,10 +357,36 @@ class ServoGuard:
                 vectors,
                 safe,
             )
+        planned = safe.copy()
+        columns = self._columns
+        self._pinocchio_rates[columns] = rates
+        gravity = pin.computeGeneralizedGravity(model, data, q_pin)[columns]
+        coriolis = pin.computeCoriolisMatrix(model, data, q_pin, self._pinocchio_rates)
+        self.last_check = int(
+            parts["_checked"](
+                q,
+                rates,
+                gravity,
+                np.ascontiguousarray(coriolis[np.ix_(columns, columns)]),
+                damped,
+                mapping,
+                inverse,
+                self.last_reference,
+                self._table,
+                self._scalars,
+                self._flags,
+                work,
+                vectors,
+                safe,
+            )
+        )
         fractions = vectors[kernel.VECTOR_FRACTIONS]
         self.last_fraction = min(float(fractions[0]), float(fractions[1]))
         self.last_command = boxed
-        return safe, bool(clipped)
+        self.last_reference = safe.copy()
+        self.last_plan = planned
+        changed = self.last_check > 0 and bool(np.any(safe != planned))
+        return safe, bool(clipped) or changed
 
     def _steps(self, inertia: FloatArray) -> FloatArray:
         """``D^k`` for ``k = 1..N`` ``(N, n, n)`` for the inertia ``B(q)``, in NumPy.
