@@ -665,19 +665,33 @@ def _predicted_excess(
         velocity_excess[j] = -math.inf
     position = q.copy()
     dq = rates.copy()
+    new = np.empty(n)
     drive = np.empty(n)
     ramped = np.empty(n_u)
+    reference = np.empty(n)
+    # Plain loops on preallocated rows: for (8, 8) products they cost a fraction of np.dot's
+    # call overhead, and the prediction takes up to a few hundred steps.
     for step in range(_braking_periods(command, braking, period) + 1):
         _ramped(command, braking, step * period, ramped)
-        reference = np.dot(mapping, ramped)
+        for i in range(n):
+            total = 0.0
+            for j in range(n_u):
+                total += mapping[i, j] * ramped[j]
+            reference[i] = total
         for _ in range(substeps):
-            bias = gravity + np.dot(coriolis, dq)
             for i in range(n):
+                bias = gravity[i]
+                for j in range(n):
+                    bias += coriolis[i, j] * dq[j]
                 drive[i] = _min(
-                    _max(drive_gain[i] * reference[i] - gain[i] * dq[i], -effort[i] - bias[i]),
-                    effort[i] - bias[i],
+                    _max(drive_gain[i] * reference[i] - gain[i] * dq[i], -effort[i] - bias),
+                    effort[i] - bias,
                 )
-            new = np.dot(carry, dq) + np.dot(push, drive)
+            for i in range(n):
+                total = 0.0
+                for j in range(n):
+                    total += carry[i, j] * dq[j] + push[i, j] * drive[j]
+                new[i] = total
             for i in range(n_a):  # the soft stop of a joint past its limit
                 past = position[i] - q_max[i]
                 sign = 1.0
@@ -693,16 +707,18 @@ def _predicted_excess(
                         scale = h * (held - free) / push[i, i]
                         for m in range(n):
                             new[m] += push[m, i] * scale
-            dq = new
             for i in range(n):
+                dq[i] = new[i]
                 position[i] += h * dq[i]
             for i in range(n_a):
                 excess = _max(position[i] - q_max[i], q_min[i] - position[i])
                 if excess > position_excess[i]:
                     position_excess[i] = excess
-            commands = np.dot(inverse, dq)
             for j in range(n_u):
-                excess = abs(commands[j]) - speed_share * limit[j]
+                total = 0.0
+                for i in range(n):
+                    total += inverse[j, i] * dq[i]
+                excess = abs(total) - speed_share * limit[j]
                 if excess > velocity_excess[j]:
                     velocity_excess[j] = excess
     for i in range(n_a):
@@ -749,12 +765,40 @@ def _blend(
             out[j] = wanted[j] if stage == 1 else moved
 
 
+def _inverse(matrix: FloatArray) -> FloatArray:
+    """``matrix^-1`` by Gauss-Jordan elimination with partial pivoting (a small, regular one)."""
+    n = matrix.shape[0]
+    work = matrix.copy()
+    out = np.eye(n)
+    for column in range(n):
+        pivot = column
+        for row in range(column + 1, n):
+            if abs(work[row, column]) > abs(work[pivot, column]):
+                pivot = row
+        if pivot != column:
+            for k in range(n):
+                work[column, k], work[pivot, k] = work[pivot, k], work[column, k]
+                out[column, k], out[pivot, k] = out[pivot, k], out[column, k]
+        scale = 1.0 / work[column, column]
+        for k in range(n):
+            work[column, k] *= scale
+            out[column, k] *= scale
+        for row in range(n):
+            if row != column:
+                factor = work[row, column]
+                if factor != 0.0:
+                    for k in range(n):
+                        work[row, k] -= factor * work[column, k]
+                        out[row, k] -= factor * out[column, k]
+    return out
+
+
 def _checked(
     q: FloatArray,
     rates: FloatArray,
     gravity: FloatArray,
-    coriolis: FloatArray,
-    damped_inverse: FloatArray,
+    coriolis_full: FloatArray,
+    columns: Any,
     mapping: FloatArray,
     inverse: FloatArray,
     applied: FloatArray,
@@ -780,15 +824,15 @@ def _checked(
         q: Configuration ``(n,)``.
         rates: Rates ``dq_0`` ``(n,)``.
         gravity: ``g(q)`` ``(n,)``.
-        coriolis: ``C(q, dq_0)`` ``(n, n)``.
-        damped_inverse: ``(B + h F_v)^-1`` ``(n, n)``.
+        coriolis_full: Pinocchio's ``C(q, dq_0)`` ``(nv, nv)``.
+        columns: Pinocchio's velocity index of each coordinate ``(n,)``.
         mapping: ``G(q)`` ``(n, n_u)``.
         inverse: ``G(q)^+`` ``(n_u, n)``.
         applied: The command the guard gave the period before ``(n_u,)``.
         table: The guard's rows (``ROW_*``).
         scalars: The guard's scalars (``SCALAR_*``).
         flags: ``FLAG_*`` entries.
-        work: The work space (``WORK_INERTIA`` read).
+        work: The work space (``WORK_INERTIA`` and ``WORK_DAMPED`` read).
         vectors: The shared vectors (unused; kept for the parts' common signature).
         safe: The planned reference in command space ``(n_u,)``; overwritten where cut.
 
@@ -798,6 +842,11 @@ def _checked(
     n, n_u, n_a = rates.size, safe.size, flags[FLAG_N_A]
     inertia = work[WORK_INERTIA]
     h = scalars[SCALAR_PHYSICS_DT]
+    coriolis = np.empty((n, n))
+    for a in range(n):
+        for b in range(n):
+            coriolis[a, b] = coriolis_full[columns[a], columns[b]]
+    damped_inverse = _inverse(work[WORK_DAMPED])
     carry = np.dot(damped_inverse, inertia)
     push = np.empty((n, n))
     for i in range(n):
@@ -890,6 +939,7 @@ def _compile() -> dict[str, Callable[..., Any]]:
             "_predicted_excess",
             "_within",
             "_blend",
+            "_inverse",
             "_checked",
         ),
         _COMPILED,

@@ -343,10 +343,9 @@ class ServoGuard:
             vectors,
             safe,
         )
-        damped = np.linalg.inv(work[kernel.WORK_DAMPED])  # (B + h F_v)^-1
         if saturated:
             parts["_effort_period"](
-                damped,
+                np.linalg.inv(work[kernel.WORK_DAMPED]),  # (B + h F_v)^-1
                 inverse,
                 rates,
                 self._table,
@@ -367,8 +366,8 @@ class ServoGuard:
                 q,
                 rates,
                 gravity,
-                np.ascontiguousarray(coriolis[np.ix_(columns, columns)]),
-                damped,
+                coriolis,
+                columns,
                 mapping,
                 inverse,
                 self.last_reference,
