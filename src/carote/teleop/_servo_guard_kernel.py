@@ -12,8 +12,11 @@ It does what the NumPy code did, operation for operation, so a run is the same b
 every element-wise step in the same order (``np.maximum(a, b)`` is ``a if a > b else b``, as
 NumPy's gives ``b`` for equal operands), every product through BLAS (``np.dot``, as NumPy's
 ``@``), and every inverse as NumPy's: LAPACK's ``gesv`` against the identity
-(``np.linalg.solve``). Compiled with numba on first use and cached on disk next to this file
-(numba keys the cache on this file: an edit here recompiles it); works on checked inputs.
+(``np.linalg.solve``). Step 5 (:func:`_checked`: the prediction of the period and its braking
+plan, and the cut where it passes a limit) has no NumPy original: it is written in plain loops
+for speed, its own small inverse included. Compiled with numba on first use and cached on disk
+next to this file (numba keys the cache on this file: an edit here recompiles it); works on
+checked inputs.
 """
 
 from __future__ import annotations
