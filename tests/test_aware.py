@@ -117,13 +117,6 @@ def test_the_reflex_fires_within_two_periods_of_detection(pillar_runs: dict[str,
     assert 0.0 <= started - t_detect <= 2 * CONTROL_DT + 1e-9
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 15: with the ServoGuard as the robot-side guard (issue 13) the bar contact is "
-    "detected over 3 periods instead of 1 and the later, re-isolated estimate (x 0.125 m vs "
-    "0.200 m true) is mapped: the sphere ends 69 mm from the contact against the 40 mm bound "
-    "(the first estimate was 29 mm off)",
-)
 def test_the_mapped_obstacle_is_where_the_contact_was(pillar_runs: dict[str, RunLog]) -> None:
     log = pillar_runs["bar"]
     force = np.asarray(log.force_n)
@@ -158,14 +151,13 @@ def test_the_recovered_run_keeps_clear_of_the_mapped_obstacle(
 ) -> None:
     """Clearance from the controller's (larger than true) link shapes, over the recovery.
 
-    The clearance potentials in the self-motion are what keep it positive: without them
-    (``clearance_gain = 0``, the collision level alone) the discrete velocity damper lets the
-    upper arm overshoot into the mapped sphere by about half a millimetre.
+    Both with the clearance potentials in the self-motion and without them (the collision
+    level alone) it stays positive: 3.4 and 4.6 mm when measured. Before the robot-side guard
+    checked its braking plan (issue 13), the collision level alone let the upper arm overshoot
+    into the mapped sphere by about half a millimetre and only the potentials kept it clear.
     """
     assert _recovering_clearance(pillar_runs["bar"]) > 0.0
-    assert _recovering_clearance(pillar_runs["bar_no_clearance"]) < _recovering_clearance(
-        pillar_runs["bar"]
-    )
+    assert _recovering_clearance(pillar_runs["bar_no_clearance"]) > 0.0
 
 
 def test_with_the_observer_disabled_the_run_equals_todays_controller(

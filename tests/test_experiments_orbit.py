@@ -293,20 +293,7 @@ def test_noise_free_scenarios_meet_the_orbit_bounds(
         assert summary["min_clearance_m"] > 0.0
 
 
-#: The delay scenario: operator-side control over 100 ms each way; the guard still lets a joint
-#: pass a limit on a few physics steps.
-_DELAY_PASSES_A_LIMIT = pytest.mark.xfail(
-    strict=True,
-    reason="issue 13: in `delay` (predictor and command playout at the default gains) the "
-    "plant still passes a limit on a few physics steps (5 joint-limit, 2 velocity-limit steps, "
-    "up to 1.5e-3 rad/s over): the guard's servo model (carote.teleop.ServoGuard).",
-)
-
-
-@pytest.mark.parametrize(
-    "name",
-    [pytest.param(n, marks=_DELAY_PASSES_A_LIMIT) if n == "delay" else n for n in NOISE_FREE],
-)
+@pytest.mark.parametrize("name", NOISE_FREE)
 def test_noise_free_scenarios_never_pass_a_limit_on_the_plant(
     tmp_path_factory: pytest.TempPathFactory, name: str
 ) -> None:
@@ -411,10 +398,11 @@ def test_combined_course_compensation_recovers_what_the_delay_costs(
 @pytest.mark.xfail(
     strict=True,
     reason="issue 13: on the combined course as shipped (predictor, command playout, target "
-    "estimator) the run converges at 2.4 s with no limit step and 0.6 % chatter, but its RCM "
-    "RMS from then on is 5.8 mm (max 16 mm): in the fourth move arm_joint_2 reaches its limit "
-    "and SNS scales the sagittal orbit level to 0 for 3.5 s. The same course on a clean link "
-    "gives 7.9 mm (max 21 mm): the course, not the disturbances.",
+    "estimator) the run converges at 2.4 s with no limit step and 1.3 % chatter, but its RCM "
+    "RMS from then on is 5.4 mm (max 28 mm): in the fourth move arm_joint_2 reaches its limit "
+    "and SNS scales the sagittal orbit level to 0 for seconds. The same course on a clean link "
+    "gives more (7.9 mm before this session's trade and guard): the course, not the "
+    "disturbances.",
 )
 def test_combined_course_meets_the_issue_13_bar(tmp_path_factory: pytest.TempPathFactory) -> None:
     summary = _combined({}, tmp_path_factory)

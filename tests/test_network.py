@@ -292,14 +292,12 @@ compensation = "predictor"
 """
 
 
-def test_command_playout_makes_the_operator_side_predictor_hold_its_limits(
-    tmp_path: Path,
-) -> None:
+def test_command_playout_makes_the_operator_side_predictor_smooth(tmp_path: Path) -> None:
     """Closed loop in MuJoCo, the default gains, 100 +- 20 ms each way: uncompensated, the loop
     oscillates and never converges; with the predictor alone, commands applied as they arrive
-    leave it guessing when each acted (limit steps on the plant, some chatter); played back at a
-    fixed latency, the same controller converges within its limits with less chatter and a
-    lower RMS."""
+    leave it guessing when each acted (chatter, a larger RCM error); played back at a fixed
+    latency, the same controller converges within its limits with a seventh of the chatter and
+    a third of the RMS."""
     arriving = load_scenario(OPERATOR_SIDE, "arriving")
     played = replace(arriving, name="played", network={**arriving.network, "command_playout": True})
     raw = replace(arriving, name="raw", network={**arriving.network, "compensation": "none"})
@@ -308,9 +306,9 @@ def test_command_playout_makes_the_operator_side_predictor_hold_its_limits(
     ringing = run_orbit(raw, tmp_path, progress=False, plot=False)
     assert not ringing["converged"]
     assert ringing["rcm_error_rms_m"] > 0.05
-    assert rough["joint_limit_violations"] > 0
+    assert rough["converged"]
     assert smooth["converged"]
     assert smooth["joint_limit_violations"] == 0
     assert smooth["velocity_limit_violations"] == 0
-    assert smooth["chatter_fraction"] < 0.5 * rough["chatter_fraction"]
-    assert smooth["rcm_error_rms_m"] < rough["rcm_error_rms_m"]
+    assert smooth["chatter_fraction"] < 0.25 * rough["chatter_fraction"]
+    assert smooth["rcm_error_rms_m"] < 0.5 * rough["rcm_error_rms_m"]
