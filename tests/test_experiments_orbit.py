@@ -401,8 +401,7 @@ def test_combined_course_compensation_recovers_what_the_delay_costs(
     "estimator) the run converges at 2.4 s with no limit step and 1.3 % chatter, but its RCM "
     "RMS from then on is 5.4 mm (max 28 mm): in the fourth move arm_joint_2 reaches its limit "
     "and SNS scales the sagittal orbit level to 0 for seconds. The same course on a clean link "
-    "gives more (7.9 mm before this session's trade and guard): the course, not the "
-    "disturbances.",
+    "gives 7.6 mm (max 20 mm): the course, not the disturbances.",
 )
 def test_combined_course_meets_the_issue_13_bar(tmp_path_factory: pytest.TempPathFactory) -> None:
     summary = _combined({}, tmp_path_factory)

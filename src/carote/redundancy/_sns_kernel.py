@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from carote import jacobi_kernel
 from carote.numba_kernels import jit_in_place
 from carote.validation import FloatArray
 
@@ -270,32 +271,8 @@ def _jacobi_columns(W: FloatArray) -> tuple[FloatArray, FloatArray]:
     Returns ``(W V, V)`` with ``V`` orthogonal: the columns of ``W V`` are the singular
     vectors ``u_k`` scaled by the singular values ``sigma_k``, those of ``V`` the ``v_k``.
     """
-    p, q = W.shape
-    V = np.eye(q)
-    for _ in range(60):  # quadratic convergence: a handful of sweeps in practice
-        rotated = False
-        for i in range(q - 1):
-            for j in range(i + 1, q):
-                alpha = beta = gamma = 0.0
-                for r in range(p):
-                    alpha += W[r, i] * W[r, i]
-                    beta += W[r, j] * W[r, j]
-                    gamma += W[r, i] * W[r, j]
-                if gamma == 0.0 or abs(gamma) <= 1e-15 * math.sqrt(alpha * beta):
-                    continue
-                rotated = True
-                zeta = (beta - alpha) / (2.0 * gamma)
-                t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
-                c = 1.0 / math.sqrt(1.0 + t * t)
-                s = c * t
-                for r in range(p):
-                    w_i, w_j = W[r, i], W[r, j]
-                    W[r, i], W[r, j] = c * w_i - s * w_j, s * w_i + c * w_j
-                for r in range(q):
-                    v_i, v_j = V[r, i], V[r, j]
-                    V[r, i], V[r, j] = c * v_i - s * v_j, s * v_i + c * v_j
-        if not rotated:
-            break
+    V = np.eye(W.shape[1])
+    jacobi_kernel.orthogonal_columns(W, V)
     return W, V
 
 
@@ -623,7 +600,8 @@ _COMPILED: dict[str, Callable[..., Any]] = {}
 def _compile() -> dict[str, Callable[..., Any]]:
     """Compile the loops (or load them from numba's cache) once per process."""
     # Each function is compiled and bound in place of its Python version, so the ones
-    # compiled after it call it as a compiled function.
+    # compiled after it call it as a compiled function (the Jacobi rotations first).
+    jacobi_kernel.compile_jacobi()
     return jit_in_place(
         globals(),
         (

@@ -23,47 +23,11 @@ from typing import Any
 
 import numpy as np
 
+from carote import jacobi_kernel
 from carote.numba_kernels import jit_in_place
 from carote.validation import FloatArray
 
 __all__ = ["least_motion_kernel", "trade_kernel"]
-
-
-def _orthogonal_columns(W: FloatArray, V: FloatArray) -> None:
-    """One-sided Jacobi (Hestenes): rotate the columns of ``W`` ``(p, q)`` in place until orthogonal.
-
-    Every rotation is applied to the columns of ``V`` ``(q, q)`` too: from ``W = B V_0`` with
-    ``V_0`` orthogonal, the rotated ``W`` has columns ``sigma_k u_k`` (the singular values of
-    ``B`` times its left singular vectors) and ``V`` holds its right singular vectors. For the
-    few columns here (one per equality row) this costs a fraction of LAPACK's SVD and is
-    accurate to the last digits in the small singular values; started from the last
-    iteration's ``V``, when the matrix has changed by one row, it takes a sweep or two.
-    """
-    p, q = W.shape
-    for _ in range(60):  # quadratic convergence: a handful of sweeps in practice
-        rotated = False
-        for i in range(q - 1):
-            for j in range(i + 1, q):
-                alpha = beta = gamma = 0.0
-                for r in range(p):
-                    alpha += W[r, i] * W[r, i]
-                    beta += W[r, j] * W[r, j]
-                    gamma += W[r, i] * W[r, j]
-                if gamma == 0.0 or abs(gamma) <= 1e-15 * math.sqrt(alpha * beta):
-                    continue
-                rotated = True
-                zeta = (beta - alpha) / (2.0 * gamma)
-                t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
-                c = 1.0 / math.sqrt(1.0 + t * t)
-                s = c * t
-                for r in range(p):
-                    w_i, w_j = W[r, i], W[r, j]
-                    W[r, i], W[r, j] = c * w_i - s * w_j, s * w_i + c * w_j
-                for r in range(q):
-                    v_i, v_j = V[r, i], V[r, j]
-                    V[r, i], V[r, j] = c * v_i - s * v_j, s * v_i + c * v_j
-        if not rotated:
-            break
 
 
 def _least_motion(
@@ -132,7 +96,7 @@ def _least_motion(
                 for r in range(m):
                     total += A[r, free[i]] * V[r, c]
                 W[i, c] = total
-        _orthogonal_columns(W, V)
+        jacobi_kernel.orthogonal_columns(W, V)
         norms2 = np.zeros(m)
         largest2 = 0.0
         for k in range(m):
@@ -325,7 +289,8 @@ _COMPILED: dict[str, Callable[..., Any]] = {}
 
 def _compile() -> dict[str, Callable[..., Any]]:
     """Compile the loop (or load it from numba's cache) once per process."""
-    return jit_in_place(globals(), ("_orthogonal_columns", "_least_motion", "_trade"), _COMPILED)
+    jacobi_kernel.compile_jacobi()
+    return jit_in_place(globals(), ("_least_motion", "_trade"), _COMPILED)
 
 
 def least_motion_kernel() -> Callable[..., FloatArray]:
