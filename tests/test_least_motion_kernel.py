@@ -15,7 +15,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-from scipy.optimize import minimize
 
 from carote.control.link_shapes import link_shapes
 from carote.experiments.orbit import experiment_params, scenario_from_data, scripted_command
@@ -26,6 +25,7 @@ from carote.robots.youbot_description import LINK_SHAPES
 from carote.teleop import OrbitController
 from carote.teleop.least_motion import least_motion, least_motion_reference
 from carote.teleop.stack_solver import StackSolver
+from tests.qp_reference import slsqp_optimum
 
 
 def _problem(
@@ -61,23 +61,6 @@ def _kinematic_chatter(index: int) -> None:
         q = robot.integrate(q, out.u, 0.01)
 
 
-def _slsqp(
-    A: np.ndarray, start: np.ndarray, lower: np.ndarray, upper: np.ndarray, reference: np.ndarray
-) -> float:
-    """The QP's optimal value by SciPy's SLSQP (the general solver)."""
-    target = A @ start
-    result = minimize(
-        lambda x: 0.5 * np.sum((x - reference) ** 2),
-        start,
-        jac=lambda x: x - reference,
-        bounds=list(zip(lower, upper, strict=True)),
-        constraints=[{"type": "eq", "fun": lambda x: A @ x - target}],
-        method="SLSQP",
-        options={"ftol": 1e-14, "maxiter": 500},
-    )
-    return float(result.fun)
-
-
 @pytest.mark.parametrize("seed", range(4))
 def test_compiled_matches_the_numpy_reference(seed: int) -> None:
     """Same optimum to rounding on 100 random problems, each feasible with the rows kept."""
@@ -101,7 +84,8 @@ def test_compiled_reaches_the_optimum_of_a_general_solver() -> None:
         lower, upper = np.maximum(lower, -1.0), np.minimum(upper, 1.0)  # SLSQP wants finite
         y = least_motion(A, start, lower, upper, reference)
         assert (
-            0.5 * np.sum((y - reference) ** 2) <= _slsqp(A, start, lower, upper, reference) + 1e-7
+            0.5 * np.sum((y - reference) ** 2)
+            <= slsqp_optimum(A, start, lower, upper, reference) + 1e-7
         )
 
 

@@ -14,7 +14,6 @@ import dataclasses
 
 import numpy as np
 import pytest
-from scipy.optimize import minimize
 
 from carote.control.link_shapes import link_shapes
 from carote.experiments.orbit import experiment_params, scenario_from_data, scripted_command
@@ -27,6 +26,7 @@ from carote.teleop import OrbitController
 from carote.teleop.least_motion import least_motion
 from carote.teleop.levels import TaskLevel
 from carote.teleop.stack_solver import StackSolver
+from tests.qp_reference import slsqp_optimum
 
 
 def _kinematic_chatter(index: int, weight: float, release: float = 0.0) -> tuple[float, float]:
@@ -51,23 +51,6 @@ def _kinematic_chatter(index: int, weight: float, release: float = 0.0) -> tuple
     measure = chatter_measure(u, robot.velocity_limit, robot.command_names, scenario.duration_s)
     last = u[-round(1.0 / dt) :] / np.asarray(robot.velocity_limit)
     return measure.chatter_fraction, float(np.sqrt(np.mean(last**2)))
-
-
-def _slsqp_optimum(
-    A: np.ndarray, start: np.ndarray, lower: np.ndarray, upper: np.ndarray, reference: np.ndarray
-) -> float:
-    """The QP's optimal value by SciPy's SLSQP (the reference solver)."""
-    target = A @ start
-    result = minimize(
-        lambda x: 0.5 * np.sum((x - reference) ** 2),
-        start,
-        jac=lambda x: x - reference,
-        bounds=list(zip(lower, upper, strict=True)),
-        constraints=[{"type": "eq", "fun": lambda x: A @ x - target}],
-        method="SLSQP",
-        options={"ftol": 1e-14, "maxiter": 500},
-    )
-    return float(0.5 * np.sum((result.x - reference) ** 2))
 
 
 @pytest.mark.parametrize("index", [30, 15])
@@ -146,7 +129,7 @@ def test_least_motion_matches_a_general_solver() -> None:
         assert np.all(y >= lower - 1e-12)
         assert np.all(y <= upper + 1e-12)
         np.testing.assert_allclose(A @ y, A @ start, atol=1e-9)
-        best = _slsqp_optimum(A, start, lower, upper, reference)
+        best = slsqp_optimum(A, start, lower, upper, reference)
         ours = 0.5 * np.sum((y - reference) ** 2)
         assert ours <= best + 1e-7
 
