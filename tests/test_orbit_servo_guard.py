@@ -219,7 +219,7 @@ def test_adversarial_commands_keep_the_plant_within_a_few_mrad_of_its_limits(
 @pytest.mark.xfail(
     reason="issue 13: the guard's prediction holds B(q) fixed over its braking plan; with the "
     "whole arm at full speed near a limit, some sequences still pass a position limit by 1-5 mrad",
-    strict=False,
+    strict=True,
 )
 def test_adversarial_commands_never_pass_a_limit(plant: YoubotPlant) -> None:
     """The bar of issue 13: 0 violation steps for any command sequence."""
