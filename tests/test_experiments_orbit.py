@@ -395,14 +395,6 @@ def test_combined_course_compensation_recovers_what_the_delay_costs(
         assert compensated["min_clearance_m"] > 0.0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 13: on the combined course as shipped (predictor, command playout, target "
-    "estimator) the run converges at 2.4 s with no limit step and 1.3 % chatter, but its RCM "
-    "RMS from then on is 5.4 mm (max 28 mm): in the fourth move arm_joint_2 reaches its limit "
-    "and SNS scales the sagittal orbit level to 0 for seconds. The same course on a clean link "
-    "gives 7.6 mm (max 20 mm): the course, not the disturbances.",
-)
 def test_combined_course_meets_the_issue_13_bar(tmp_path_factory: pytest.TempPathFactory) -> None:
     summary = _combined({}, tmp_path_factory)
     assert summary["converged"]

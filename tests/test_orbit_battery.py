@@ -133,3 +133,24 @@ def test_interrupted_battery_keeps_finished_runs(
     assert result["finished"] == 0
     assert not (folder / "runs.jsonl").exists()  # the interrupted run is not counted as done
     assert json.loads((folder / "aggregate.json").read_text())["interrupted"]
+
+
+def test_a_held_unreachable_command_stops_the_self_motion(tmp_path: Path) -> None:
+    """Battery 2026, scenario 17 (robot-side, an obstacle in the way): the command is found
+    unreachable and held. While held, the self-motion's manipulability term used to move the
+    arm on in its null space at 2.7 % of the rate limits (``hold_rate_fraction`` 0.027): the
+    robot now holds still, and its manipulability stops changing."""
+    import numpy as np
+
+    from carote.experiments.orbit import load_scenario, run_orbit
+    from carote.robots import youbot
+
+    text = orbit_battery.scenario_toml(orbit_battery.random_orbit_scenario(2026, 17))
+    scenario = load_scenario(text, "held")
+    run_orbit(scenario, tmp_path, progress=False, plot=False)
+    with np.load(tmp_path / "orbit_held" / "timeseries.npz") as series:
+        t, u, w = series["t"], series["u"], series["w"]
+    last = t >= t[-1] - 1.0
+    rate = np.sqrt(np.mean((u[last] / youbot().velocity_limit) ** 2, axis=0))
+    assert rate.max() <= orbit_battery.HOLD_RATE_FRACTION
+    assert abs(w[last][-1] - w[last][0]) < 1e-3

@@ -118,6 +118,9 @@ class OrbitController:
             JointLimitMotion(params),
             ClearanceMotion(params, self.links),
         )
+        #: The terms that only improve the pose (not safety): left out while a command is held
+        #: as unreachable, so that the robot then holds still.
+        self._optimizing_terms = self._gradient_terms[:2]
 
     def reset(self) -> None:
         """Forget the line parameter, the previous command and the previous orbit point."""
@@ -166,7 +169,7 @@ class OrbitController:
         camera_level = self._camera_level.evaluate(period)
         alignment = self._alignment.evaluate(period)
         self_collision = self._self_collision.evaluate(period)
-        dq_null = self._null_space_motion(period, self_collision.motion)
+        dq_null = self._null_space_motion(period, self_collision.motion, self._reach.holding)
         lower, upper = self._box.bounds(state, dt, self._previous_u)
         n_u = self.robot.n_u
         u = np.zeros(n_u)
@@ -256,11 +259,20 @@ class OrbitController:
         )
 
     def _null_space_motion(
-        self, period: OrbitPeriod, self_collision: FloatArray | None
+        self, period: OrbitPeriod, self_collision: FloatArray | None, holding: bool = False
     ) -> FloatArray:
-        """The self-motion terms' sum over the commands, and the line parameter's rate."""
+        """The self-motion terms' sum over the commands, and the line parameter's rate.
+
+        While ``holding`` (the command found unreachable) the terms that only improve the pose
+        (manipulability, distance from the joint limits) are left out: a held robot that went on
+        climbing the manipulability gradient would drift in its null space (issue 13's battery:
+        85 % of the unreachable runs that did not hold still drifted so, at 2-3 % of the joint
+        rate limits). The safety terms (self-collision, clearance) stay.
+        """
         motion: FloatArray | None = None
         for term in self._gradient_terms:
+            if holding and term in self._optimizing_terms:
+                continue
             reference = term.reference(period)
             if reference is not None:
                 motion = reference if motion is None else motion + reference

@@ -7,19 +7,19 @@ damped Jacobian's direction flips across the stretched pose, the discrete loop a
 full joint rate every other period (a period-2 limit cycle).
 
 :class:`ReachMonitor` watches the tip error while the operator's command stays put: when for
-
 :data:`WINDOW_S` it has neither come within :data:`TOLERANCE_M` nor improved on its best by
 :data:`PROGRESS_M`, the command is *unreachable*. The controller then stops driving the tip and
-holds it where it is, the nearest point it could reach, while the RCM row keeps the camera
-on the target. A command that alternates every other period (for
-:data:`ALTERNATION_COUNT` of :data:`ALTERNATION_PERIODS` periods) while the tip error exceeds the
-tolerance is a stall too: the period-2 cycle is caught before it lasts. The controller tries
-again as soon as the command moves (by more than :data:`RELEASE_DEG` or
-:data:`RELEASE_M`). The reason is the first that applies of ``"reach"`` (the command was
-clamped into the orbit limits), ``"obstacle"`` (a collision row was active), ``"joint-limit"``
-(a saturated arm joint at its position limit) and ``"singularity"`` (an orbit level was damped);
-a stall where none applies (a delayed loop ringing, say) is the loop's dynamics, not the
-workspace, and is not held.
+holds it where it is, the nearest point it could reach, while the RCM row keeps the camera on
+the target, and leaves out the self-motion terms that only improve the pose (manipulability,
+joint-limit distance), which would otherwise move it on in its null space. A command that
+alternates every other period (for :data:`ALTERNATION_COUNT` of :data:`ALTERNATION_PERIODS`
+periods) while the tip error exceeds the tolerance is a stall too: the period-2 cycle is caught
+before it lasts. The controller tries again as soon as the command moves (by more than
+:data:`RELEASE_DEG` or :data:`RELEASE_M`). The reason is the first that applies of ``"reach"``
+(the command was clamped into the orbit limits), ``"obstacle"`` (a collision row was active),
+``"joint-limit"`` (a saturated arm joint at its position limit) and ``"singularity"`` (an orbit
+level was damped); a stall where none applies (a delayed loop ringing, say) is the loop's
+dynamics, not the workspace, and is not held.
 """
 
 from __future__ import annotations
