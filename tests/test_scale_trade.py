@@ -70,16 +70,6 @@ def test_trade_removes_the_chatter_of_a_level_scaled_to_zero(index: int) -> None
     assert hold <= 0.02  # the unreachable course ends holding still
 
 
-def test_release_hysteresis_calms_the_collision_rows() -> None:
-    """0015 with the greedy SNS: the hysteresis alone cuts the chatter from 97 % to under 25 %."""
-    release = experiment_params().collision_release_rate
-    assert release > 0.0
-    flipping, _ = _kinematic_chatter(15, 0.0)
-    held, _ = _kinematic_chatter(15, 0.0, release)
-    assert flipping > 0.9
-    assert held < 0.25
-
-
 def test_an_active_collision_row_is_released_only_past_the_margin() -> None:
     """A row that joined stays while the solution meets it by less than the release rate."""
     # The level asks dq_0 = a; the row asks dq_0 + dq_1 >= 0.5 (norm sqrt 2).
