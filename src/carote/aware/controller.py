@@ -234,6 +234,9 @@ class ContactAwareController:
         mapped: list[Obstacle] = self.map.obstacles() if enabled else []
         if enabled:
             self.switch_self_motion(bool(mapped))
+            # Recovering around a mapped contact, the self-motion is what carries the arm
+            # clear: a held command does not stop it then.
+            self.controller.hold_self_motion = not mapped
         control = self.controller.step(q, command, target, dt, obstacles=[*obstacles, *mapped])
         u = control.u
         if enabled and mapped and time_s - self._last_contact_s <= self.params.caution_s:

@@ -121,6 +121,9 @@ class OrbitController:
         #: The terms that only improve the pose (not safety): left out while a command is held
         #: as unreachable, so that the robot then holds still.
         self._optimizing_terms = self._gradient_terms[:2]
+        #: Whether a held command stops those terms (a contact-aware caller recovering around a
+        #: mapped contact turns it off: its self-motion is what carries the arm clear).
+        self.hold_self_motion = True
 
     def reset(self) -> None:
         """Forget the line parameter, the previous command and the previous orbit point."""
@@ -169,7 +172,8 @@ class OrbitController:
         camera_level = self._camera_level.evaluate(period)
         alignment = self._alignment.evaluate(period)
         self_collision = self._self_collision.evaluate(period)
-        dq_null = self._null_space_motion(period, self_collision.motion, self._reach.holding)
+        holding = self._reach.holding and self.hold_self_motion
+        dq_null = self._null_space_motion(period, self_collision.motion, holding)
         lower, upper = self._box.bounds(state, dt, self._previous_u)
         n_u = self.robot.n_u
         u = np.zeros(n_u)
