@@ -126,8 +126,5 @@ class DelayedChannel(Generic[Payload]):
 
     def receive(self, time_s: float) -> tuple[float, Payload] | None:
         """``(send_time, payload)`` of the newest message arrived by ``time_s``; ``None`` if none yet."""
-        while self._queue and self._queue[0][0] <= time_s:
-            _, _, sent, payload = heapq.heappop(self._queue)
-            if self._latest is None or sent >= self._latest[0]:
-                self._latest = (sent, payload)
+        self.arrivals(time_s)  # takes the arrived messages off the queue and keeps the newest
         return self._latest
