@@ -32,6 +32,8 @@ BRIEF = "[operator]\nwaypoints = [[180.0, 0.0, 0.5, 0.2]]\n"
             "command_playout applies to operator-side control only",
         ),
         ("playout_delay_s = 0.2", "playout_delay_s applies to robot-side control or to"),
+        ("playout_extrapolation_s = 0.02", "playout_extrapolation_s applies to robot-side"),
+        ('architecture = "robot-side"\nplayout_extrapolation_s = 2.0', "playout_extrapolation_s"),
         ('architecture = "robot"', "architecture must be 'operator-side' or 'robot-side'"),
         ("playout_delay_s = -0.1", "playout_delay_s must"),
         ("latency = 1", "unknown key 'latency'"),
@@ -51,6 +53,7 @@ def test_the_default_network_is_todays_operator_side_set_up() -> None:
         "command_playout": False,
         "remote_camera": False,
         "playout_delay_s": None,
+        "playout_extrapolation_s": None,
     }
 
 
@@ -78,24 +81,60 @@ def test_the_predictor_is_exact_for_a_kinematic_plant_on_a_symmetric_link(
         predictor.record(k * period, sent[k])
 
 
-def test_playout_interpolates_stamped_references_and_holds_the_newest() -> None:
-    playout = ReferencePlayout(latency_s=0.07)
+def test_playout_interpolates_stamped_references_then_extrapolates_and_holds() -> None:
+    playout = ReferencePlayout(latency_s=0.07, extrapolation_s=0.05)
     assert playout.sample(0.0) is None
     rng = np.random.default_rng(3)
     stamps = np.sort(rng.uniform(0.0, 1.0, 60))  # irregular, as after jitter and drops
     for stamp in stamps:
         playout.push(float(stamp), OrbitCommand(180.0 + 10.0 * stamp, -5.0 * stamp, 0.5))
     playout.push(float(stamps[10]), OrbitCommand(0.0, 0.0, 1.0))  # an old one again: ignored
-    for time in np.linspace(stamps[0] + 0.07, stamps[-1] + 0.07, 25):
+    for time in np.linspace(stamps[0] + 0.07, stamps[-1] + 0.07 + 0.05, 30):
         sampled = playout.sample(float(time))
         assert sampled is not None
+        assert sampled[0] <= stamps[-1]  # the age of what is played never hides a stale link
         play = time - 0.07
         assert sampled[1].longitude_deg == pytest.approx(180.0 + 10.0 * play)
         assert sampled[1].latitude_deg == pytest.approx(-5.0 * play)
-    late = playout.sample(5.0)  # nothing newer: the newest reference, with its stamp
+    late = playout.sample(5.0)  # nothing newer: continued for 0.05 s, then held, same stamp
     assert late is not None
     assert late[0] == pytest.approx(stamps[-1])
-    assert late[1].longitude_deg == pytest.approx(180.0 + 10.0 * stamps[-1])
+    assert late[1].longitude_deg == pytest.approx(180.0 + 10.0 * (stamps[-1] + 0.05))
+
+
+def test_playout_without_extrapolation_holds_the_newest_reference() -> None:
+    playout = ReferencePlayout(latency_s=0.0, extrapolation_s=0.0)
+    playout.push(0.0, OrbitCommand(180.0, 0.0, 0.5))
+    playout.push(0.1, OrbitCommand(181.0, 0.0, 0.5))
+    sampled = playout.sample(0.3)
+    assert sampled is not None
+    assert sampled[1].longitude_deg == pytest.approx(181.0)
+
+
+def test_an_overtaken_reference_takes_its_place_between_its_neighbours() -> None:
+    playout = ReferencePlayout(latency_s=0.0)
+    playout.push(0.0, OrbitCommand(180.0, 0.0, 0.5))
+    playout.push(0.2, OrbitCommand(182.0, 0.0, 0.5))
+    playout.push(0.1, OrbitCommand(185.0, 0.0, 0.5))  # arrived after the newer one
+    sampled = playout.sample(0.1)
+    assert sampled is not None
+    assert sampled[1].longitude_deg == pytest.approx(185.0)
+    sampled = playout.sample(0.15)
+    assert sampled is not None
+    assert sampled[1].longitude_deg == pytest.approx(183.5)
+
+
+def test_an_extrapolated_reference_stays_within_the_command_limits() -> None:
+    from carote.teleop.commands import OrbitLimits
+
+    limits = OrbitLimits(radius_min_m=0.2, radius_max_m=1.0, latitude_max_deg=60.0)
+    playout = ReferencePlayout(latency_s=0.0, extrapolation_s=0.5, limits=limits)
+    playout.push(0.0, OrbitCommand(180.0, 58.0, 0.95))
+    playout.push(0.1, OrbitCommand(180.0, 60.0, 1.0))  # both at the limits, still rising
+    sampled = playout.sample(0.6)
+    assert sampled is not None
+    assert sampled[1].latitude_deg == pytest.approx(60.0)
+    assert sampled[1].radius_m == pytest.approx(1.0)
 
 
 JITTERY = """
@@ -124,6 +163,37 @@ def test_robot_side_playout_removes_the_chatter_of_a_jittery_reference(tmp_path:
     assert smooth["chatter_fraction"] <= reference["chatter_fraction"] + 0.01
     assert smooth["converged"]
     assert smooth["rcm_error_rms_m"] < 1.5 * reference["rcm_error_rms_m"] + 1e-4
+
+
+LOSSY = """
+[operator]
+waypoints = [[180.0, -12.0, 0.5, 1.5], [150.0, -5.0, 0.5, 2.5], [150.0, -5.0, 0.5, 1.0]]
+[disturbances]
+delay_s = 0.05
+drop_rate = 0.1
+seed = 5
+[network]
+architecture = "robot-side"
+"""
+
+
+def test_robot_side_extrapolation_bridges_lost_references_without_chatter(
+    tmp_path: Path,
+) -> None:
+    """Closed loop in MuJoCo, a link that loses 10 % of the references: holding the newest
+    reference until the next arrives stops the orbit point and makes it catch up, and the
+    joint rates jump; continuing it along its last rate gives the chatter of a lossless link."""
+    lossy = load_scenario(LOSSY, "lossy")
+    holding = replace(lossy, name="hold", network={**lossy.network, "playout_extrapolation_s": 0.0})
+    lossless = replace(lossy, name="lossless", disturbances={"delay_s": 0.05})
+    continued = run_orbit(lossy, tmp_path, progress=False)
+    held = run_orbit(holding, tmp_path, progress=False)
+    reference = run_orbit(lossless, tmp_path, progress=False)
+    added_by_holding = held["chatter_fraction"] - reference["chatter_fraction"]
+    assert added_by_holding > 0.005
+    assert continued["chatter_fraction"] - reference["chatter_fraction"] < 0.3 * added_by_holding
+    assert continued["converged"]
+    assert continued["rcm_error_rms_m"] < 1.2 * reference["rcm_error_rms_m"] + 1e-5
 
 
 def test_playout_latency_is_the_next_multiple_of_the_period() -> None:

@@ -408,7 +408,7 @@ def _set_up(
     from carote.teleop import OrbitController, orbit_params_from_mapping
     from carote.teleop.command_playout import CommandPlayout, playout_latency
     from carote.teleop.delay_predictor import DelayPredictor
-    from carote.teleop.reference_playout import ReferencePlayout
+    from carote.teleop.reference_playout import DEFAULT_EXTRAPOLATION_S, ReferencePlayout
     from carote.teleop.reference_shaping import ReferenceShaper
     from carote.teleop.target_estimator import TargetEstimator
 
@@ -453,7 +453,15 @@ def _set_up(
     playout = None
     if network.architecture == "robot-side":
         latency = network.playout_delay_s
-        playout = ReferencePlayout(delay + jitter + control_dt if latency is None else latency)
+        playout = ReferencePlayout(
+            delay + jitter + control_dt if latency is None else latency,
+            extrapolation_s=(
+                DEFAULT_EXTRAPOLATION_S
+                if network.playout_extrapolation_s is None
+                else network.playout_extrapolation_s
+            ),
+            limits=merged.limits,
+        )
     filters = FiltersTable(**scenario.filters)
     estimator = None
     if filters.target == "kalman":
@@ -631,10 +639,9 @@ def _robot_side_inputs(
         arrives.
     """
     rig.commands.send(t, command)
-    arrived_reference = rig.commands.receive(t)
     assert rig.playout is not None  # robot-side rigs have one
-    if arrived_reference is not None:
-        rig.playout.push(*arrived_reference)
+    for stamp, sent in rig.commands.arrivals(t):  # all of them: the playout buffer reorders
+        rig.playout.push(stamp, sent)
     reference = rig.playout.sample(t)
     if rig.network.remote_camera:
         rig.feedback.send(t, state)

@@ -312,6 +312,17 @@ class NetworkTable:
         bounds=Bounds(0.0, 1.0),
         optional=True,
     )
+    playout_extrapolation_s: float | None = param(
+        None,
+        Kind.NUMBER,
+        "Robot-side: when the playout time passes the newest reference (the next one late or "
+        "lost), the reference goes on along its last rate for at most this long past the newest "
+        "stamp, then holds; 0 holds at once (`carote.teleop.reference_playout`); default: "
+        "0.05 s.",
+        unit="s",
+        bounds=Bounds(0.0, 1.0),
+        optional=True,
+    )
 
     def __post_init__(self) -> None:
         """Refuse combinations that mean nothing.
@@ -319,7 +330,7 @@ class NetworkTable:
         Raises:
             ConfigurationError: A compensation or a command playout with robot-side control,
                 a playout latency operator-side without the command playout, or a remote
-                camera with operator-side control (whose fixes always cross the channel).
+                camera or a reference extrapolation with operator-side control.
         """
         if self.architecture == "robot-side" and self.compensation != "none":
             raise ConfigurationError(
@@ -334,6 +345,11 @@ class NetworkTable:
             raise ConfigurationError(
                 "playout_delay_s applies to robot-side control or to command_playout (it would "
                 "be ignored)"
+            )
+        if self.architecture == "operator-side" and self.playout_extrapolation_s is not None:
+            raise ConfigurationError(
+                "playout_extrapolation_s applies to robot-side control only (it continues the "
+                "operator's reference, which operator-side never crosses the channel)"
             )
         if self.architecture == "robot-side" and self.command_playout:
             raise ConfigurationError(
