@@ -75,6 +75,7 @@ DEFAULTS_BEFORE: dict[str, Any] = {
     "singularity_threshold": 0.02,
     "max_damping": 0.02,
     "scale_motion_weight": 100.0,
+    "scale_continuity_weight": 16.0,
     "collision_release_rate": 0.02,
     "clearance_gain": 0.0,
     "clearance_influence_m": 0.08,

@@ -29,13 +29,20 @@ from carote.teleop.stack_solver import StackSolver
 from tests.qp_reference import slsqp_optimum
 
 
-def _kinematic_chatter(index: int, weight: float, release: float = 0.0) -> tuple[float, float]:
-    """``(chatter_fraction, RMS joint rate over the last second)`` of battery 2026's run."""
+def _kinematic_chatter(
+    index: int, weight: float, release: float = 0.0, continuity: float | None = None
+) -> tuple[float, float]:
+    """``(chatter_fraction, RMS joint rate over the last second)`` of battery 2026's run.
+
+    ``continuity``: the trade's ``scale_continuity_weight`` (default: the experiments' own).
+    """
     scenario = scenario_from_data(random_orbit_scenario(2026, index), "s", "s")
     robot = youbot()
     params = dataclasses.replace(
         experiment_params(), scale_motion_weight=weight, collision_release_rate=release
     )
+    if continuity is not None:
+        params = dataclasses.replace(params, scale_continuity_weight=continuity)
     obstacles = control_obstacles(scenario.obstacles)
     controller = OrbitController(robot, params, links=link_shapes(LINK_SHAPES))
     q = robot.home() if scenario.initial_q is None else np.asarray(scenario.initial_q)
@@ -155,3 +162,52 @@ def test_trade_gives_up_a_sliver_of_scale_for_a_full_speed_motion() -> None:
     assert traded.dq[1] == pytest.approx(0.01 / 1.01, rel=1e-6)
     assert traded.scales[0] == pytest.approx(0.1 + 1e-5 / 1.01, rel=1e-9)
     np.testing.assert_allclose(J @ traded.dq, traded.scales[0] * level.rate, atol=1e-12)
+
+
+def _sliver(solver: StackSolver) -> tuple[object, TaskLevel]:
+    """The sliver problem of the test above, solved by ``solver``."""
+    level = TaskLevel("orbit", np.array([[1.0, 1e-3, 0.0]]), np.array([1.0]))
+    lower, upper = -np.ones(3), np.ones(3)
+    upper[0] = 0.1
+    solution, _ = solver.solve([], [level], lower, upper, np.zeros(3))
+    return solution, level
+
+
+def test_the_trade_with_continuity_stays_near_the_last_solution() -> None:
+    """``min |y|^2/2 + lambda |y - y_prev|^2/2 + c^2 (s - s*)^2/2`` solved exactly.
+
+    The last period's solution ``p`` is set by a level that the box meets freely. With the
+    first column at its bound and ``s = 0.1 + 1e-3 y_1``: ``y_2 = lambda p_2 / (1 + lambda)``
+    (free) and ``(1 + lambda + 1e-6 c^2) y_1 = lambda p_1 + 1e-6 c^2``.
+    """
+    weight, c = 4.0, 100.0
+    previous = np.array([0.1, 0.5, 0.3])
+    solver = StackSolver(None, c, scale_continuity_weight=weight)
+    lower, upper = -np.ones(3), np.ones(3)
+    met, _ = solver.solve([], [TaskLevel("p", np.eye(3), previous)], lower, upper, np.zeros(3))
+    np.testing.assert_allclose(met.dq, previous, atol=1e-12)  # no level scaled: no trade
+    traded, level = _sliver(solver)
+    assert traded.dq[0] == pytest.approx(0.1)
+    assert traded.dq[1] == pytest.approx((weight * 0.5 + 0.01) / (1.0 + weight + 0.01), rel=1e-9)
+    assert traded.dq[2] == pytest.approx(weight * 0.3 / (1.0 + weight), rel=1e-9)
+    np.testing.assert_allclose(
+        level.jacobian @ traded.dq, traded.scales[0] * level.rate, atol=1e-12
+    )
+    # reset() forgets the last solution: the trade of a solver that never saw it
+    solver.reset()
+    forgotten, _ = _sliver(solver)
+    fresh, _ = _sliver(StackSolver(None, c))
+    np.testing.assert_allclose(forgotten.dq, fresh.dq, atol=1e-15)
+    assert forgotten.dq[1] == pytest.approx(0.01 / 1.01, rel=1e-6)
+
+
+def test_continuity_calms_the_chatter_of_a_scale_that_jumps() -> None:
+    """Closed loop, kinematic plant: battery 2026's run 0022 (an unreachable course at the
+    edge of the reach, its orbit levels scaled while the saturated joints change) chatters on
+    40 % of its periods without the continuity term and less than half as often with it."""
+    params = experiment_params()
+    weight, release = params.scale_motion_weight, params.collision_release_rate
+    without, _ = _kinematic_chatter(22, weight, release, continuity=0.0)
+    default, _ = _kinematic_chatter(22, weight, release, params.scale_continuity_weight)
+    assert without > 0.3
+    assert default < 0.4 * without

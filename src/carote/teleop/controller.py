@@ -103,7 +103,10 @@ class OrbitController:
         self._params = params
         self._box = CommandBox(self.robot, params, fit.locked)
         self._solver = StackSolver(
-            fit.metric, params.scale_motion_weight, params.collision_release_rate
+            fit.metric,
+            params.scale_motion_weight,
+            params.collision_release_rate,
+            params.scale_continuity_weight,
         )
         previous = getattr(self, "_orbit", None)
         self._orbit = OrbitTask(params, fit.moving, fit.metric)
@@ -182,7 +185,9 @@ class OrbitController:
         names: tuple[str, ...] = ()
         paths: tuple[str, ...] = ()
         stopped = age > params.command_timeout_s
-        if not stopped:
+        if stopped:  # u = 0 is sent: the trade's continuity must not pull back to an old one
+            self._solver.forget_solution()
+        else:
             equalities = [*orbit.levels, *camera_level.levels, *alignment.levels]
             solution, solved = self._solver.solve(
                 collision.levels, equalities, lower, upper, dq_null

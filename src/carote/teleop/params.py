@@ -286,6 +286,20 @@ class OrbitParams:
         "periods where some level is scaled; elsewhere the SNS solution is kept bit for bit. "
         "See docs/orbit_battery.md, 'Chatter under task scaling'.",
     )
+    scale_continuity_weight: float = param(
+        16.0,
+        Kind.NUMBER,
+        "``lambda``: where the trade of scale for motion runs, the weight of the distance to "
+        "the last period's solution against the distance to the null-space reference; 0 "
+        "ignores the last period.",
+        bounds=NON_NEGATIVE,
+        notes="The trade's cost becomes ``|y - y_ref|^2 + lambda |y - y_prev|^2 + c^2 sum "
+        "(s_k - s_k*)^2``. Where a scaled level's SNS scale jumps between periods (the greedy "
+        "saturation picks another set of joints, or leaves a level at scale 0), the trade then "
+        "stays near the last command within what the levels above still ask, instead of "
+        "jumping with it. Issue 13: two thirds of the battery's chatter periods have a level "
+        "scaled. See docs/orbit_battery.md.",
+    )
     collision_release_rate: float = param(
         0.02,
         Kind.NUMBER,

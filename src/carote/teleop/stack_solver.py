@@ -73,6 +73,9 @@ class StackSolver:
         collision_release_rate: Separation rate [m/s] beyond a collision row's own that the
             solution must reach before a row active in the last period is released
             (``collision_release_rate`` of :class:`OrbitParams`); 0 keeps no memory.
+        scale_continuity_weight: ``lambda``: the weight, in the trade, of the distance to the
+            last period's solution against the distance to the null-space reference
+            (``scale_continuity_weight`` of :class:`OrbitParams`); 0 ignores the last period.
     """
 
     def __init__(
@@ -80,17 +83,26 @@ class StackSolver:
         metric: FloatArray | None,
         scale_motion_weight: float = 0.0,
         collision_release_rate: float = 0.0,
+        scale_continuity_weight: float = 0.0,
     ) -> None:
-        """Keep the metric, the weight of the scale against the motion and the release rate."""
+        """Keep the metric, the trade's weights and the release rate."""
         self.metric = metric
         self.scale_motion_weight = scale_motion_weight
         self.collision_release_rate = collision_release_rate
+        self.scale_continuity_weight = scale_continuity_weight
         #: The keys of the collision rows active in the last period.
         self._active_keys: frozenset[str] = frozenset()
+        #: The last period's solution ``(u, d alpha / dt)``, or ``None``.
+        self._previous_dq: FloatArray | None = None
 
     def reset(self) -> None:
-        """Forget the collision rows active in the last period."""
+        """Forget the collision rows active in the last period and the last solution."""
         self._active_keys = frozenset()
+        self._previous_dq = None
+
+    def forget_solution(self) -> None:
+        """Forget the last solution only (a period that sent no solved command: a stop)."""
+        self._previous_dq = None
 
     def solve(
         self,
@@ -153,11 +165,37 @@ class StackSolver:
         if self.scale_motion_weight > 0.0 and min(solution.scales) < 1.0 - SCALED:
             solution = self.trade_scale(solution, levels, inequalities, lower, upper, dq_null)
         if not np.isfinite(solution.dq).all():  # never send NaN to a robot
+            self._previous_dq = None
             raise NonFiniteError(
                 "computed command (u, d alpha/dt)",
                 np.flatnonzero(~np.isfinite(solution.dq)).tolist(),
             )
+        self._previous_dq = solution.dq.copy()
         return solution, levels
+
+    def _trade_weights(self, dq_null: FloatArray, S: FloatArray) -> tuple[FloatArray, float]:
+        r"""The trade's reference and scale weight with the last period's solution in the cost.
+
+        .. math:: \tfrac12 \lVert y - y_0 \rVert^2 + \tfrac\lambda2 \lVert y - y_p \rVert^2
+           + \tfrac{c^2}2 \sum_k (s_k - s_k^*)^2
+           = \tfrac{1+\lambda}2 \Bigl( \lVert y - \tfrac{y_0 + \lambda y_p}{1+\lambda}
+           \rVert^2 + \tfrac{c^2}{1+\lambda} \sum_k (s_k - s_k^*)^2 \Bigr) + \text{const}
+
+        with ``y_0 = S dq_null`` the null-space reference and ``y_p = dq_prev / S`` the last
+        period's solution in the metric: the same QP with the reference
+        ``dq_null' = (dq_null + lambda dq_prev / S^2) / (1 + lambda)`` and the weight
+        ``c' = c / sqrt(1 + lambda)``.
+
+        Returns:
+            ``(dq_null', c')``; ``(dq_null, c)`` without a weight or a last solution.
+        """
+        weight = self.scale_continuity_weight
+        previous = self._previous_dq
+        c = self.scale_motion_weight
+        if weight <= 0.0 or previous is None or previous.shape != dq_null.shape:
+            return dq_null, c
+        reference = (dq_null + weight * previous / (S * S)) / (1.0 + weight)
+        return reference, c / math.sqrt(1.0 + weight)
 
     def _rounds(
         self,
@@ -250,6 +288,7 @@ class StackSolver:
         collision rows); :meth:`trade_scale_reference` is the same in NumPy.
         """
         S = np.ones(lower.size) if self.metric is None else self.metric
+        dq_null, c = self._trade_weights(dq_null, S)
         kept = [k for k, scale in enumerate(solution.scales) if scale > 0.0]
         n = lower.size
         soft = np.array(
@@ -263,7 +302,6 @@ class StackSolver:
             J, rates, residual = np.zeros((0, n)), np.zeros(0), np.zeros(0)
         sizes = [levels[k].jacobian.shape[0] for k in kept]
         row_level = np.repeat(np.arange(len(kept), dtype=np.int64), sizes)
-        c = self.scale_motion_weight
         sigma = np.array([c * solution.scales[k] for k in kept], dtype=np.float64)
         if not inequalities:
             J_c, rates_c = np.zeros((0, n)), np.zeros(0)
@@ -326,7 +364,7 @@ class StackSolver:
             The solution with the new command and scales.
         """
         S = np.ones(lower.size) if self.metric is None else self.metric
-        c = self.scale_motion_weight
+        dq_null, c = self._trade_weights(dq_null, S)
         kept = [k for k, scale in enumerate(solution.scales) if scale > 0.0]
         soft = [k for k in kept if np.abs(solution.residuals[k]).max(initial=0.0) > RESIDUAL]
         n = lower.size
