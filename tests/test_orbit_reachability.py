@@ -21,10 +21,12 @@ TARGET = np.array([1.1, 0.0, 0.30])
 DT = 0.01
 
 
-def _run(commands: list[OrbitCommand]) -> tuple[list[Any], np.ndarray[Any, Any]]:
+def _run(
+    commands: list[OrbitCommand], rcm_first: bool = False
+) -> tuple[list[Any], np.ndarray[Any, Any]]:
     robot = youbot()
     controller = OrbitController(
-        robot, OrbitParams(locked_joints=("arm_joint_5",), split_task=True)
+        robot, OrbitParams(locked_joints=("arm_joint_5",), split_task=True, rcm_first=rcm_first)
     )
     q = robot.home()
     log, applied = [], []
@@ -73,3 +75,22 @@ def test_a_reachable_course_is_never_called_unreachable_and_a_hold_ends_when_the
     assert log[-1].rcm_error_m < 5e-3
     reachable, _ = _run([OrbitCommand(180.0, -12.0, 0.5)] * 300)
     assert not any(d.unreachable for d in reachable)
+
+
+def test_with_rcm_first_a_tip_scaled_to_zero_is_held_as_out_of_reach() -> None:
+    """``rcm_first``: beyond the reach, SNS scales the tip levels under the RCM levels to 0 with
+    no joint at a limit and nothing damped; the stall is held, its reason ``reach``."""
+    robot = youbot()
+    log, applied = _run([OrbitCommand(180.0, 30.0, 1.2)] * 800, rcm_first=True)
+    final = log[-1]
+    held = next(k for k, d in enumerate(log) if d.unreachable)
+    tip_scales = [
+        s for d in log[:held] for s, n in zip(d.task_scales, d.levels, strict=True) if "tip" in n
+    ]
+    assert min(tip_scales) < 1e-9
+    assert final.unreachable
+    assert final.unreachable_reason == "reach"
+    assert final.rcm_error_m < 1e-3
+    chatter = chatter_measure(applied, robot.velocity_limit, robot.command_names, 8.0)
+    assert chatter.chatter_fraction <= 0.02
+    assert np.abs(applied[-100:]).max() < 0.05

@@ -70,6 +70,7 @@ DEFAULTS_BEFORE: dict[str, Any] = {
     "self_collision_gain": 0.05,
     "shoulder_frame": "arm_link_2",
     "split_task": False,
+    "rcm_first": False,
     "level_gain": 0.0,
     "level_axis": "y",
     "singularity_threshold": 0.02,

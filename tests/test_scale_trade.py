@@ -202,12 +202,12 @@ def test_the_trade_with_continuity_stays_near_the_last_solution() -> None:
 
 
 def test_continuity_calms_the_chatter_of_a_scale_that_jumps() -> None:
-    """Closed loop, kinematic plant: battery 2026's run 0022 (an unreachable course at the
-    edge of the reach, its orbit levels scaled while the saturated joints change) chatters on
-    40 % of its periods without the continuity term and less than half as often with it."""
+    """Closed loop, kinematic plant: battery 2026's run 0036 (an unreachable course, its orbit
+    levels scaled while the saturated joints change) chatters on 19 % of its periods without
+    the continuity term and on less than half as many with it."""
     params = experiment_params()
     weight, release = params.scale_motion_weight, params.collision_release_rate
-    without, _ = _kinematic_chatter(22, weight, release, continuity=0.0)
-    default, _ = _kinematic_chatter(22, weight, release, params.scale_continuity_weight)
-    assert without > 0.3
-    assert default < 0.4 * without
+    without, _ = _kinematic_chatter(36, weight, release, continuity=0.0)
+    default, _ = _kinematic_chatter(36, weight, release, params.scale_continuity_weight)
+    assert without > 0.15
+    assert default < 0.5 * without

@@ -370,6 +370,23 @@ def test_self_collision_needs_a_known_shoulder_frame() -> None:
         )
 
 
+@pytest.mark.parametrize("split", [False, True])
+def test_rcm_first_changes_nothing_where_every_row_is_met(split: bool) -> None:
+    """The RCM rows above the tip rows: where SNS meets both, the same command to rounding."""
+    robot = youbot()
+    params = OrbitParams(locked_joints=("arm_joint_5",), split_task=split)
+    q, _ = _run(
+        robot, OrbitController(robot, params), robot.home(), [OrbitCommand(175, 5, 0.5)] * 200
+    )
+    command = OrbitCommand(165.0, 10.0, 0.55)
+    first = OrbitController(robot, replace(params, rcm_first=True)).step(q, command, TARGET, DT)
+    together = OrbitController(robot, params).step(q, command, TARGET, DT)
+    assert first.diagnostics.levels == ("orbit-rcm", "orbit-tip")
+    assert all(scale == 1.0 for scale in first.diagnostics.task_scales)
+    assert all(scale == 1.0 for scale in together.diagnostics.task_scales)
+    np.testing.assert_allclose(first.u, together.u, atol=1e-9)
+
+
 def test_split_task_moves_the_camera_as_the_unsplit_task() -> None:
     """Where both halves are met, the split orbit task asks the same tip and RCM motion."""
     robot = youbot()
@@ -583,7 +600,7 @@ def test_level_task_keeps_the_camera_level_on_an_arm_with_a_wrist_roll() -> None
     assert abs(log[-1].level_error) < 1e-3
     assert log[-1].rcm_error_m < 5e-3
     assert log[-1].tip_error_m < 5e-3
-    assert len(log[-1].task_scales) == 2  # orbit, then level
+    assert log[-1].levels == ("orbit", "camera-level")
     _, free = _run(robot, OrbitController(robot, OrbitParams(limits=limits)), q, commands, target)
     assert np.isnan(free[-1].level_error)  # the task is off by default
 
@@ -594,18 +611,19 @@ def test_level_task_is_idle_where_the_structure_keeps_the_camera_level() -> None
     params = OrbitParams(locked_joints=("arm_joint_5",), level_gain=2.0, level_axis="y")
     out = OrbitController(robot, params).step(robot.home(), OrbitCommand(180, 0, 0.5), TARGET, DT)
     assert out.diagnostics.level_error == pytest.approx(0.0, abs=1e-12)
-    assert len(out.diagnostics.task_scales) == 1  # nothing to add: the row is zero
+    assert out.diagnostics.levels == ("orbit",)  # nothing to add: the row is zero
 
 
 def test_diagnostics_name_the_levels_solved_and_how() -> None:
     """The collision level is reported by name when its rows were active, not inferred."""
     robot = youbot()
     links = [LinkShape("ee", Sphere(0.05))]
-    controller = OrbitController(robot, OrbitParams(split_task=True), links=links)
+    controller = OrbitController(robot, OrbitParams(split_task=True, rcm_first=True), links=links)
     q, target = robot.home(), np.array([1.1, 0.0, 0.3])
     command = OrbitCommand(180.0, 0.0, 0.5)
     free = controller.step(q, command, target, 0.01).diagnostics
-    assert free.levels == ("orbit-sagittal", "orbit-transverse")
+    orbit = ("orbit-rcm", "orbit-tip")
+    assert free.levels == orbit
     assert len(free.sns_paths) == len(free.levels) == len(free.task_scales)
     assert set(free.sns_paths) <= {"compiled", "svd", "compiled-without-reference"}
     p_ee = frame_pose(robot, q, "ee")[:3, 3]
@@ -616,20 +634,30 @@ def test_diagnostics_name_the_levels_solved_and_how() -> None:
     assert near.min_clearance_m is not None
     assert near.min_clearance_m < 0.15
     if near.levels[0] == "collision":
-        assert near.levels[1:] == ("orbit-sagittal", "orbit-transverse")
+        assert near.levels[1:] == orbit
     else:  # the rows were not violated: the orbit alone was solved
-        assert near.levels == ("orbit-sagittal", "orbit-transverse")
+        assert near.levels == orbit
+    together = OrbitController(robot, OrbitParams(split_task=True))
+    assert together.step(q, command, target, 0.01).diagnostics.levels == (
+        "orbit-sagittal",
+        "orbit-transverse",
+    )
     stopped = controller.step(q, command, target, 0.01, command_age_s=10.0).diagnostics
     assert stopped.stopped
     assert stopped.levels == ()
 
 
-def test_box_beside_the_path_does_not_chatter_when_the_damper_band_switches_on() -> None:
+@pytest.mark.parametrize("rcm_first", [False, True])
+def test_box_beside_the_path_does_not_chatter_when_the_damper_band_switches_on(
+    rcm_first: bool,
+) -> None:
     """Issue 13, section 3: a box (half-extents 4 x 7 x 5 cm) beside the path brings several
     links into the damper band together. Their nearly parallel rows, made equalities all at
     once, saturated the arm and scaled both orbit levels to 0, and the arm then alternated
     between that solution and the free one (chatter 0.27 here before the active set took one
-    row per round). Closed loop on the kinematic plant."""
+    row per round). Closed loop on the kinematic plant. With ``rcm_first`` the box blocks the
+    tip's sideways motion, so the tip level is scaled; the RCM level above it is not, and the
+    camera stays on the target to a micrometre (15 mm with the rows together)."""
     from carote.control import Box
     from carote.control.link_shapes import link_shapes
     from carote.experiments.orbit import experiment_params
@@ -642,7 +670,8 @@ def test_box_beside_the_path_does_not_chatter_when_the_damper_band_switches_on()
         OrbitCommand(180.0 - 20.0 * (1.0 - math.cos(math.pi * k / 600)), 0.0, 0.5)
         for k in range(600)
     ]
-    controller = OrbitController(robot, experiment_params(), links=link_shapes(LINK_SHAPES))
+    params = replace(experiment_params(), rcm_first=rcm_first)
+    controller = OrbitController(robot, params, links=link_shapes(LINK_SHAPES))
     q = robot.home()
     rates, log = [], []
     for command in commands:
@@ -653,13 +682,24 @@ def test_box_beside_the_path_does_not_chatter_when_the_damper_band_switches_on()
     collision = [k for k, d in enumerate(log) if d.levels and d.levels[0] == "collision"]
     assert len(collision) > 100  # the band is reached and stays reached for a while
     assert min(d.min_clearance_m for d in log) > 0.14  # type: ignore[type-var]
-    orbit_scales = np.array([log[k].orbit_scale for k in collision])
-    assert orbit_scales.min() > 0.5, orbit_scales.min()  # no orbit level scaled to 0
     chatter = chatter_measure(
         np.array(rates[300:]), robot.velocity_limit, robot.command_names, 6.0
     ).chatter_fraction
     assert chatter <= 0.02, chatter
-    assert max(d.rcm_error_m for d in log[300:]) < 0.03
+    if not rcm_first:
+        orbit_scales = np.array([log[k].orbit_scale for k in collision])
+        assert orbit_scales.min() > 0.5, orbit_scales.min()  # no orbit level scaled to 0
+        assert max(d.rcm_error_m for d in log[300:]) < 0.03
+        return
+    rcm_scales = [
+        scale
+        for k in collision
+        for scale, name in zip(log[k].task_scales, log[k].levels, strict=True)
+        if name.endswith("-rcm")
+    ]
+    assert len(rcm_scales) == len(collision)
+    assert min(rcm_scales) > 0.5, min(rcm_scales)  # no RCM level scaled to 0
+    assert max(d.rcm_error_m for d in log[300:]) < 1e-3
 
 
 def test_active_set_search_matches_numpy_argmax_rule() -> None:

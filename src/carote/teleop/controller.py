@@ -204,12 +204,15 @@ class OrbitController:
             )
         self._previous_u = u
         orbit_scales = [s for s, name in zip(scales, names, strict=True) if name[:5] == "orbit"]
+        tip_scaled = any(
+            s < 1.0 - 1e-9 for s, name in zip(scales, names, strict=True) if name[-4:] == "-tip"
+        )
         damping = tuple(level.damping for level in orbit.levels)
         reach = (
             self._reach.state
             if stopped
             else self._reach.update(
-                dt, orbit.tip_error_m, state.q, clamped, names, saturated, damping, u
+                dt, orbit.tip_error_m, state.q, clamped, names, saturated, damping, u, tip_scaled
             )
         )
         diagnostics = OrbitDiagnostics(

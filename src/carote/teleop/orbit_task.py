@@ -11,6 +11,16 @@ error reach that layer in finite time.
 With ``split_task`` (section 3.2.4) the six rows are split into two levels solved one after the
 other: their components in the end effector's sagittal plane (the vertical plane through its z
 axis) and along that plane's normal. Near a singularity of a level it is damped (eq. 2.21).
+
+With ``rcm_first`` the three RCM rows are solved before the three tip-position rows, as the levels
+``orbit-rcm`` and ``orbit-tip`` (with ``split_task`` too, which then only sets the sagittal-plane
+manipulability of the self-motion). Where every row can be met the solution is the same (SNS
+meets a stack of exact levels as it meets their union); where the arm runs out of freedom
+(joints at their limits, the edge of the reach) SNS scales the tip rows first and keeps the
+camera's axis on the target, instead of scaling both together (issue 13: on ``combined``,
+``arm_joint_2`` and ``arm_joint_4`` at their limits for 4 s left the RCM error at 15 mm with
+the rows together). Splitting the RCM and tip rows each into their sagittal and transverse
+parts as well (four levels) chattered more on the battery.
 """
 
 from __future__ import annotations
@@ -35,7 +45,8 @@ class OrbitTaskResult(NamedTuple):
     """The orbit task's levels and errors in one period.
 
     Attributes:
-        levels: One level (``"orbit"``) or two (``"orbit-sagittal"``, ``"orbit-transverse"``).
+        levels: One level (``"orbit"``) or two (``"orbit-sagittal"``, ``"orbit-transverse"``);
+            with ``rcm_first`` ``"orbit-rcm"`` then ``"orbit-tip"`` (see the module docstring).
         rcm_error_m: Distance [m] of the target from the end effector's sagittal line.
         tip_error_m: Distance [m] of the end effector from the commanded orbit point.
         radius_m: Distance [m] from the end effector to the target.
@@ -140,23 +151,19 @@ class OrbitTask(ControlTask):
             ]
         )
         plane = period.sagittal_plane
-        if plane is None:
+        if params.rcm_first:  # the RCM rows, then the tip rows (with or without the split)
             levels: tuple[TaskLevel, ...] = (
-                TaskLevel("orbit", J_orbit, dx_orbit, self._damping(J_orbit)),
+                self._level("orbit-rcm", J_orbit[3:], dx_orbit[3:]),
+                self._level("orbit-tip", J_orbit[:3], dx_orbit[:3]),
             )
+        elif plane is None:
+            levels = (self._level("orbit", J_orbit, dx_orbit),)
         else:
             sagittal = plane.sagittal @ J_orbit  # (4, n_u + 1)
             transverse = plane.transverse @ J_orbit  # (2, n_u + 1)
             levels = (
-                TaskLevel(
-                    "orbit-sagittal", sagittal, plane.sagittal @ dx_orbit, self._damping(sagittal)
-                ),
-                TaskLevel(
-                    "orbit-transverse",
-                    transverse,
-                    plane.transverse @ dx_orbit,
-                    self._damping(transverse),
-                ),
+                self._level("orbit-sagittal", sagittal, plane.sagittal @ dx_orbit),
+                self._level("orbit-transverse", transverse, plane.transverse @ dx_orbit),
             )
         ox, oy, oz = offset.tolist()
         return OrbitTaskResult(
@@ -178,6 +185,10 @@ class OrbitTask(ControlTask):
         if params.convergence_law == "sliding-mode":
             gain += params.sliding_speed_mps / max(error, params.boundary_layer_m)
         return gain
+
+    def _level(self, name: str, J: FloatArray, rate: FloatArray) -> TaskLevel:
+        """One orbit level, damped near its own singularity."""
+        return TaskLevel(name, J, rate, self._damping(J))
 
     def _damping(self, J: FloatArray) -> float:
         """Adaptive DLS damping of one orbit level from its smallest singular value."""

@@ -235,6 +235,20 @@ class OrbitParams:
         "met, the orbit task is met exactly as without the split. When the z axis is vertical "
         "the plane is undefined and the step falls back to the unsplit task.",
     )
+    rcm_first: bool = param(
+        False,
+        Kind.BOOLEAN,
+        "Solve the orbit task's three RCM rows (the camera's axis through the target) as a "
+        "level above its three tip-position rows; with ``split_task`` the split then only "
+        "sets the sagittal-plane manipulability.",
+        notes="Where every row can be met this changes nothing; where the arm runs out of "
+        "freedom (joints at their limits, the edge of the reach) SNS then gives up the tip's "
+        "position before the camera's pointing. Off (the default): the thesis's single level "
+        "per plane (eqs. 3.3-3.4), whose scaling moves both together. On battery 2026 it "
+        "lowers the median RCM RMS (46 -> 33 mm) but raises the chatter (median 5.7 -> 7.2 %) "
+        "and the unreachable runs that do not hold still (63 -> 82 of about 160): see "
+        "docs/orbit_battery.md, session 16.",
+    )
     level_gain: float = param(
         0.0,
         Kind.NUMBER,

@@ -17,8 +17,10 @@ periods) while the tip error exceeds the tolerance is a stall too: the period-2 
 before it lasts. The controller tries again as soon as the command moves (by more than
 :data:`RELEASE_DEG` or :data:`RELEASE_M`). The reason is the first that applies of ``"reach"``
 (the command was clamped into the orbit limits), ``"obstacle"`` (a collision row was active),
-``"joint-limit"`` (a saturated arm joint at its position limit) and ``"singularity"`` (an orbit
-level was damped); a stall where none applies (a delayed loop ringing, say) is the loop's
+``"joint-limit"`` (a saturated arm joint at its position limit), ``"singularity"`` (an orbit
+level was damped) and ``"reach"`` again where a tip level was scaled below the RCM levels
+(``rcm_first``: the camera's pointing leaves the tip no freedom toward the point); a stall where
+none applies (a delayed loop ringing, say) is the loop's
 dynamics, not the workspace, and is not held.
 """
 
@@ -124,6 +126,7 @@ class ReachMonitor:
         saturated: tuple[str, ...],
         damping: tuple[float, ...],
         u: FloatArray,
+        tip_scaled: bool = False,
     ) -> ReachState:
         """Take one period's outcome; returns the verdict for the next period.
 
@@ -136,6 +139,7 @@ class ReachMonitor:
             saturated: Names of the commands held at a bound.
             damping: DLS damping of each orbit level.
             u: The period's command ``(n_u,)``.
+            tip_scaled: Whether an orbit tip level (below the RCM levels) was scaled below 1.
         """
         if self._held is not None or not np.isfinite(tip_error_m):
             return self.state
@@ -148,7 +152,7 @@ class ReachMonitor:
             )
             self._alternations.append(bool(np.any(flips)))
         if tip_error_m >= TOLERANCE_M and sum(self._alternations) >= ALTERNATION_COUNT:
-            return self._hold(q, clamped, levels, saturated, damping)
+            return self._hold(q, clamped, levels, saturated, damping, tip_scaled)
         if tip_error_m < TOLERANCE_M:
             self._errors.clear()
             self._best = float("inf")
@@ -160,7 +164,7 @@ class ReachMonitor:
         self._best = min(self._best, errors.popleft())  # the best before the window
         if min(errors) < self._best - PROGRESS_M:
             return self.state
-        return self._hold(q, clamped, levels, saturated, damping)
+        return self._hold(q, clamped, levels, saturated, damping, tip_scaled)
 
     def _hold(
         self,
@@ -169,8 +173,9 @@ class ReachMonitor:
         levels: tuple[str, ...],
         saturated: tuple[str, ...],
         damping: tuple[float, ...],
+        tip_scaled: bool,
     ) -> ReachState:
-        reason = self._reason(q, clamped, levels, saturated, damping)
+        reason = self._reason(q, clamped, levels, saturated, damping, tip_scaled)
         if not reason:  # a stall with no limit in sight is the loop's dynamics, not the workspace
             return self.state
         self._held = self._command
@@ -184,6 +189,7 @@ class ReachMonitor:
         levels: tuple[str, ...],
         saturated: tuple[str, ...],
         damping: tuple[float, ...],
+        tip_scaled: bool,
     ) -> str:
         if clamped:
             return "reach"
@@ -197,6 +203,8 @@ class ReachMonitor:
                 return "joint-limit"
         if any(d > 0.0 for d in damping):
             return "singularity"
+        if tip_scaled:
+            return "reach"
         return ""
 
 
