@@ -203,11 +203,28 @@ def test_the_trade_with_continuity_stays_near_the_last_solution() -> None:
 
 def test_continuity_calms_the_chatter_of_a_scale_that_jumps() -> None:
     """Closed loop, kinematic plant: battery 2026's run 0036 (an unreachable course, its orbit
-    levels scaled while the saturated joints change) chatters on 19 % of its periods without
-    the continuity term and on less than half as many with it."""
+    levels scaled while the saturated joints change) chatters on a quarter of its periods
+    without the continuity term and on about half as many with it (25.5 -> 13.8 %)."""
     params = experiment_params()
     weight, release = params.scale_motion_weight, params.collision_release_rate
     without, _ = _kinematic_chatter(36, weight, release, continuity=0.0)
     default, _ = _kinematic_chatter(36, weight, release, params.scale_continuity_weight)
-    assert without > 0.15
-    assert default < 0.5 * without
+    assert without > 0.2
+    assert default < 0.6 * without
+
+
+def test_no_continuity_while_collision_rows_are_in_the_stack() -> None:
+    """With a collision row active, the trade forgets the last solution (which may be the one
+    that drove the pair together): the same result as a solver that never saw it."""
+    row = TaskLevel("collision", np.array([[0.0, 0.0, 1.0]]), np.array([0.2]), inequality=True)
+    level = TaskLevel("orbit", np.array([[1.0, 1e-3, 0.0]]), np.array([1.0]))
+    lower, upper = -np.ones(3), np.ones(3)
+    upper[0] = 0.1
+    previous = np.array([0.1, 0.5, -0.3])
+    solver = StackSolver(None, 100.0, scale_continuity_weight=4.0)
+    solver.solve([], [TaskLevel("p", np.eye(3), previous)], -np.ones(3), np.ones(3), np.zeros(3))
+    remembered, levels = solver.solve([row], [level], lower, upper, np.zeros(3))
+    assert levels[0].name == "collision"  # the row (dq_2 >= 0.2) was violated: it joined
+    fresh, _ = StackSolver(None, 100.0).solve([row], [level], lower, upper, np.zeros(3))
+    np.testing.assert_allclose(remembered.dq, fresh.dq, atol=1e-15)
+    assert remembered.dq[2] >= 0.2 - 1e-8  # the row met (to the active set's tolerance)

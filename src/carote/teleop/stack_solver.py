@@ -173,7 +173,9 @@ class StackSolver:
         self._previous_dq = solution.dq.copy()
         return solution, levels
 
-    def _trade_weights(self, dq_null: FloatArray, S: FloatArray) -> tuple[FloatArray, float]:
+    def _trade_weights(
+        self, dq_null: FloatArray, S: FloatArray, levels: Sequence[TaskLevel]
+    ) -> tuple[FloatArray, float]:
         r"""The trade's reference and scale weight with the last period's solution in the cost.
 
         .. math:: \tfrac12 \lVert y - y_0 \rVert^2 + \tfrac\lambda2 \lVert y - y_p \rVert^2
@@ -186,13 +188,23 @@ class StackSolver:
         ``dq_null' = (dq_null + lambda dq_prev / S^2) / (1 + lambda)`` and the weight
         ``c' = c / sqrt(1 + lambda)``.
 
+        Not in a period whose stack holds collision rows: there the last solution may be the
+        one that drove the pair together, and holding on to it delays the push apart (issue
+        15's contact reflex on ``unseen-box``: the longest contact 54 -> 234 ms with it).
+
         Returns:
-            ``(dq_null', c')``; ``(dq_null, c)`` without a weight or a last solution.
+            ``(dq_null', c')``; ``(dq_null, c)`` without a weight or a last solution, or with
+            collision rows in the stack.
         """
         weight = self.scale_continuity_weight
         previous = self._previous_dq
         c = self.scale_motion_weight
-        if weight <= 0.0 or previous is None or previous.shape != dq_null.shape:
+        if (
+            weight <= 0.0
+            or previous is None
+            or previous.shape != dq_null.shape
+            or any(level.name == "collision" for level in levels)
+        ):
             return dq_null, c
         reference = (dq_null + weight * previous / (S * S)) / (1.0 + weight)
         return reference, c / math.sqrt(1.0 + weight)
@@ -288,7 +300,7 @@ class StackSolver:
         collision rows); :meth:`trade_scale_reference` is the same in NumPy.
         """
         S = np.ones(lower.size) if self.metric is None else self.metric
-        dq_null, c = self._trade_weights(dq_null, S)
+        dq_null, c = self._trade_weights(dq_null, S, levels)
         kept = [k for k, scale in enumerate(solution.scales) if scale > 0.0]
         n = lower.size
         soft = np.array(
@@ -364,7 +376,7 @@ class StackSolver:
             The solution with the new command and scales.
         """
         S = np.ones(lower.size) if self.metric is None else self.metric
-        dq_null, c = self._trade_weights(dq_null, S)
+        dq_null, c = self._trade_weights(dq_null, S, levels)
         kept = [k for k, scale in enumerate(solution.scales) if scale > 0.0]
         soft = [k for k in kept if np.abs(solution.residuals[k]).max(initial=0.0) > RESIDUAL]
         n = lower.size
