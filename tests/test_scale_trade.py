@@ -11,6 +11,7 @@ chatter, and a small problem checks that a row is held, then released past the m
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 import pytest
@@ -213,18 +214,33 @@ def test_continuity_calms_the_chatter_of_a_scale_that_jumps() -> None:
     assert default < 0.6 * without
 
 
-def test_no_continuity_while_collision_rows_are_in_the_stack() -> None:
-    """With a collision row active, the trade forgets the last solution (which may be the one
-    that drove the pair together): the same result as a solver that never saw it."""
-    row = TaskLevel("collision", np.array([[0.0, 0.0, 1.0]]), np.array([0.2]), inequality=True)
+def test_with_collision_rows_continuity_keeps_their_push_or_is_off() -> None:
+    """A collision level SNS meets whole keeps its scale in the trade (no push apart is traded
+    for staying near the last command); where SNS scales it, the trade forgets the last
+    solution (which may be the one that drove the pair together)."""
     level = TaskLevel("orbit", np.array([[1.0, 1e-3, 0.0]]), np.array([1.0]))
     lower, upper = -np.ones(3), np.ones(3)
     upper[0] = 0.1
     previous = np.array([0.1, 0.5, -0.3])
-    solver = StackSolver(None, 100.0, scale_continuity_weight=4.0)
-    solver.solve([], [TaskLevel("p", np.eye(3), previous)], -np.ones(3), np.ones(3), np.zeros(3))
-    remembered, levels = solver.solve([row], [level], lower, upper, np.zeros(3))
-    assert levels[0].name == "collision"  # the row (dq_2 >= 0.2) was violated: it joined
-    fresh, _ = StackSolver(None, 100.0).solve([row], [level], lower, upper, np.zeros(3))
+
+    def solve(row: TaskLevel, continuity: float) -> tuple[Any, list[TaskLevel]]:
+        solver = StackSolver(None, 100.0, scale_continuity_weight=continuity)
+        box = (-np.ones(3), np.ones(3), np.zeros(3))
+        solver.solve([], [TaskLevel("p", np.eye(3), previous)], *box)
+        return solver.solve([row], [level], lower, upper, np.zeros(3))
+
+    # Met whole (dq_2 >= 0.2 joins and is met at scale 1): its push is kept, the rest pulled.
+    met = TaskLevel("collision", np.array([[0.0, 0.0, 1.0]]), np.array([0.2]), inequality=True)
+    remembered, levels = solve(met, 4.0)
+    fresh, _ = solve(met, 0.0)
+    assert levels[0].name == "collision"
+    assert remembered.scales[0] == 1.0
+    assert remembered.dq[2] == pytest.approx(0.2, abs=1e-8)
+    assert abs(remembered.dq[1] - 0.5) < abs(fresh.dq[1] - 0.5) - 0.1  # toward the last 0.5
+    # Scaled by SNS (a push of 2 m/s in a box of 1): the trade ignores the last solution.
+    scaled = TaskLevel("collision", np.array([[0.0, 0.0, 1.0]]), np.array([2.0]), inequality=True)
+    remembered, levels = solve(scaled, 4.0)
+    fresh, _ = solve(scaled, 0.0)
+    assert levels[0].name == "collision"
+    assert remembered.scales[0] < 1.0
     np.testing.assert_allclose(remembered.dq, fresh.dq, atol=1e-15)
-    assert remembered.dq[2] >= 0.2 - 1e-8  # the row met (to the active set's tolerance)

@@ -183,6 +183,7 @@ def _trade(
     rates: FloatArray,
     row_level: Any,
     soft: Any,
+    fixed: Any,
     sigma: FloatArray,
     residual: FloatArray,
     metric: FloatArray,
@@ -205,6 +206,7 @@ def _trade(
         rates: Their rates ``(m,)``.
         row_level: The kept level of each row ``(m,)`` (int64).
         soft: Whether each kept level is met in the least-squares sense ``(k,)`` (bool).
+        fixed: Whether each kept level keeps its SNS scale ``(k,)`` (bool).
         sigma: ``c`` times each kept level's SNS scale ``(k,)``.
         residual: The SNS residual of each row ``(m,)`` (read for the soft levels' rows).
         metric: ``S`` ``(n,)``.
@@ -245,7 +247,7 @@ def _trade(
         reference[j] = metric[j] * box[2, j]
     for k in range(kept):
         start[n + k] = sigma[k]
-        lower[n + k] = 0.0
+        lower[n + k] = sigma[k] if fixed[k] else 0.0
         upper[n + k] = sigma[k]
         reference[n + k] = sigma[k]
     extra = n + kept

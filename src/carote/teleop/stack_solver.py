@@ -174,8 +174,12 @@ class StackSolver:
         return solution, levels
 
     def _trade_weights(
-        self, dq_null: FloatArray, S: FloatArray, levels: Sequence[TaskLevel]
-    ) -> tuple[FloatArray, float]:
+        self,
+        dq_null: FloatArray,
+        S: FloatArray,
+        levels: Sequence[TaskLevel],
+        scales: Sequence[float],
+    ) -> tuple[FloatArray, float, bool]:
         r"""The trade's reference and scale weight with the last period's solution in the cost.
 
         .. math:: \tfrac12 \lVert y - y_0 \rVert^2 + \tfrac\lambda2 \lVert y - y_p \rVert^2
@@ -188,26 +192,31 @@ class StackSolver:
         ``dq_null' = (dq_null + lambda dq_prev / S^2) / (1 + lambda)`` and the weight
         ``c' = c / sqrt(1 + lambda)``.
 
-        Not in a period whose stack holds collision rows: there the last solution may be the
-        one that drove the pair together, and holding on to it delays the push apart (issue
-        15's contact reflex on ``unseen-box``: the longest contact 54 -> 234 ms with it).
+        With collision rows in the stack the last solution may be the one that drove the pair
+        together: the term then applies only where SNS met the collision level whole (scale
+        1), and that level's scale is kept (no push apart is traded for staying near the last
+        command; issue 15's contact reflex on ``unseen-box``: the longest contact 54 -> 234 ms
+        with the push tradeable). Where SNS scaled the collision level the term is off.
 
         Returns:
-            ``(dq_null', c')``; ``(dq_null, c)`` without a weight or a last solution, or with
-            collision rows in the stack.
+            ``(dq_null', c', keep the collision scale)``; ``(dq_null, c, False)`` without the
+            term.
         """
         weight = self.scale_continuity_weight
         previous = self._previous_dq
         c = self.scale_motion_weight
+        collision = [
+            s for s, level in zip(scales, levels, strict=True) if level.name == "collision"
+        ]
         if (
             weight <= 0.0
             or previous is None
             or previous.shape != dq_null.shape
-            or any(level.name == "collision" for level in levels)
+            or any(s < 1.0 - SCALED for s in collision)
         ):
-            return dq_null, c
+            return dq_null, c, False
         reference = (dq_null + weight * previous / (S * S)) / (1.0 + weight)
-        return reference, c / math.sqrt(1.0 + weight)
+        return reference, c / math.sqrt(1.0 + weight), bool(collision)
 
     def _rounds(
         self,
@@ -300,7 +309,7 @@ class StackSolver:
         collision rows); :meth:`trade_scale_reference` is the same in NumPy.
         """
         S = np.ones(lower.size) if self.metric is None else self.metric
-        dq_null, c = self._trade_weights(dq_null, S, levels)
+        dq_null, c, keep = self._trade_weights(dq_null, S, levels, solution.scales)
         kept = [k for k, scale in enumerate(solution.scales) if scale > 0.0]
         n = lower.size
         soft = np.array(
@@ -323,11 +332,13 @@ class StackSolver:
             J_c = np.vstack([level.jacobian for level in inequalities])
             rates_c = np.concatenate([level.rate for level in inequalities])
         traded = np.empty(len(kept))
+        fixed = np.array([keep and levels[k].name == "collision" for k in kept], dtype=bool)
         dq = trade_kernel()(
             J,
             rates,
             row_level,
             soft,
+            fixed,
             sigma,
             residual,
             np.ascontiguousarray(S, dtype=np.float64),
@@ -376,7 +387,7 @@ class StackSolver:
             The solution with the new command and scales.
         """
         S = np.ones(lower.size) if self.metric is None else self.metric
-        dq_null, c = self._trade_weights(dq_null, S, levels)
+        dq_null, c, keep = self._trade_weights(dq_null, S, levels, solution.scales)
         kept = [k for k, scale in enumerate(solution.scales) if scale > 0.0]
         soft = [k for k in kept if np.abs(solution.residuals[k]).max(initial=0.0) > RESIDUAL]
         n = lower.size
@@ -395,10 +406,13 @@ class StackSolver:
         residuals = [RESIDUAL_WEIGHT * solution.residuals[k] for k in soft]
         start = np.concatenate([solution.dq / S, sigma, *residuals])
         free = np.full(n_soft, np.inf)
+        floors = [
+            sigma[i] if keep and levels[k].name == "collision" else 0.0 for i, k in enumerate(kept)
+        ]
         z = least_motion_reference(
             A,
             start,
-            np.concatenate([lower / S, np.zeros(len(kept)), -free]),
+            np.concatenate([lower / S, np.array(floors), -free]),
             np.concatenate([upper / S, sigma, free]),
             np.concatenate([S * dq_null, sigma, np.zeros(n_soft)]),
         )
