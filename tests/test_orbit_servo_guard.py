@@ -204,9 +204,8 @@ def test_adversarial_commands_keep_the_plant_within_a_few_mrad_of_its_limits(
     """Bang-bang, reversals and pushes toward the limits for 5 s each: the plant's own state.
 
     Without step 5 (the guard before issue 13's fix) the same sequences passed position limits by
-    up to 16 mrad and velocity limits by up to 2.9 rad/s, on every seed. The guarantee is not
-    complete: about one sequence in six still passes a position limit by a few mrad (see the
-    strict test below).
+    up to 16 mrad and velocity limits by up to 2.9 rad/s, on every seed; the strict bar is the
+    test below.
     """
     monitors = [_adversarial_run(plant, seed, 500) for seed in _ADVERSARIAL_SEEDS]
     assert max(m.max_position_excess_rad for m in monitors) < 5e-3
@@ -216,13 +215,13 @@ def test_adversarial_commands_keep_the_plant_within_a_few_mrad_of_its_limits(
     assert clean >= 8
 
 
-@pytest.mark.xfail(
-    reason="issue 13: the guard's prediction holds B(q) fixed over its braking plan; with the "
-    "whole arm at full speed near a limit, some sequences still pass a position limit by 1-5 mrad",
-    strict=True,
-)
 def test_adversarial_commands_never_pass_a_limit(plant: YoubotPlant) -> None:
-    """The bar of issue 13: 0 violation steps for any command sequence."""
+    """The bar of issue 13: 0 violation steps for any command sequence.
+
+    With ``B(q)``, ``g(q)`` and ``C(q, dq_0)`` held fixed over the braking plan, the plan ending
+    when its commands reached zero and the joints' friction left out of a saturated motor, seeds
+    8, 10 and 11 passed ``arm_joint_4``'s limit by 1.9-3.1 mrad (59 steps).
+    """
     for seed in _ADVERSARIAL_SEEDS:
         monitor = _adversarial_run(plant, seed, 500)
         assert monitor.position_violation_steps == 0, seed

@@ -49,7 +49,9 @@ ROW_SPEED, ROW_LIMIT, ROW_VISCOUS, ROW_EFFORT = 0, 1, 2, 3
 ROW_DDQ_MAX, ROW_Q_MIN, ROW_Q_MAX, ROW_FINITE_SPEED = 4, 5, 6, 7
 #: ... and per command: the rate at which the check's braking plan ramps it to zero (step 5).
 ROW_BRAKING = 8
-TABLE_ROWS = 9
+#: ... and per coordinate: the Coulomb friction ``F_s`` and the armature (step 5's dynamics).
+ROW_COULOMB, ROW_ARMATURE = 9, 10
+TABLE_ROWS = 11
 #: Entries of the ``scalars`` argument of the parts of a period.
 (
     SCALAR_BANDWIDTH,
@@ -68,8 +70,11 @@ TABLE_ROWS = 9
     SCALAR_BISECTIONS,
     SCALAR_POSITION_GRACE,
     SCALAR_VELOCITY_GRACE,
-) = range(16)
-SCALAR_COUNT = 16
+    SCALAR_SIGN_WIDTH,
+    SCALAR_REST_RATE,
+    SCALAR_SETTLE_PERIODS,
+) = range(19)
+SCALAR_COUNT = 19
 #: Entries of the ``flags`` argument of the parts of a period.
 FLAG_N_A, FLAG_SUBSTEPS, FLAG_CHECK_EFFORT, FLAG_EFFORT_BOX = range(4)
 #: Matrices of the work space ``(WORK_ROWS, n, n)`` the parts of a period share.
@@ -80,6 +85,291 @@ WORK_ROWS = 4
 VECTOR_BIAS, VECTOR_WANTED, VECTOR_PRESENT, VECTOR_REFERENCE = range(4)
 VECTOR_FREE_STEP, VECTOR_FRACTIONS = 4, 5
 VECTOR_ROWS = 6
+
+
+#: Columns of the ``chain_index`` argument ``(joints, 3)``: the parent joint's row (-1: the
+#: world), the joint's kind (:data:`CHAIN_REVOLUTE` or :data:`CHAIN_PRISMATIC`) and its
+#: coordinate in CAROTE's order.
+CHAIN_PARENT, CHAIN_KIND, CHAIN_COORDINATE = range(3)
+CHAIN_REVOLUTE, CHAIN_PRISMATIC = 0, 1
+#: Columns of the ``chain_values`` argument ``(joints, CHAIN_VALUES)``: the joint's axis in its
+#: own frame (3), its placement in the parent's frame (rotation, row-major 9, and origin 3), and
+#: its body's mass (1), centre of mass (3) and rotational inertia about it (row-major 9), both
+#: in the joint's frame.
+CHAIN_AXIS, CHAIN_ROTATION, CHAIN_ORIGIN = 0, 3, 12
+CHAIN_MASS, CHAIN_COM, CHAIN_INERTIA = 15, 16, 19
+CHAIN_VALUES = 28
+
+
+def _chain_poses(
+    index: Any, values: FloatArray, q: FloatArray, rotations: FloatArray, origins: FloatArray
+) -> None:
+    """Each joint frame's pose in the world at ``q`` (forward kinematics of the chain).
+
+    ``R_i = R_p R0_i R_j(q_i)``, ``o_i = o_p + R_p (o0_i + R0_i t_j(q_i))``, with the joint's own
+    motion a rotation about its axis (Rodrigues) or a translation along it.
+
+    Args:
+        index: ``chain_index`` ``(J, 3)``.
+        values: ``chain_values`` ``(J, CHAIN_VALUES)``.
+        q: Configuration in CAROTE's order ``(n,)``.
+        rotations: Output ``(J, 3, 3)``.
+        origins: Output ``(J, 3)``.
+    """
+    local = np.empty((3, 3))
+    motion = np.empty((3, 3))
+    shift = np.empty(3)
+    for i in range(index.shape[0]):
+        x, y, z = values[i, CHAIN_AXIS], values[i, CHAIN_AXIS + 1], values[i, CHAIN_AXIS + 2]
+        value = q[index[i, CHAIN_COORDINATE]]
+        if index[i, CHAIN_KIND] == CHAIN_REVOLUTE:
+            c, s = math.cos(value), math.sin(value)
+            t = 1.0 - c
+            motion[0, 0], motion[0, 1], motion[0, 2] = t * x * x + c, t * x * y - s * z, t * x * z + s * y
+            motion[1, 0], motion[1, 1], motion[1, 2] = t * x * y + s * z, t * y * y + c, t * y * z - s * x
+            motion[2, 0], motion[2, 1], motion[2, 2] = t * x * z - s * y, t * y * z + s * x, t * z * z + c
+            shift[0], shift[1], shift[2] = 0.0, 0.0, 0.0
+        else:
+            for a in range(3):
+                for b in range(3):
+                    motion[a, b] = 1.0 if a == b else 0.0
+            shift[0], shift[1], shift[2] = x * value, y * value, z * value
+        for a in range(3):
+            moved = values[i, CHAIN_ORIGIN + a]
+            for b in range(3):
+                moved += values[i, CHAIN_ROTATION + 3 * a + b] * shift[b]
+                total = 0.0
+                for m in range(3):
+                    total += values[i, CHAIN_ROTATION + 3 * a + m] * motion[m, b]
+                local[a, b] = total
+            shift_a = moved
+            origins[i, a] = shift_a  # the local origin for now
+        parent = index[i, CHAIN_PARENT]
+        if parent < 0:
+            for a in range(3):
+                for b in range(3):
+                    rotations[i, a, b] = local[a, b]
+        else:
+            local_origin = origins[i].copy()
+            for a in range(3):
+                total = origins[parent, a]
+                for b in range(3):
+                    total += rotations[parent, a, b] * local_origin[b]
+                origins[i, a] = total
+                for b in range(3):
+                    product = 0.0
+                    for m in range(3):
+                        product += rotations[parent, a, m] * local[m, b]
+                    rotations[i, a, b] = product
+
+
+def _chain_bodies(
+    index: Any,
+    values: FloatArray,
+    rotations: FloatArray,
+    origins: FloatArray,
+    subspaces: FloatArray,
+    masses: FloatArray,
+    moments: FloatArray,
+    inertias: FloatArray,
+) -> None:
+    """Each joint's motion subspace and its body's spatial inertia, in the world at its origin.
+
+    The subspace ``S_i = (w, v)``: ``w = R_i a``, ``v = o_i x w`` for a revolute joint,
+    ``(0, R_i a)`` for a prismatic one. The body's inertia as mass ``m``, first moment
+    ``s = m c`` (``c`` the centre of mass in the world) and rotational inertia about the world
+    origin ``J = R I_c R^T + m (|c|^2 1 - c c^T)``.
+
+    Args:
+        index: ``chain_index`` ``(J, 3)``.
+        values: ``chain_values`` ``(J, CHAIN_VALUES)``.
+        rotations: Joint frames' rotations ``(J, 3, 3)``.
+        origins: Joint frames' origins ``(J, 3)``.
+        subspaces: Output ``(J, 6)``.
+        masses: Output ``(J,)``.
+        moments: Output ``(J, 3)``.
+        inertias: Output ``(J, 3, 3)``.
+    """
+    centre = np.empty(3)
+    turned = np.empty((3, 3))
+    for i in range(index.shape[0]):
+        for a in range(3):
+            w = 0.0
+            for b in range(3):
+                w += rotations[i, a, b] * values[i, CHAIN_AXIS + b]
+            subspaces[i, a] = w
+        o = origins[i]
+        if index[i, CHAIN_KIND] == CHAIN_REVOLUTE:
+            wx, wy, wz = subspaces[i, 0], subspaces[i, 1], subspaces[i, 2]
+            subspaces[i, 3] = o[1] * wz - o[2] * wy
+            subspaces[i, 4] = o[2] * wx - o[0] * wz
+            subspaces[i, 5] = o[0] * wy - o[1] * wx
+        else:
+            for a in range(3):
+                subspaces[i, 3 + a] = subspaces[i, a]
+                subspaces[i, a] = 0.0
+        mass = values[i, CHAIN_MASS]
+        masses[i] = mass
+        for a in range(3):
+            total = o[a]
+            for b in range(3):
+                total += rotations[i, a, b] * values[i, CHAIN_COM + b]
+            centre[a] = total
+            moments[i, a] = mass * total
+        for a in range(3):
+            for b in range(3):
+                total = 0.0
+                for m in range(3):
+                    total += values[i, CHAIN_INERTIA + 3 * a + m] * rotations[i, b, m]
+                turned[a, b] = total  # I_c R^T
+        squared = centre[0] * centre[0] + centre[1] * centre[1] + centre[2] * centre[2]
+        for a in range(3):
+            for b in range(3):
+                total = 0.0
+                for m in range(3):
+                    total += rotations[i, a, m] * turned[m, b]
+                parallel = (squared if a == b else 0.0) - centre[a] * centre[b]
+                inertias[i, a, b] = total + mass * parallel
+
+
+def _spatial_momentum(
+    mass: float, moment: FloatArray, inertia: FloatArray, motion: FloatArray, out: FloatArray
+) -> None:
+    """``out = I (w, v)``: the momentum ``(J w + s x v, m v + w x s)`` of a spatial inertia."""
+    w0, w1, w2, v0, v1, v2 = motion[0], motion[1], motion[2], motion[3], motion[4], motion[5]
+    s0, s1, s2 = moment[0], moment[1], moment[2]
+    for a in range(3):
+        out[a] = inertia[a, 0] * w0 + inertia[a, 1] * w1 + inertia[a, 2] * w2
+    out[0] += s1 * v2 - s2 * v1
+    out[1] += s2 * v0 - s0 * v2
+    out[2] += s0 * v1 - s1 * v0
+    out[3] = mass * v0 + w1 * s2 - w2 * s1
+    out[4] = mass * v1 + w2 * s0 - w0 * s2
+    out[5] = mass * v2 + w0 * s1 - w1 * s0
+
+
+def _chain_inertia(
+    index: Any,
+    subspaces: FloatArray,
+    masses: FloatArray,
+    moments: FloatArray,
+    inertias: FloatArray,
+    armature: FloatArray,
+    out: FloatArray,
+) -> None:
+    """``B(q)`` in CAROTE's order by composite rigid bodies (eq. 2.37's inertia, CRBA).
+
+    The composite inertia of each joint's subtree, then ``B_kj = S_k . (I_j^c S_j)`` for ``k``
+    the joint ``j`` and its ancestors; the armature on the diagonal.
+
+    Args:
+        index: ``chain_index`` ``(J, 3)``.
+        subspaces: Motion subspaces ``(J, 6)`` (:func:`_chain_bodies`).
+        masses: Body masses ``(J,)`` (summed into composites here: pass copies).
+        moments: Body first moments ``(J, 3)`` (likewise).
+        inertias: Body inertias about the origin ``(J, 3, 3)`` (likewise).
+        armature: Each coordinate's armature in CAROTE's order ``(n,)``.
+        out: Output ``(n, n)``.
+    """
+    count = index.shape[0]
+    for i in range(out.shape[0]):
+        for j in range(out.shape[1]):
+            out[i, j] = 0.0
+    for i in range(count - 1, -1, -1):
+        parent = index[i, CHAIN_PARENT]
+        if parent >= 0:
+            masses[parent] += masses[i]
+            for a in range(3):
+                moments[parent, a] += moments[i, a]
+                for b in range(3):
+                    inertias[parent, a, b] += inertias[i, a, b]
+    momentum = np.empty(6)
+    for j in range(count):
+        _spatial_momentum(masses[j], moments[j], inertias[j], subspaces[j], momentum)
+        column = index[j, CHAIN_COORDINATE]
+        k = j
+        while k >= 0:
+            total = 0.0
+            for a in range(6):
+                total += subspaces[k, a] * momentum[a]
+            row = index[k, CHAIN_COORDINATE]
+            out[row, column] = total
+            out[column, row] = total
+            k = index[k, CHAIN_PARENT]
+    for i in range(out.shape[0]):
+        out[i, i] += armature[i]
+
+
+def _chain_bias(
+    index: Any,
+    subspaces: FloatArray,
+    masses: FloatArray,
+    moments: FloatArray,
+    inertias: FloatArray,
+    gravity: FloatArray,
+    rates: FloatArray,
+    out: FloatArray,
+) -> None:
+    """``n(q, dq) = C(q, dq) dq + g(q)`` in CAROTE's order (recursive Newton-Euler, ``ddq = 0``).
+
+    In the world frame at its origin: ``v_i = v_p + S_i dq_i``, ``a_i = a_p + v_i x S_i dq_i``
+    from ``a_0 = (0, -gravity)``, ``f_i = I_i a_i + v_i x* I_i v_i``, summed toward the root;
+    ``n_i = S_i . f_i``.
+
+    Args:
+        index: ``chain_index`` ``(J, 3)``.
+        subspaces: Motion subspaces ``(J, 6)``.
+        masses: Body masses ``(J,)``.
+        moments: Body first moments ``(J, 3)``.
+        inertias: Body inertias about the origin ``(J, 3, 3)``.
+        gravity: The gravity vector [m/s^2] ``(3,)``.
+        rates: Coordinate rates in CAROTE's order ``(n,)``.
+        out: Output ``(n,)``.
+    """
+    count = index.shape[0]
+    velocity = np.empty((count, 6))
+    acceleration = np.empty((count, 6))
+    force = np.empty((count, 6))
+    momentum = np.empty(6)
+    for i in range(count):
+        parent = index[i, CHAIN_PARENT]
+        rate = rates[index[i, CHAIN_COORDINATE]]
+        for a in range(6):
+            joint = subspaces[i, a] * rate
+            if parent >= 0:
+                velocity[i, a] = velocity[parent, a] + joint
+                acceleration[i, a] = acceleration[parent, a]
+            else:
+                velocity[i, a] = joint
+                acceleration[i, a] = 0.0 if a < 3 else -gravity[a - 3]
+        w0, w1, w2 = velocity[i, 0], velocity[i, 1], velocity[i, 2]
+        v0, v1, v2 = velocity[i, 3], velocity[i, 4], velocity[i, 5]
+        j0, j1, j2 = subspaces[i, 0] * rate, subspaces[i, 1] * rate, subspaces[i, 2] * rate
+        k0, k1, k2 = subspaces[i, 3] * rate, subspaces[i, 4] * rate, subspaces[i, 5] * rate
+        acceleration[i, 0] += w1 * j2 - w2 * j1
+        acceleration[i, 1] += w2 * j0 - w0 * j2
+        acceleration[i, 2] += w0 * j1 - w1 * j0
+        acceleration[i, 3] += w1 * k2 - w2 * k1 + v1 * j2 - v2 * j1
+        acceleration[i, 4] += w2 * k0 - w0 * k2 + v2 * j0 - v0 * j2
+        acceleration[i, 5] += w0 * k1 - w1 * k0 + v0 * j1 - v1 * j0
+        _spatial_momentum(masses[i], moments[i], inertias[i], acceleration[i], force[i])
+        _spatial_momentum(masses[i], moments[i], inertias[i], velocity[i], momentum)
+        n0, n1, n2, f0, f1, f2 = momentum[0], momentum[1], momentum[2], momentum[3], momentum[4], momentum[5]
+        force[i, 0] += w1 * n2 - w2 * n1 + v1 * f2 - v2 * f1
+        force[i, 1] += w2 * n0 - w0 * n2 + v2 * f0 - v0 * f2
+        force[i, 2] += w0 * n1 - w1 * n0 + v0 * f1 - v1 * f0
+        force[i, 3] += w1 * f2 - w2 * f1
+        force[i, 4] += w2 * f0 - w0 * f2
+        force[i, 5] += w0 * f1 - w1 * f0
+    for i in range(count - 1, -1, -1):
+        total = 0.0
+        for a in range(6):
+            total += subspaces[i, a] * force[i, a]
+        out[index[i, CHAIN_COORDINATE]] = total
+        parent = index[i, CHAIN_PARENT]
+        if parent >= 0:
+            for a in range(6):
+                force[parent, a] += force[i, a]
 
 
 def _box(
@@ -606,10 +896,9 @@ def _predicted_excess(
     q: FloatArray,
     rates: FloatArray,
     inertia: FloatArray,
+    chain_index: Any,
+    chain_values: FloatArray,
     gravity: FloatArray,
-    coriolis: FloatArray,
-    carry: FloatArray,
-    push: FloatArray,
     mapping: FloatArray,
     inverse: FloatArray,
     command: FloatArray,
@@ -618,26 +907,32 @@ def _predicted_excess(
     flags: Any,
     position_excess: FloatArray,
     velocity_excess: FloatArray,
+    position_bound: FloatArray,
+    velocity_bound: FloatArray,
+    early: bool,
 ) -> None:
     """Step 5's prediction: ``command`` for one period, then the braking plan, step by step.
 
-    The drive efforts clipped to what the motors have beyond the bias forces
-    ``n_k = g + C dq_k`` (gravity and the Coriolis matrix of the period's start),
-    ``(B + h F_v) dq_{k+1} = B dq_k + h sat(a_k) + h f_k``, positions
-    ``q_{k+1} = q_k + h dq_{k+1}``; ``f_k`` is the plant's soft
-    joint-limit stop on a joint past its limit, which sets that joint's acceleration to
-    ``(1 - d) a_0 + d (-b dq - k r)`` (``a_0`` its acceleration without the stop, ``r`` how far
-    it is past). After the period, every command ramps to zero at its braking rate, one
-    control period at a time, and the arm ends at its lag's rest ``q + dq / omega``.
+    The robot's rigid-body dynamics along the predicted path: ``B(q)`` at the start of each
+    control period (the servos' gains ``omega B_ii`` are set from it, as the plant's are), the
+    bias ``n(q_k, dq_k)`` at every physics step, and the servo law with its Coulomb
+    feed-forward and the joint's friction, the effort clipped to the motor's limit:
+    ``tau_k = sat(n_k + F_v r + F_s tanh(r / w) + omega B_ii (r - dq_k), +-E)``,
+    ``(B + h F_v) dq_{k+1} = B dq_k + h (tau_k - n_k - F_s tanh(dq_k / w)) + h f_k``,
+    ``q_{k+1} = q_k + h dq_{k+1}``; ``f_k`` is the plant's soft joint-limit stop on a joint
+    past its limit, which sets that joint's acceleration to ``(1 - d) a_0 + d (-b dq - k r)``
+    (``a_0`` its acceleration without the stop, ``r`` how far it is past). After the period,
+    every command ramps to zero at its braking rate, one control period at a time; the servos
+    then hold a zero reference until every arm joint is nearly at rest (at most the settling
+    periods), and the arm ends at its lag's rest ``q + dq / omega``.
 
     Args:
         q: Configuration ``(n,)``.
         rates: Rates ``dq_0`` ``(n,)``.
         inertia: ``B(q)`` ``(n, n)``.
-        gravity: ``g(q)`` ``(n,)``.
-        coriolis: ``C(q, dq_0)`` ``(n, n)``.
-        carry: ``(B + h F_v)^-1 B`` ``(n, n)``.
-        push: ``h (B + h F_v)^-1`` ``(n, n)``.
+        chain_index: The robot's tree (``CHAIN_PARENT`` ...) ``(J, 3)``.
+        chain_values: Its joints and bodies (``CHAIN_AXIS`` ...) ``(J, CHAIN_VALUES)``.
+        gravity: The gravity vector ``(3,)`` [m/s^2].
         mapping: ``G(q)`` ``(n, n_u)``.
         inverse: ``G(q)^+`` ``(n_u, n)``.
         command: The period's command ``(n_u,)``.
@@ -648,6 +943,9 @@ def _predicted_excess(
             ``(n_a,)`` [rad] (negative: its least room).
         velocity_excess: Output: each command's largest excess over the check's speed
             ``(n_u,)`` (negative: its least room).
+        position_bound: With ``early``, the excesses beyond which the prediction stops ``(n_a,)``.
+        velocity_bound: Likewise ``(n_u,)``.
+        early: Stop as soon as an excess passes its bound (the outputs are then partial).
     """
     n, n_u, n_a = rates.size, command.size, flags[FLAG_N_A]
     substeps = flags[FLAG_SUBSTEPS]
@@ -655,13 +953,25 @@ def _predicted_excess(
     period, speed_share = scalars[SCALAR_CONTROL_DT], scalars[SCALAR_CHECK_SPEED]
     impedance = scalars[SCALAR_STOP_IMPEDANCE]
     damping, stiffness = scalars[SCALAR_STOP_DAMPING], scalars[SCALAR_STOP_STIFFNESS]
-    viscous, effort, limit = table[ROW_VISCOUS], table[ROW_EFFORT], table[ROW_LIMIT]
+    width, rest_rate = scalars[SCALAR_SIGN_WIDTH], scalars[SCALAR_REST_RATE]
+    viscous, coulomb, limit = table[ROW_VISCOUS], table[ROW_COULOMB], table[ROW_LIMIT]
     braking, q_min, q_max = table[ROW_BRAKING], table[ROW_Q_MIN], table[ROW_Q_MAX]
+    armature = table[ROW_ARMATURE]
+    joints = chain_index.shape[0]
+    rotations = np.empty((joints, 3, 3))
+    origins = np.empty((joints, 3))
+    subspaces = np.empty((joints, 6))
+    masses = np.empty(joints)
+    moments = np.empty((joints, 3))
+    inertias = np.empty((joints, 3, 3))
+    moving = np.empty((n, n))
+    damped = np.empty((n, n))
+    carry = np.empty((n, n))
+    push = np.empty((n, n))
     gain = np.empty(n)
-    drive_gain = np.empty(n)
+    effort = np.empty(n)
     for i in range(n):
-        gain[i] = bandwidth * inertia[i, i]
-        drive_gain[i] = viscous[i] + gain[i]
+        effort[i] = table[ROW_EFFORT, i] + coulomb[i]  # the motor's whole limit
     for i in range(n_a):
         position_excess[i] = -math.inf
     for j in range(n_u):
@@ -670,26 +980,69 @@ def _predicted_excess(
     dq = rates.copy()
     new = np.empty(n)
     drive = np.empty(n)
+    bias = np.empty(n)
     ramped = np.empty(n_u)
     reference = np.empty(n)
+    feed = np.empty(n)
+    plan = _braking_periods(command, braking, period) + 1
+    settle = plan + int(scalars[SCALAR_SETTLE_PERIODS])
+    step = 0
     # Plain loops on preallocated rows: for (8, 8) products they cost a fraction of np.dot's
     # call overhead, and the prediction takes up to a few hundred steps.
-    for step in range(_braking_periods(command, braking, period) + 1):
+    while step < settle:
+        if step >= plan:
+            still = True
+            for i in range(n_a):
+                still = still and abs(dq[i]) < rest_rate
+            if still:
+                break
         _ramped(command, braking, step * period, ramped)
         for i in range(n):
             total = 0.0
             for j in range(n_u):
                 total += mapping[i, j] * ramped[j]
             reference[i] = total
-        for _ in range(substeps):
+            feed[i] = viscous[i] * total + coulomb[i] * math.tanh(total / width)
+        for k in range(substeps):
+            _chain_poses(chain_index, chain_values, position, rotations, origins)
+            _chain_bodies(
+                chain_index, chain_values, rotations, origins, subspaces, masses, moments, inertias
+            )
+            if k == 0:  # the period's B(q): the servos' gains and the step's matrices
+                if step == 0:
+                    for i in range(n):
+                        for j in range(n):
+                            moving[i, j] = inertia[i, j]
+                else:
+                    _chain_inertia(
+                        chain_index,
+                        subspaces,
+                        masses.copy(),
+                        moments.copy(),
+                        inertias.copy(),
+                        armature,
+                        moving,
+                    )
+                for i in range(n):
+                    gain[i] = bandwidth * moving[i, i]
+                    for j in range(n):
+                        damped[i, j] = moving[i, j]
+                    damped[i, i] += h * viscous[i]
+                damped_inverse = _inverse(damped)
+                for i in range(n):
+                    for j in range(n):
+                        total = 0.0
+                        for m in range(n):
+                            total += damped_inverse[i, m] * moving[m, j]
+                        carry[i, j] = total
+                        push[i, j] = h * damped_inverse[i, j]
+            _chain_bias(
+                chain_index, subspaces, masses, moments, inertias, gravity, dq, bias
+            )
             for i in range(n):
-                bias = gravity[i]
-                for j in range(n):
-                    bias += coriolis[i, j] * dq[j]
-                drive[i] = _min(
-                    _max(drive_gain[i] * reference[i] - gain[i] * dq[i], -effort[i] - bias),
-                    effort[i] - bias,
-                )
+                torque = bias[i] + feed[i] + gain[i] * (reference[i] - dq[i])
+                torque = _min(_max(torque, -effort[i]), effort[i])
+                drive[i] = torque - bias[i] - coulomb[i] * math.tanh(dq[i] / width)
             for i in range(n):
                 total = 0.0
                 for j in range(n):
@@ -713,10 +1066,12 @@ def _predicted_excess(
             for i in range(n):
                 dq[i] = new[i]
                 position[i] += h * dq[i]
+            broken = False
             for i in range(n_a):
                 excess = _max(position[i] - q_max[i], q_min[i] - position[i])
                 if excess > position_excess[i]:
                     position_excess[i] = excess
+                broken = broken or excess > position_bound[i]
             for j in range(n_u):
                 total = 0.0
                 for i in range(n):
@@ -724,6 +1079,10 @@ def _predicted_excess(
                 excess = abs(total) - speed_share * limit[j]
                 if excess > velocity_excess[j]:
                     velocity_excess[j] = excess
+                broken = broken or excess > velocity_bound[j]
+            if early and broken:
+                return
+        step += 1
     for i in range(n_a):
         rest = position[i] + dq[i] / bandwidth
         excess = _max(rest - q_max[i], q_min[i] - rest)
@@ -799,9 +1158,9 @@ def _inverse(matrix: FloatArray) -> FloatArray:
 def _checked(
     q: FloatArray,
     rates: FloatArray,
+    chain_index: Any,
+    chain_values: FloatArray,
     gravity: FloatArray,
-    coriolis_full: FloatArray,
-    columns: Any,
     mapping: FloatArray,
     inverse: FloatArray,
     applied: FloatArray,
@@ -826,9 +1185,9 @@ def _checked(
     Args:
         q: Configuration ``(n,)``.
         rates: Rates ``dq_0`` ``(n,)``.
-        gravity: ``g(q)`` ``(n,)``.
-        coriolis_full: Pinocchio's ``C(q, dq_0)`` ``(nv, nv)``.
-        columns: Pinocchio's velocity index of each coordinate ``(n,)``.
+        chain_index: The robot's tree (``CHAIN_*``) ``(J, 3)``.
+        chain_values: Its joints and bodies ``(J, CHAIN_VALUES)``.
+        gravity: The gravity vector ``(3,)`` [m/s^2].
         mapping: ``G(q)`` ``(n, n_u)``.
         inverse: ``G(q)^+`` ``(n_u, n)``.
         applied: The command the guard gave the period before ``(n_u,)``.
@@ -842,26 +1201,26 @@ def _checked(
     Returns:
         0 where the plan passed, 1 where the breaking commands alone were cut, 2 where all were.
     """
-    n, n_u, n_a = rates.size, safe.size, flags[FLAG_N_A]
+    n_u, n_a = safe.size, flags[FLAG_N_A]
     inertia = work[WORK_INERTIA]
-    h = scalars[SCALAR_PHYSICS_DT]
-    coriolis = np.empty((n, n))
-    for a in range(n):
-        for b in range(n):
-            coriolis[a, b] = coriolis_full[columns[a], columns[b]]
-    damped_inverse = _inverse(work[WORK_DAMPED])
-    carry = np.dot(damped_inverse, inertia)
-    push = np.empty((n, n))
-    for i in range(n):
-        for j in range(n):
-            push[i, j] = h * damped_inverse[i, j]
     position_excess = np.empty(n_a)
     velocity_excess = np.empty(n_u)
-    arguments = (q, rates, inertia, gravity, coriolis, carry, push, mapping, inverse)
-    _predicted_excess(*arguments, safe, table, scalars, flags, position_excess, velocity_excess)
+    arguments = (q, rates, inertia, chain_index, chain_values, gravity, mapping, inverse)
     slack = scalars[SCALAR_POSITION_SLACK]
     position_bound = np.full(n_a, slack)
     velocity_bound = np.zeros(n_u)
+    _predicted_excess(
+        *arguments,
+        safe,
+        table,
+        scalars,
+        flags,
+        position_excess,
+        velocity_excess,
+        position_bound,
+        velocity_bound,
+        False,
+    )
     if _within(position_excess, velocity_excess, position_bound, velocity_bound):
         return 0
     fallback = np.empty(n_u)
@@ -869,7 +1228,16 @@ def _checked(
     fallback_position = np.empty(n_a)
     fallback_velocity = np.empty(n_u)
     _predicted_excess(
-        *arguments, fallback, table, scalars, flags, fallback_position, fallback_velocity
+        *arguments,
+        fallback,
+        table,
+        scalars,
+        flags,
+        fallback_position,
+        fallback_velocity,
+        position_bound,
+        velocity_bound,
+        False,
     )
     position_grace, velocity_grace = scalars[SCALAR_POSITION_GRACE], scalars[SCALAR_VELOCITY_GRACE]
     for i in range(n_a):
@@ -889,7 +1257,16 @@ def _checked(
     for stage in (1, 2):
         _blend(fallback, wanted, cut, stage, 0.0, candidate)
         _predicted_excess(
-            *arguments, candidate, table, scalars, flags, position_excess, velocity_excess
+            *arguments,
+            candidate,
+            table,
+            scalars,
+            flags,
+            position_excess,
+            velocity_excess,
+            position_bound,
+            velocity_bound,
+            True,
         )
         if stage == 1 and not _within(
             position_excess, velocity_excess, position_bound, velocity_bound
@@ -905,7 +1282,16 @@ def _checked(
             middle = 0.5 * (passed + failed)
             _blend(fallback, wanted, cut, stage, middle, candidate)
             _predicted_excess(
-                *arguments, candidate, table, scalars, flags, position_excess, velocity_excess
+                *arguments,
+                candidate,
+                table,
+                scalars,
+                flags,
+                position_excess,
+                velocity_excess,
+                position_bound,
+                velocity_bound,
+                True,
             )
             if _within(position_excess, velocity_excess, position_bound, velocity_bound):
                 passed = middle
@@ -926,6 +1312,11 @@ def _compile() -> dict[str, Callable[..., Any]]:
         (
             "_max",
             "_min",
+            "_chain_poses",
+            "_chain_bodies",
+            "_spatial_momentum",
+            "_chain_inertia",
+            "_chain_bias",
             "_box",
             "_largest_fraction",
             "_predicted_rates",

@@ -103,12 +103,69 @@ BRAKING_TIME_S = 0.2
 _STOP_TIME, _STOP_IMPEDANCE, _STOP_IMPEDANCE_MAX = 0.02, 0.9, 0.95
 _STOP_DAMPING = 2.0 / (_STOP_IMPEDANCE_MAX * _STOP_TIME)
 _STOP_STIFFNESS = _STOP_IMPEDANCE / (_STOP_IMPEDANCE_MAX**2 * _STOP_TIME**2)
+#: Rate [rad/s, m/s] over which the servos' Coulomb feed-forward and the joints' friction change
+#: sign in step 5's model: the width of :class:`carote.sim.YoubotPlant`'s smooth sign.
+FRICTION_SIGN_WIDTH = 0.01
+#: Arm rate [rad/s] below which step 5's prediction counts a joint as at rest: once the braking
+#: plan's commands are zero it goes on until every arm joint is, at most :data:`SETTLE_TIME_S`.
+REST_RATE = 0.01
+#: Longest time [s] step 5 follows the arm after its braking plan (a motor saturated by the
+#: others' coupling can still be carrying a joint at speed when the commands reach zero).
+SETTLE_TIME_S = 0.3
 #: Halvings of the fraction in step 5's search.
 _BISECTIONS = 6
 #: How much more than the fallback's predicted excess a cut command may have [rad; rad/s, m/s]:
 #: without it, a joint pressed against its stop by the others' coupling freezes the whole arm
 #: for micro-radians of difference between two plans that brake the same way.
 _POSITION_GRACE, _VELOCITY_GRACE = 1e-5, 1e-4
+
+
+#: Pinocchio joint kinds the guard's prediction models: revolute about, or prismatic along, an
+#: axis of the joint's frame (or any axis, for the unaligned kinds).
+_REVOLUTE_AXES = {"RX": (1.0, 0.0, 0.0), "RY": (0.0, 1.0, 0.0), "RZ": (0.0, 0.0, 1.0)}
+_PRISMATIC_AXES = {"PX": (1.0, 0.0, 0.0), "PY": (0.0, 1.0, 0.0), "PZ": (0.0, 0.0, 1.0)}
+
+
+def _chain_tables(robot: MobileManipulator) -> tuple[npt.NDArray[np.int64], FloatArray]:
+    """The robot's kinematic tree as the compiled prediction reads it (``CHAIN_*`` columns).
+
+    Raises:
+        ConfigurationError: A joint is neither revolute nor prismatic with one coordinate.
+    """
+    model = robot.pinocchio_model
+    columns = [int(c) for c in robot.velocity_columns]
+    count = model.njoints - 1
+    index = np.zeros((count, 3), dtype=np.int64)
+    values = np.zeros((count, kernel.CHAIN_VALUES))
+    for i in range(1, model.njoints):
+        joint, name = model.joints[i], model.names[i]
+        kind = joint.shortname().removeprefix("JointModel")
+        unaligned = getattr(joint.extract(), "axis", None)
+        if kind in _PRISMATIC_AXES or kind == "PrismaticUnaligned":
+            index[i - 1, kernel.CHAIN_KIND] = kernel.CHAIN_PRISMATIC
+            axis = _PRISMATIC_AXES.get(kind, unaligned)
+        elif kind.removeprefix("RUB").removeprefix("R") in ("X", "Y", "Z") or kind in (
+            "RevoluteUnaligned",
+            "RevoluteUnboundedUnaligned",
+        ):
+            index[i - 1, kernel.CHAIN_KIND] = kernel.CHAIN_REVOLUTE
+            letter = kind[-1]
+            axis = _REVOLUTE_AXES.get(f"R{letter}", unaligned) if "Unaligned" not in kind else unaligned
+        else:
+            raise ConfigurationError(
+                f"ServoGuard models revolute and prismatic joints only; joint {name!r} is {kind}"
+            )
+        index[i - 1, kernel.CHAIN_PARENT] = model.parents[i] - 1
+        index[i - 1, kernel.CHAIN_COORDINATE] = columns.index(joint.idx_v)
+        placement, inertia = model.jointPlacements[i], model.inertias[i]
+        row = values[i - 1]
+        row[kernel.CHAIN_AXIS : kernel.CHAIN_AXIS + 3] = np.asarray(axis, dtype=np.float64)
+        row[kernel.CHAIN_ROTATION : kernel.CHAIN_ORIGIN] = placement.rotation.ravel()
+        row[kernel.CHAIN_ORIGIN : kernel.CHAIN_MASS] = placement.translation
+        row[kernel.CHAIN_MASS] = inertia.mass
+        row[kernel.CHAIN_COM : kernel.CHAIN_INERTIA] = inertia.lever
+        row[kernel.CHAIN_INERTIA :] = inertia.inertia.ravel()
+    return index, values
 
 
 class ServoGuard:
@@ -202,7 +259,12 @@ class ServoGuard:
         #: Rate at which step 5's braking plan ramps each command to zero ``(n_u,)``.
         self.braking_rates = braking
         table[kernel.ROW_BRAKING, :n_u] = braking
+        table[kernel.ROW_COULOMB, :n] = np.asarray(robot.joint_friction.coulomb, dtype=np.float64)
+        pinocchio_model = robot.pinocchio_model
+        table[kernel.ROW_ARMATURE, :n] = np.asarray(pinocchio_model.armature)[self._columns]
         self._table = table
+        self._chain_index, self._chain_values = _chain_tables(robot)
+        self._gravity = np.array(pinocchio_model.gravity.linear, dtype=np.float64)
         self._matrices = np.stack([self.physics_dt * np.diag(self._viscous), np.eye(n)])
         scalars = np.empty(kernel.SCALAR_COUNT)
         scalars[kernel.SCALAR_BANDWIDTH] = self.bandwidth
@@ -221,6 +283,9 @@ class ServoGuard:
         scalars[kernel.SCALAR_BISECTIONS] = _BISECTIONS
         scalars[kernel.SCALAR_POSITION_GRACE] = _POSITION_GRACE
         scalars[kernel.SCALAR_VELOCITY_GRACE] = _VELOCITY_GRACE
+        scalars[kernel.SCALAR_SIGN_WIDTH] = FRICTION_SIGN_WIDTH
+        scalars[kernel.SCALAR_REST_RATE] = REST_RATE
+        scalars[kernel.SCALAR_SETTLE_PERIODS] = math.ceil(SETTLE_TIME_S / self.control_dt - 1e-9)
         self._scalars = scalars
         self._shares = np.asarray(_SHARES, dtype=np.float64)
         # The box brakes on the motors' spare effort when both limits are known (else it is
@@ -357,17 +422,13 @@ class ServoGuard:
                 safe,
             )
         planned = safe.copy()
-        columns = self._columns
-        self._pinocchio_rates[columns] = rates
-        gravity = pin.computeGeneralizedGravity(model, data, q_pin)[columns]
-        coriolis = pin.computeCoriolisMatrix(model, data, q_pin, self._pinocchio_rates)
         self.last_check = int(
             parts["_checked"](
                 q,
                 rates,
-                gravity,
-                coriolis,
-                columns,
+                self._chain_index,
+                self._chain_values,
+                self._gravity,
                 mapping,
                 inverse,
                 self.last_reference,
