@@ -51,7 +51,9 @@ ROW_DDQ_MAX, ROW_Q_MIN, ROW_Q_MAX, ROW_FINITE_SPEED = 4, 5, 6, 7
 ROW_BRAKING = 8
 #: ... and per coordinate: the Coulomb friction ``F_s`` and the armature (step 5's dynamics).
 ROW_COULOMB, ROW_ARMATURE = 9, 10
-TABLE_ROWS = 11
+#: ... and the regularization ``R_i`` of each joint's soft friction (step 5's friction).
+ROW_FRICTION_WEIGHT = 11
+TABLE_ROWS = 12
 #: Entries of the ``scalars`` argument of the parts of a period.
 (
     SCALAR_BANDWIDTH,
@@ -73,8 +75,11 @@ TABLE_ROWS = 11
     SCALAR_SIGN_WIDTH,
     SCALAR_REST_RATE,
     SCALAR_SETTLE_PERIODS,
-) = range(19)
-SCALAR_COUNT = 19
+    SCALAR_FRICTION_DAMPING,
+) = range(20)
+SCALAR_COUNT = 20
+#: Projected Gauss-Seidel sweeps of the friction forces (at most) and their convergence [N m].
+FRICTION_SWEEPS, FRICTION_TOLERANCE = 20, 1e-9
 #: Entries of the ``flags`` argument of the parts of a period.
 FLAG_N_A, FLAG_SUBSTEPS, FLAG_CHECK_EFFORT, FLAG_EFFORT_BOX = range(4)
 #: Matrices of the work space ``(WORK_ROWS, n, n)`` the parts of a period share.
@@ -892,6 +897,60 @@ def _braking_periods(command: FloatArray, braking: FloatArray, period: float) ->
     return periods
 
 
+def _joint_friction(
+    unit: FloatArray,
+    smooth: FloatArray,
+    rates: FloatArray,
+    coulomb: FloatArray,
+    weights: FloatArray,
+    damping: float,
+    n_a: int,
+    friction: FloatArray,
+) -> None:
+    """The arm joints' dry friction as the plant's soft constraint gives it, for one step.
+
+    MuJoCo's ``frictionloss`` is a soft constraint on each joint's rate: its forces ``f`` solve
+    ``(A + R) f = -(a_u + b dq)`` within ``|f_i| <= F_s,i``, with ``A = B^-1`` (the arm's block),
+    ``a_u = B^-1 (tau - n - F_v dq)`` the acceleration without it, ``R`` its regularization
+    and ``b`` its damping. The force resists the change of rate as much as the rate itself: in a
+    reversal it can push along the motion, which a sign of the rate gets wrong by ``2 F_s``.
+    Solved by projected Gauss-Seidel from the last step's forces (the box QP's optimum).
+
+    Args:
+        unit: ``B^-1`` ``(n, n)``.
+        smooth: ``tau - n - F_v dq`` ``(n,)``.
+        rates: ``dq`` ``(n,)``.
+        coulomb: ``F_s`` ``(n,)`` (0: no friction row).
+        weights: ``R`` ``(n,)``.
+        damping: ``b`` [1/s].
+        n_a: Number of arm joints (the rows).
+        friction: The forces ``(n,)``: read as the start, written.
+    """
+    n = smooth.size
+    free = np.empty(n_a)
+    for i in range(n_a):
+        total = damping * rates[i]
+        for j in range(n):
+            total += unit[i, j] * smooth[j]
+        free[i] = total
+    for _ in range(FRICTION_SWEEPS):
+        change = 0.0
+        for i in range(n_a):
+            bound = coulomb[i]
+            if bound <= 0.0:
+                friction[i] = 0.0
+                continue
+            residual = free[i] + weights[i] * friction[i]
+            for j in range(n_a):
+                residual += unit[i, j] * friction[j]
+            value = friction[i] - residual / (unit[i, i] + weights[i])
+            value = _min(_max(value, -bound), bound)
+            change = _max(change, abs(value - friction[i]))
+            friction[i] = value
+        if change < FRICTION_TOLERANCE:
+            return
+
+
 def _predicted_excess(
     q: FloatArray,
     rates: FloatArray,
@@ -954,6 +1013,8 @@ def _predicted_excess(
     impedance = scalars[SCALAR_STOP_IMPEDANCE]
     damping, stiffness = scalars[SCALAR_STOP_DAMPING], scalars[SCALAR_STOP_STIFFNESS]
     width, rest_rate = scalars[SCALAR_SIGN_WIDTH], scalars[SCALAR_REST_RATE]
+    friction_damping = scalars[SCALAR_FRICTION_DAMPING]
+    weights = table[ROW_FRICTION_WEIGHT]
     viscous, coulomb, limit = table[ROW_VISCOUS], table[ROW_COULOMB], table[ROW_LIMIT]
     braking, q_min, q_max = table[ROW_BRAKING], table[ROW_Q_MIN], table[ROW_Q_MAX]
     armature = table[ROW_ARMATURE]
@@ -980,6 +1041,9 @@ def _predicted_excess(
     dq = rates.copy()
     new = np.empty(n)
     drive = np.empty(n)
+    smooth = np.empty(n)
+    friction = np.zeros(n)
+    unit = np.empty((n, n))
     bias = np.empty(n)
     ramped = np.empty(n_u)
     reference = np.empty(n)
@@ -1029,6 +1093,7 @@ def _predicted_excess(
                         damped[i, j] = moving[i, j]
                     damped[i, i] += h * viscous[i]
                 damped_inverse = _inverse(damped)
+                unit = _inverse(moving)  # B^-1: the joints' response to a unit force
                 for i in range(n):
                     for j in range(n):
                         total = 0.0
@@ -1042,7 +1107,11 @@ def _predicted_excess(
             for i in range(n):
                 torque = bias[i] + feed[i] + gain[i] * (reference[i] - dq[i])
                 torque = _min(_max(torque, -effort[i]), effort[i])
-                drive[i] = torque - bias[i] - coulomb[i] * math.tanh(dq[i] / width)
+                drive[i] = torque - bias[i]
+                smooth[i] = drive[i] - viscous[i] * dq[i]
+            _joint_friction(unit, smooth, dq, coulomb, weights, friction_damping, n_a, friction)
+            for i in range(n_a):
+                drive[i] += friction[i]
             for i in range(n):
                 total = 0.0
                 for j in range(n):
@@ -1330,6 +1399,7 @@ def _compile() -> dict[str, Callable[..., Any]]:
             "_effort_period",
             "_ramped",
             "_braking_periods",
+            "_joint_friction",
             "_predicted_excess",
             "_within",
             "_blend",

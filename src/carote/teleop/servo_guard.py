@@ -70,6 +70,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from carote import validation as check
+from carote.dynamics import mass_matrix
 from carote.errors import ConfigurationError
 from carote.robots.mobile_manipulator import MobileManipulator
 from carote.teleop import _servo_guard_kernel as kernel
@@ -263,6 +264,12 @@ class ServoGuard:
         pinocchio_model = robot.pinocchio_model
         table[kernel.ROW_ARMATURE, :n] = np.asarray(pinocchio_model.armature)[self._columns]
         self._table = table
+        # The soft friction's regularization R = (1 - d) / d B^-1_ii(0), as MuJoCo weighs it
+        # (at its qpos0).
+        rest_inverse = np.diag(np.linalg.inv(mass_matrix(robot, np.zeros(n))))
+        table[kernel.ROW_FRICTION_WEIGHT, :n] = (
+            (1.0 - _STOP_IMPEDANCE) / _STOP_IMPEDANCE * rest_inverse
+        )
         self._chain_index, self._chain_values = _chain_tables(robot)
         self._gravity = np.array(pinocchio_model.gravity.linear, dtype=np.float64)
         self._matrices = np.stack([self.physics_dt * np.diag(self._viscous), np.eye(n)])
@@ -285,6 +292,7 @@ class ServoGuard:
         scalars[kernel.SCALAR_VELOCITY_GRACE] = _VELOCITY_GRACE
         scalars[kernel.SCALAR_SIGN_WIDTH] = FRICTION_SIGN_WIDTH
         scalars[kernel.SCALAR_REST_RATE] = REST_RATE
+        scalars[kernel.SCALAR_FRICTION_DAMPING] = _STOP_DAMPING
         scalars[kernel.SCALAR_SETTLE_PERIODS] = math.ceil(SETTLE_TIME_S / self.control_dt - 1e-9)
         self._scalars = scalars
         self._shares = np.asarray(_SHARES, dtype=np.float64)
