@@ -51,8 +51,9 @@ ROW_DDQ_MAX, ROW_Q_MIN, ROW_Q_MAX, ROW_FINITE_SPEED = 4, 5, 6, 7
 ROW_BRAKING = 8
 #: ... and per coordinate: the Coulomb friction ``F_s`` and the armature (step 5's dynamics).
 ROW_COULOMB, ROW_ARMATURE = 9, 10
-#: ... and the regularization ``R_i`` of each joint's soft friction (step 5's friction).
-ROW_FRICTION_WEIGHT = 11
+#: ... and each coordinate's inverse inertia ``w0`` at MuJoCo's ``qpos0``: the soft
+#: constraints' regularization ``R = (1 - d) / d w0`` (step 5's friction and stops).
+ROW_INVERSE_WEIGHT = 11
 TABLE_ROWS = 12
 #: Entries of the ``scalars`` argument of the parts of a period.
 (
@@ -68,16 +69,19 @@ TABLE_ROWS = 12
     SCALAR_CHECK_SPEED,
     SCALAR_STOP_IMPEDANCE,
     SCALAR_STOP_DAMPING,
-    SCALAR_STOP_STIFFNESS,
     SCALAR_BISECTIONS,
     SCALAR_POSITION_GRACE,
     SCALAR_VELOCITY_GRACE,
     SCALAR_SIGN_WIDTH,
     SCALAR_REST_RATE,
     SCALAR_SETTLE_PERIODS,
-    SCALAR_FRICTION_DAMPING,
-) = range(20)
-SCALAR_COUNT = 20
+    SCALAR_STOP_IMPEDANCE_MAX,
+    SCALAR_STOP_TIME,
+    SCALAR_STOP_WIDTH,
+    SCALAR_STOP_MIDPOINT,
+    SCALAR_STOP_POWER,
+) = range(23)
+SCALAR_COUNT = 23
 #: Projected Gauss-Seidel sweeps of the friction forces (at most) and their convergence [N m].
 FRICTION_SWEEPS, FRICTION_TOLERANCE = 20, 1e-9
 #: Entries of the ``flags`` argument of the parts of a period.
@@ -897,58 +901,126 @@ def _braking_periods(command: FloatArray, braking: FloatArray, period: float) ->
     return periods
 
 
-def _joint_friction(
+def _impedance(violation: float, scalars: FloatArray) -> float:
+    """MuJoCo's ``solimp`` impedance ``d(r)`` of a constraint violated by ``violation`` >= 0.
+
+    ``d0 + y(x) (d_max - d0)`` with ``x = r / width`` (at most 1) and ``y`` the two power
+    halves meeting at the midpoint.
+    """
+    low, high = scalars[SCALAR_STOP_IMPEDANCE], scalars[SCALAR_STOP_IMPEDANCE_MAX]
+    width, middle = scalars[SCALAR_STOP_WIDTH], scalars[SCALAR_STOP_MIDPOINT]
+    power = scalars[SCALAR_STOP_POWER]
+    x = violation / width
+    if x >= 1.0:
+        return high
+    if x <= middle:
+        y = x**power / middle ** (power - 1.0)
+    else:
+        y = 1.0 - (1.0 - x) ** power / (1.0 - middle) ** (power - 1.0)
+    return low + y * (high - low)
+
+
+def _constraint_forces(
     unit: FloatArray,
     smooth: FloatArray,
+    position: FloatArray,
     rates: FloatArray,
-    coulomb: FloatArray,
-    weights: FloatArray,
-    damping: float,
+    table: FloatArray,
+    scalars: FloatArray,
     n_a: int,
     friction: FloatArray,
+    out: FloatArray,
 ) -> None:
-    """The arm joints' dry friction as the plant's soft constraint gives it, for one step.
+    """The arm joints' dry friction and joint-limit stops as the plant's soft constraints.
 
-    MuJoCo's ``frictionloss`` is a soft constraint on each joint's rate: its forces ``f`` solve
-    ``(A + R) f = -(a_u + b dq)`` within ``|f_i| <= F_s,i``, with ``A = B^-1`` (the arm's block),
-    ``a_u = B^-1 (tau - n - F_v dq)`` the acceleration without it, ``R`` its regularization
-    and ``b`` its damping. The force resists the change of rate as much as the rate itself: in a
-    reversal it can push along the motion, which a sign of the rate gets wrong by ``2 F_s``.
-    Solved by projected Gauss-Seidel from the last step's forces (the box QP's optimum).
+    MuJoCo's ``frictionloss`` (a row per joint, ``|f| <= F_s``) and joint limit (a row per
+    joint past a limit, pushing it back, ``f >= 0``) are soft constraints solved together:
+    with ``A = J B^-1 J^T``, the acceleration without them ``a_u = B^-1 (tau - n - F_v dq)``,
+    the reference ``a_ref = -b J dq - k r`` (``r`` the signed distance, below 0 past the
+    limit; friction rows have no ``k``) and the regularization ``R = (1 - d) / d w0`` (``w0``
+    the joint's inverse inertia at MuJoCo's ``qpos0``, ``d`` the impedance at the violation),
+    the forces solve ``(A + R) f = a_ref - J a_u`` within their bounds. The friction resists
+    the change of rate as much as the rate itself: in a reversal it can push along the motion,
+    which a sign of the rate would get wrong by ``2 F_s``. Solved by projected Gauss-Seidel
+    (the box QP's optimum), the friction rows started from the last step's forces.
 
     Args:
         unit: ``B^-1`` ``(n, n)``.
         smooth: ``tau - n - F_v dq`` ``(n,)``.
+        position: ``q`` ``(n,)``.
         rates: ``dq`` ``(n,)``.
-        coulomb: ``F_s`` ``(n,)`` (0: no friction row).
-        weights: ``R`` ``(n,)``.
-        damping: ``b`` [1/s].
-        n_a: Number of arm joints (the rows).
-        friction: The forces ``(n,)``: read as the start, written.
+        table: The guard's rows (``ROW_COULOMB``, ``ROW_INVERSE_WEIGHT``, the limits).
+        scalars: The guard's scalars (the stop's constants).
+        n_a: Number of arm joints.
+        friction: The friction forces ``(n,)``: read as the start, written.
+        out: Output: friction and stop forces together, per coordinate ``(n,)``.
     """
     n = smooth.size
+    coulomb, weight0 = table[ROW_COULOMB], table[ROW_INVERSE_WEIGHT]
+    q_min, q_max = table[ROW_Q_MIN], table[ROW_Q_MAX]
+    damping = scalars[SCALAR_STOP_DAMPING]
+    low, high = scalars[SCALAR_STOP_IMPEDANCE], scalars[SCALAR_STOP_IMPEDANCE_MAX]
+    time_constant = scalars[SCALAR_STOP_TIME]
+    rows = 2 * n_a
+    joint = np.empty(rows, dtype=np.int64)
+    sign = np.empty(rows)  # 0: a friction row; +-1: a stop pushing the joint up (down)
+    bound = np.empty(rows)
+    target = np.empty(rows)  # a_ref - J a_u
+    weight = np.empty(rows)
+    force = np.empty(rows)
+    count = 0
     free = np.empty(n_a)
     for i in range(n_a):
-        total = damping * rates[i]
+        total = 0.0
         for j in range(n):
             total += unit[i, j] * smooth[j]
         free[i] = total
+    for i in range(n_a):
+        if coulomb[i] > 0.0:
+            joint[count], sign[count], bound[count] = i, 0.0, coulomb[i]
+            target[count] = -damping * rates[i] - free[i]
+            weight[count] = (1.0 - low) / low * weight0[i]
+            force[count] = friction[i]
+            count += 1
+        past, direction = position[i] - q_max[i], -1.0
+        if past <= 0.0:
+            past, direction = q_min[i] - position[i], 1.0
+        if past > 0.0:
+            d = _impedance(past, scalars)
+            stiffness = d / (high * high * time_constant * time_constant)
+            joint[count], sign[count], bound[count] = i, direction, math.inf
+            target[count] = direction * (-damping * rates[i] - free[i]) + stiffness * past
+            weight[count] = (1.0 - d) / d * weight0[i]
+            force[count] = 0.0
+            count += 1
     for _ in range(FRICTION_SWEEPS):
         change = 0.0
-        for i in range(n_a):
-            bound = coulomb[i]
-            if bound <= 0.0:
-                friction[i] = 0.0
-                continue
-            residual = free[i] + weights[i] * friction[i]
-            for j in range(n_a):
-                residual += unit[i, j] * friction[j]
-            value = friction[i] - residual / (unit[i, i] + weights[i])
-            value = _min(_max(value, -bound), bound)
-            change = _max(change, abs(value - friction[i]))
-            friction[i] = value
+        for r in range(count):
+            i = joint[r]
+            direction_r = 1.0 if sign[r] == 0.0 else sign[r]
+            residual = weight[r] * force[r] - target[r]
+            for c in range(count):
+                direction_c = 1.0 if sign[c] == 0.0 else sign[c]
+                residual += direction_r * direction_c * unit[i, joint[c]] * force[c]
+            value = force[r] - residual / (unit[i, i] + weight[r])
+            if sign[r] == 0.0:
+                value = _min(_max(value, -bound[r]), bound[r])
+            elif value < 0.0:
+                value = 0.0
+            change = _max(change, abs(value - force[r]))
+            force[r] = value
         if change < FRICTION_TOLERANCE:
-            return
+            break
+    for i in range(n):
+        out[i] = 0.0
+        friction[i] = 0.0
+    for r in range(count):
+        i = joint[r]
+        if sign[r] == 0.0:
+            friction[i] = force[r]
+            out[i] += force[r]
+        else:
+            out[i] += sign[r] * force[r]
 
 
 def _predicted_excess(
@@ -1010,11 +1082,7 @@ def _predicted_excess(
     substeps = flags[FLAG_SUBSTEPS]
     bandwidth, h = scalars[SCALAR_BANDWIDTH], scalars[SCALAR_PHYSICS_DT]
     period, speed_share = scalars[SCALAR_CONTROL_DT], scalars[SCALAR_CHECK_SPEED]
-    impedance = scalars[SCALAR_STOP_IMPEDANCE]
-    damping, stiffness = scalars[SCALAR_STOP_DAMPING], scalars[SCALAR_STOP_STIFFNESS]
     width, rest_rate = scalars[SCALAR_SIGN_WIDTH], scalars[SCALAR_REST_RATE]
-    friction_damping = scalars[SCALAR_FRICTION_DAMPING]
-    weights = table[ROW_FRICTION_WEIGHT]
     viscous, coulomb, limit = table[ROW_VISCOUS], table[ROW_COULOMB], table[ROW_LIMIT]
     braking, q_min, q_max = table[ROW_BRAKING], table[ROW_Q_MIN], table[ROW_Q_MAX]
     armature = table[ROW_ARMATURE]
@@ -1043,6 +1111,7 @@ def _predicted_excess(
     drive = np.empty(n)
     smooth = np.empty(n)
     friction = np.zeros(n)
+    constraint = np.empty(n)
     unit = np.empty((n, n))
     bias = np.empty(n)
     ramped = np.empty(n_u)
@@ -1109,29 +1178,16 @@ def _predicted_excess(
                 torque = _min(_max(torque, -effort[i]), effort[i])
                 drive[i] = torque - bias[i]
                 smooth[i] = drive[i] - viscous[i] * dq[i]
-            _joint_friction(unit, smooth, dq, coulomb, weights, friction_damping, n_a, friction)
+            _constraint_forces(
+                unit, smooth, position, dq, table, scalars, n_a, friction, constraint
+            )
             for i in range(n_a):
-                drive[i] += friction[i]
+                drive[i] += constraint[i]
             for i in range(n):
                 total = 0.0
                 for j in range(n):
                     total += carry[i, j] * dq[j] + push[i, j] * drive[j]
                 new[i] = total
-            for i in range(n_a):  # the soft stop of a joint past its limit
-                past = position[i] - q_max[i]
-                sign = 1.0
-                if past <= 0.0:
-                    past = q_min[i] - position[i]
-                    sign = -1.0
-                if past > 0.0:
-                    free = (new[i] - dq[i]) / h
-                    held = (1.0 - impedance) * free + impedance * (
-                        -damping * dq[i] - sign * stiffness * past
-                    )
-                    if sign * (held - free) < 0.0:
-                        scale = h * (held - free) / push[i, i]
-                        for m in range(n):
-                            new[m] += push[m, i] * scale
             for i in range(n):
                 dq[i] = new[i]
                 position[i] += h * dq[i]
@@ -1399,7 +1455,8 @@ def _compile() -> dict[str, Callable[..., Any]]:
             "_effort_period",
             "_ramped",
             "_braking_periods",
-            "_joint_friction",
+            "_impedance",
+            "_constraint_forces",
             "_predicted_excess",
             "_within",
             "_blend",

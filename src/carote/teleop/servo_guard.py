@@ -102,8 +102,8 @@ BRAKING_TIME_S = 0.2
 #: ``solimp = (0.9, 0.95, ...)`` make it: impedance ``d`` (its smaller end: more give),
 #: damping ``b = 2 / (d_max tau)`` [1/s] and stiffness ``k = d / (d_max^2 tau^2)`` [1/s^2].
 _STOP_TIME, _STOP_IMPEDANCE, _STOP_IMPEDANCE_MAX = 0.02, 0.9, 0.95
+_STOP_WIDTH, _STOP_MIDPOINT, _STOP_POWER = 0.001, 0.5, 2.0
 _STOP_DAMPING = 2.0 / (_STOP_IMPEDANCE_MAX * _STOP_TIME)
-_STOP_STIFFNESS = _STOP_IMPEDANCE / (_STOP_IMPEDANCE_MAX**2 * _STOP_TIME**2)
 #: Rate [rad/s, m/s] over which the servos' Coulomb feed-forward and the joints' friction change
 #: sign in step 5's model: the width of :class:`carote.sim.YoubotPlant`'s smooth sign.
 FRICTION_SIGN_WIDTH = 0.01
@@ -264,12 +264,9 @@ class ServoGuard:
         pinocchio_model = robot.pinocchio_model
         table[kernel.ROW_ARMATURE, :n] = np.asarray(pinocchio_model.armature)[self._columns]
         self._table = table
-        # The soft friction's regularization R = (1 - d) / d B^-1_ii(0), as MuJoCo weighs it
-        # (at its qpos0).
-        rest_inverse = np.diag(np.linalg.inv(mass_matrix(robot, np.zeros(n))))
-        table[kernel.ROW_FRICTION_WEIGHT, :n] = (
-            (1.0 - _STOP_IMPEDANCE) / _STOP_IMPEDANCE * rest_inverse
-        )
+        # The soft constraints' weights: each coordinate's inverse inertia at MuJoCo's qpos0.
+        zero = np.zeros(n)
+        table[kernel.ROW_INVERSE_WEIGHT, :n] = np.diag(np.linalg.inv(mass_matrix(robot, zero)))
         self._chain_index, self._chain_values = _chain_tables(robot)
         self._gravity = np.array(pinocchio_model.gravity.linear, dtype=np.float64)
         self._matrices = np.stack([self.physics_dt * np.diag(self._viscous), np.eye(n)])
@@ -286,13 +283,16 @@ class ServoGuard:
         scalars[kernel.SCALAR_CHECK_SPEED] = 1.0 - margin  # the box's speeds
         scalars[kernel.SCALAR_STOP_IMPEDANCE] = _STOP_IMPEDANCE
         scalars[kernel.SCALAR_STOP_DAMPING] = _STOP_DAMPING
-        scalars[kernel.SCALAR_STOP_STIFFNESS] = _STOP_STIFFNESS
         scalars[kernel.SCALAR_BISECTIONS] = _BISECTIONS
         scalars[kernel.SCALAR_POSITION_GRACE] = _POSITION_GRACE
         scalars[kernel.SCALAR_VELOCITY_GRACE] = _VELOCITY_GRACE
         scalars[kernel.SCALAR_SIGN_WIDTH] = FRICTION_SIGN_WIDTH
         scalars[kernel.SCALAR_REST_RATE] = REST_RATE
-        scalars[kernel.SCALAR_FRICTION_DAMPING] = _STOP_DAMPING
+        scalars[kernel.SCALAR_STOP_IMPEDANCE_MAX] = _STOP_IMPEDANCE_MAX
+        scalars[kernel.SCALAR_STOP_TIME] = _STOP_TIME
+        scalars[kernel.SCALAR_STOP_WIDTH] = _STOP_WIDTH
+        scalars[kernel.SCALAR_STOP_MIDPOINT] = _STOP_MIDPOINT
+        scalars[kernel.SCALAR_STOP_POWER] = _STOP_POWER
         scalars[kernel.SCALAR_SETTLE_PERIODS] = math.ceil(SETTLE_TIME_S / self.control_dt - 1e-9)
         self._scalars = scalars
         self._shares = np.asarray(_SHARES, dtype=np.float64)
