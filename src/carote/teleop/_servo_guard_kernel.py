@@ -82,6 +82,8 @@ TABLE_ROWS = 12
     SCALAR_STOP_POWER,
 ) = range(23)
 SCALAR_COUNT = 23
+#: Rows of the constraint solve's work space: sign, bound, target, weight, force, free.
+_ROW_FIELDS = 6
 #: Projected Gauss-Seidel sweeps of the friction forces (at most) and their convergence [N m].
 FRICTION_SWEEPS, FRICTION_TOLERANCE = 20, 1e-9
 #: Entries of the ``flags`` argument of the parts of a period.
@@ -111,7 +113,13 @@ CHAIN_VALUES = 28
 
 
 def _chain_poses(
-    index: Any, values: FloatArray, q: FloatArray, rotations: FloatArray, origins: FloatArray
+    index: Any,
+    values: FloatArray,
+    q: FloatArray,
+    rotations: FloatArray,
+    origins: FloatArray,
+    motion: FloatArray,
+    local: FloatArray,
 ) -> None:
     """Each joint frame's pose in the world at ``q`` (forward kinematics of the chain).
 
@@ -124,52 +132,44 @@ def _chain_poses(
         q: Configuration in CAROTE's order ``(n,)``.
         rotations: Output ``(J, 3, 3)``.
         origins: Output ``(J, 3)``.
+        motion: Work space ``(3, 3)``.
+        local: Work space ``(4, 3)``: the rotation and origin in the parent's frame.
     """
-    local = np.empty((3, 3))
-    motion = np.empty((3, 3))
-    shift = np.empty(3)
     for i in range(index.shape[0]):
         x, y, z = values[i, CHAIN_AXIS], values[i, CHAIN_AXIS + 1], values[i, CHAIN_AXIS + 2]
         value = q[index[i, CHAIN_COORDINATE]]
+        sx, sy, sz = 0.0, 0.0, 0.0
         if index[i, CHAIN_KIND] == CHAIN_REVOLUTE:
             c, s = math.cos(value), math.sin(value)
             t = 1.0 - c
-            motion[0, 0], motion[0, 1], motion[0, 2] = t * x * x + c, t * x * y - s * z, t * x * z + s * y
-            motion[1, 0], motion[1, 1], motion[1, 2] = t * x * y + s * z, t * y * y + c, t * y * z - s * x
-            motion[2, 0], motion[2, 1], motion[2, 2] = t * x * z - s * y, t * y * z + s * x, t * z * z + c
-            shift[0], shift[1], shift[2] = 0.0, 0.0, 0.0
+            motion[0, 0], motion[0, 1] = t * x * x + c, t * x * y - s * z
+            motion[0, 2], motion[1, 0] = t * x * z + s * y, t * x * y + s * z
+            motion[1, 1], motion[1, 2] = t * y * y + c, t * y * z - s * x
+            motion[2, 0], motion[2, 1] = t * x * z - s * y, t * y * z + s * x
+            motion[2, 2] = t * z * z + c
         else:
             for a in range(3):
                 for b in range(3):
                     motion[a, b] = 1.0 if a == b else 0.0
-            shift[0], shift[1], shift[2] = x * value, y * value, z * value
+            sx, sy, sz = x * value, y * value, z * value
+        base = CHAIN_ROTATION
         for a in range(3):
-            moved = values[i, CHAIN_ORIGIN + a]
+            r0, r1, r2 = values[i, base + 3 * a], values[i, base + 3 * a + 1], values[i, base + 3 * a + 2]
+            local[3, a] = values[i, CHAIN_ORIGIN + a] + r0 * sx + r1 * sy + r2 * sz
             for b in range(3):
-                moved += values[i, CHAIN_ROTATION + 3 * a + b] * shift[b]
-                total = 0.0
-                for m in range(3):
-                    total += values[i, CHAIN_ROTATION + 3 * a + m] * motion[m, b]
-                local[a, b] = total
-            shift_a = moved
-            origins[i, a] = shift_a  # the local origin for now
+                local[a, b] = r0 * motion[0, b] + r1 * motion[1, b] + r2 * motion[2, b]
         parent = index[i, CHAIN_PARENT]
         if parent < 0:
             for a in range(3):
+                origins[i, a] = local[3, a]
                 for b in range(3):
                     rotations[i, a, b] = local[a, b]
         else:
-            local_origin = origins[i].copy()
             for a in range(3):
-                total = origins[parent, a]
+                p0, p1, p2 = rotations[parent, a, 0], rotations[parent, a, 1], rotations[parent, a, 2]
+                origins[i, a] = origins[parent, a] + p0 * local[3, 0] + p1 * local[3, 1] + p2 * local[3, 2]
                 for b in range(3):
-                    total += rotations[parent, a, b] * local_origin[b]
-                origins[i, a] = total
-                for b in range(3):
-                    product = 0.0
-                    for m in range(3):
-                        product += rotations[parent, a, m] * local[m, b]
-                    rotations[i, a, b] = product
+                    rotations[i, a, b] = p0 * local[0, b] + p1 * local[1, b] + p2 * local[2, b]
 
 
 def _chain_bodies(
@@ -181,6 +181,7 @@ def _chain_bodies(
     masses: FloatArray,
     moments: FloatArray,
     inertias: FloatArray,
+    turned: FloatArray,
 ) -> None:
     """Each joint's motion subspace and its body's spatial inertia, in the world at its origin.
 
@@ -198,9 +199,8 @@ def _chain_bodies(
         masses: Output ``(J,)``.
         moments: Output ``(J, 3)``.
         inertias: Output ``(J, 3, 3)``.
+        turned: Work space ``(4, 3)``: ``I_c R^T`` and the centre of mass.
     """
-    centre = np.empty(3)
-    turned = np.empty((3, 3))
     for i in range(index.shape[0]):
         for a in range(3):
             w = 0.0
@@ -223,7 +223,7 @@ def _chain_bodies(
             total = o[a]
             for b in range(3):
                 total += rotations[i, a, b] * values[i, CHAIN_COM + b]
-            centre[a] = total
+            turned[3, a] = total
             moments[i, a] = mass * total
         for a in range(3):
             for b in range(3):
@@ -231,13 +231,13 @@ def _chain_bodies(
                 for m in range(3):
                     total += values[i, CHAIN_INERTIA + 3 * a + m] * rotations[i, b, m]
                 turned[a, b] = total  # I_c R^T
-        squared = centre[0] * centre[0] + centre[1] * centre[1] + centre[2] * centre[2]
+        squared = turned[3, 0] ** 2 + turned[3, 1] ** 2 + turned[3, 2] ** 2
         for a in range(3):
             for b in range(3):
                 total = 0.0
                 for m in range(3):
                     total += rotations[i, a, m] * turned[m, b]
-                parallel = (squared if a == b else 0.0) - centre[a] * centre[b]
+                parallel = (squared if a == b else 0.0) - turned[3, a] * turned[3, b]
                 inertias[i, a, b] = total + mass * parallel
 
 
@@ -264,6 +264,7 @@ def _chain_inertia(
     moments: FloatArray,
     inertias: FloatArray,
     armature: FloatArray,
+    momentum: FloatArray,
     out: FloatArray,
 ) -> None:
     """``B(q)`` in CAROTE's order by composite rigid bodies (eq. 2.37's inertia, CRBA).
@@ -278,6 +279,7 @@ def _chain_inertia(
         moments: Body first moments ``(J, 3)`` (likewise).
         inertias: Body inertias about the origin ``(J, 3, 3)`` (likewise).
         armature: Each coordinate's armature in CAROTE's order ``(n,)``.
+        momentum: Work space ``(6,)``.
         out: Output ``(n, n)``.
     """
     count = index.shape[0]
@@ -292,7 +294,6 @@ def _chain_inertia(
                 moments[parent, a] += moments[i, a]
                 for b in range(3):
                     inertias[parent, a, b] += inertias[i, a, b]
-    momentum = np.empty(6)
     for j in range(count):
         _spatial_momentum(masses[j], moments[j], inertias[j], subspaces[j], momentum)
         column = index[j, CHAIN_COORDINATE]
@@ -317,6 +318,7 @@ def _chain_bias(
     inertias: FloatArray,
     gravity: FloatArray,
     rates: FloatArray,
+    spatial: FloatArray,
     out: FloatArray,
 ) -> None:
     """``n(q, dq) = C(q, dq) dq + g(q)`` in CAROTE's order (recursive Newton-Euler, ``ddq = 0``).
@@ -333,13 +335,14 @@ def _chain_bias(
         inertias: Body inertias about the origin ``(J, 3, 3)``.
         gravity: The gravity vector [m/s^2] ``(3,)``.
         rates: Coordinate rates in CAROTE's order ``(n,)``.
+        spatial: Work space ``(3 J + 1, 6)``: each body's velocity, acceleration and force.
         out: Output ``(n,)``.
     """
     count = index.shape[0]
-    velocity = np.empty((count, 6))
-    acceleration = np.empty((count, 6))
-    force = np.empty((count, 6))
-    momentum = np.empty(6)
+    velocity = spatial[:count]
+    acceleration = spatial[count : 2 * count]
+    force = spatial[2 * count : 3 * count]
+    momentum = spatial[3 * count]
     for i in range(count):
         parent = index[i, CHAIN_PARENT]
         rate = rates[index[i, CHAIN_COORDINATE]]
@@ -929,6 +932,8 @@ def _constraint_forces(
     scalars: FloatArray,
     n_a: int,
     friction: FloatArray,
+    rows: FloatArray,
+    joint: Any,
     out: FloatArray,
 ) -> None:
     """The arm joints' dry friction and joint-limit stops as the plant's soft constraints.
@@ -953,6 +958,8 @@ def _constraint_forces(
         scalars: The guard's scalars (the stop's constants).
         n_a: Number of arm joints.
         friction: The friction forces ``(n,)``: read as the start, written.
+        rows: Work space ``(_ROW_FIELDS, 2 n_a)``.
+        joint: Work space ``(2 n_a,)`` (integers): each row's joint.
         out: Output: friction and stop forces together, per coordinate ``(n,)``.
     """
     n = smooth.size
@@ -961,15 +968,10 @@ def _constraint_forces(
     damping = scalars[SCALAR_STOP_DAMPING]
     low, high = scalars[SCALAR_STOP_IMPEDANCE], scalars[SCALAR_STOP_IMPEDANCE_MAX]
     time_constant = scalars[SCALAR_STOP_TIME]
-    rows = 2 * n_a
-    joint = np.empty(rows, dtype=np.int64)
-    sign = np.empty(rows)  # 0: a friction row; +-1: a stop pushing the joint up (down)
-    bound = np.empty(rows)
-    target = np.empty(rows)  # a_ref - J a_u
-    weight = np.empty(rows)
-    force = np.empty(rows)
+    sign = rows[0]  # 0: a friction row; +-1: a stop pushing the joint up (down)
+    bound, target, weight = rows[1], rows[2], rows[3]  # target: a_ref - J a_u
+    force, free = rows[4], rows[5]
     count = 0
-    free = np.empty(n_a)
     for i in range(n_a):
         total = 0.0
         for j in range(n):
@@ -1093,6 +1095,14 @@ def _predicted_excess(
     masses = np.empty(joints)
     moments = np.empty((joints, 3))
     inertias = np.empty((joints, 3, 3))
+    composite_masses = np.empty(joints)
+    composite_moments = np.empty((joints, 3))
+    composite_inertias = np.empty((joints, 3, 3))
+    spatial = np.empty((3 * joints + 1, 6))
+    motion = np.empty((3, 3))
+    local = np.empty((4, 3))
+    rows = np.empty((_ROW_FIELDS, 2 * n_a))
+    row_joints = np.empty(2 * n_a, dtype=np.int64)
     moving = np.empty((n, n))
     damped = np.empty((n, n))
     carry = np.empty((n, n))
@@ -1120,15 +1130,17 @@ def _predicted_excess(
     plan = _braking_periods(command, braking, period) + 1
     settle = plan + int(scalars[SCALAR_SETTLE_PERIODS])
     step = 0
+    held = True  # a motor saturated (or a joint past a limit) in the last period
     # Plain loops on preallocated rows: for (8, 8) products they cost a fraction of np.dot's
     # call overhead, and the prediction takes up to a few hundred steps.
     while step < settle:
-        if step >= plan:
+        if step >= plan:  # the commands are zero: follow the arm while a motor or stop holds it
             still = True
             for i in range(n_a):
                 still = still and abs(dq[i]) < rest_rate
-            if still:
+            if still or not held:
                 break
+        held = False
         _ramped(command, braking, step * period, ramped)
         for i in range(n):
             total = 0.0
@@ -1137,9 +1149,17 @@ def _predicted_excess(
             reference[i] = total
             feed[i] = viscous[i] * total + coulomb[i] * math.tanh(total / width)
         for k in range(substeps):
-            _chain_poses(chain_index, chain_values, position, rotations, origins)
+            _chain_poses(chain_index, chain_values, position, rotations, origins, motion, local)
             _chain_bodies(
-                chain_index, chain_values, rotations, origins, subspaces, masses, moments, inertias
+                chain_index,
+                chain_values,
+                rotations,
+                origins,
+                subspaces,
+                masses,
+                moments,
+                inertias,
+                local,
             )
             if k == 0:  # the period's B(q): the servos' gains and the step's matrices
                 if step == 0:
@@ -1147,13 +1167,17 @@ def _predicted_excess(
                         for j in range(n):
                             moving[i, j] = inertia[i, j]
                 else:
+                    composite_masses[:] = masses
+                    composite_moments[:] = moments
+                    composite_inertias[:] = inertias
                     _chain_inertia(
                         chain_index,
                         subspaces,
-                        masses.copy(),
-                        moments.copy(),
-                        inertias.copy(),
+                        composite_masses,
+                        composite_moments,
+                        composite_inertias,
                         armature,
+                        spatial[0],
                         moving,
                     )
                 for i in range(n):
@@ -1163,23 +1187,32 @@ def _predicted_excess(
                     damped[i, i] += h * viscous[i]
                 damped_inverse = _inverse(damped)
                 unit = _inverse(moving)  # B^-1: the joints' response to a unit force
-                for i in range(n):
+                for i in range(n):  # (B + h F_v)^-1 B = 1 - (B + h F_v)^-1 h F_v
                     for j in range(n):
-                        total = 0.0
-                        for m in range(n):
-                            total += damped_inverse[i, m] * moving[m, j]
-                        carry[i, j] = total
                         push[i, j] = h * damped_inverse[i, j]
+                        carry[i, j] = (1.0 if i == j else 0.0) - push[i, j] * viscous[j]
             _chain_bias(
-                chain_index, subspaces, masses, moments, inertias, gravity, dq, bias
+                chain_index, subspaces, masses, moments, inertias, gravity, dq, spatial, bias
             )
             for i in range(n):
                 torque = bias[i] + feed[i] + gain[i] * (reference[i] - dq[i])
-                torque = _min(_max(torque, -effort[i]), effort[i])
+                if torque > effort[i] or torque < -effort[i]:
+                    held = True
+                    torque = _min(_max(torque, -effort[i]), effort[i])
                 drive[i] = torque - bias[i]
                 smooth[i] = drive[i] - viscous[i] * dq[i]
             _constraint_forces(
-                unit, smooth, position, dq, table, scalars, n_a, friction, constraint
+                unit,
+                smooth,
+                position,
+                dq,
+                table,
+                scalars,
+                n_a,
+                friction,
+                rows,
+                row_joints,
+                constraint,
             )
             for i in range(n_a):
                 drive[i] += constraint[i]
@@ -1197,6 +1230,7 @@ def _predicted_excess(
                 if excess > position_excess[i]:
                     position_excess[i] = excess
                 broken = broken or excess > position_bound[i]
+                held = held or excess > 0.0
             for j in range(n_u):
                 total = 0.0
                 for i in range(n):
@@ -1208,8 +1242,13 @@ def _predicted_excess(
             if early and broken:
                 return
         step += 1
+    # The servos' coupled decay from here (no motor saturated): dq_{k+1} = D dq_k travels
+    # h sum_k D^k dq = (K^-1 (B + h F_v) - h) dq, K = diag(omega B_ii + F_v).
     for i in range(n_a):
-        rest = position[i] + dq[i] / bandwidth
+        travel = -h * dq[i]
+        for j in range(n):
+            travel += damped[i, j] * dq[j] / (gain[i] + viscous[i])
+        rest = position[i] + travel
         excess = _max(rest - q_max[i], q_min[i] - rest)
         if excess > position_excess[i]:
             position_excess[i] = excess
