@@ -146,6 +146,110 @@ def test_the_compiled_period_uses_the_servo_model_powers_bit_for_bit(plant: Youb
         np.testing.assert_array_equal(guard._powers, expected)
 
 
+def test_the_compiled_rigid_body_model_is_pinocchios(plant: YoubotPlant) -> None:
+    """Step 5's own ``B(q)`` (composite bodies) and ``n(q, dq)`` (Newton-Euler) on the robot's
+    tree match Pinocchio's at random states."""
+    from carote.dynamics import mass_matrix, nonlinear_effects
+    from carote.teleop import _servo_guard_kernel as kernel
+
+    robot = plant.robot
+    guard = _guard(plant)
+    index, values = guard._chain_index, guard._chain_values
+    joints = index.shape[0]
+    kernel.guard_kernels()
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q = robot.home() + rng.uniform(-1.0, 1.0, robot.n)
+        dq = rng.uniform(-2.0, 2.0, robot.n)
+        rotations, origins = np.empty((joints, 3, 3)), np.empty((joints, 3))
+        kernel._chain_poses(
+            index, values, q, rotations, origins, np.empty((3, 3)), np.empty((4, 3))
+        )
+        subspaces, masses = np.empty((joints, 6)), np.empty(joints)
+        moments, inertias = np.empty((joints, 3)), np.empty((joints, 3, 3))
+        kernel._chain_bodies(
+            index,
+            values,
+            rotations,
+            origins,
+            subspaces,
+            masses,
+            moments,
+            inertias,
+            np.empty((4, 3)),
+        )
+        bias = np.empty(robot.n)
+        spatial = np.empty((3 * joints + 1, 6))
+        kernel._chain_bias(
+            index, subspaces, masses, moments, inertias, guard._gravity, dq, spatial, bias
+        )
+        inertia = np.empty((robot.n, robot.n))
+        armature = guard._table[kernel.ROW_ARMATURE, : robot.n]
+        kernel._chain_inertia(
+            index, subspaces, masses, moments, inertias, armature, np.empty(6), inertia
+        )
+        np.testing.assert_allclose(inertia, mass_matrix(robot, q), atol=1e-12)
+        np.testing.assert_allclose(bias, nonlinear_effects(robot, q, dq), atol=1e-12)
+
+
+def test_the_predicted_friction_and_stop_forces_are_mujocos(plant: YoubotPlant) -> None:
+    """Step 5's soft friction and joint-limit stops, solved at the plant's state before each
+    physics step of an adversarial sequence, give MuJoCo's constraint forces (``qfrc_constraint``)
+    within 1e-3 N m: reversals (where the friction pushes along the motion) and joints pressed
+    past their limits included."""
+    from carote.dynamics import mass_matrix, nonlinear_effects
+    from carote.teleop import _servo_guard_kernel as kernel
+
+    robot = plant.robot
+    parts = kernel.guard_kernels()
+    rng = np.random.default_rng(11)
+    q = robot.home().copy()
+    low, high = robot.position_lower[: robot.n_a], robot.position_upper[: robot.n_a]
+    q[: robot.n_a] = low + rng.uniform(0.02, 0.98, robot.n_a) * (high - low)
+    state = plant.reset(q)
+    guard = _guard(plant)
+    table, scalars = guard._table, guard._scalars
+    predicted: list[npt.NDArray[np.float64]] = []
+    measured: list[npt.NDArray[np.float64]] = []
+    pressed = 0
+
+    def before(data: Any) -> None:
+        position, rates = data.qpos[plant._qpos], data.qvel[plant._dof]
+        smooth = (
+            data.ctrl[plant._actuators]
+            - nonlinear_effects(robot, position, rates)
+            - table[kernel.ROW_VISCOUS, : robot.n] * rates
+        )
+        forces = np.empty(robot.n)
+        parts["_constraint_forces"](
+            np.linalg.inv(mass_matrix(robot, position)),
+            smooth,
+            position,
+            rates,
+            table,
+            scalars,
+            robot.n_a,
+            np.zeros(robot.n),
+            np.empty((kernel._ROW_FIELDS, 2 * robot.n_a)),
+            np.empty(2 * robot.n_a, dtype=np.int64),
+            forces,
+        )
+        predicted.append(forces)
+
+    def after(data: Any) -> None:
+        measured.append(data.qfrc_constraint[plant._dof].copy())
+
+    for u in _adversarial_commands(rng, robot, 150):
+        reference, _ = guard.limit(state.q, state.dq, u)
+        state = plant.step(reference, before_physics_step=before, after_physics_step=after)
+        trace = plant.last_period
+        pressed += int(
+            np.any(trace.q[:, : robot.n_a] > high) or np.any(trace.q[:, : robot.n_a] < low)
+        )
+    assert pressed > 0  # some periods press a joint against its stop
+    np.testing.assert_allclose(np.array(predicted), np.array(measured), atol=1e-3)
+
+
 def _adversarial_commands(
     rng: np.random.Generator, robot: Any, periods: int
 ) -> Iterator[npt.NDArray[np.float64]]:

@@ -14,7 +14,11 @@ NumPy's gives ``b`` for equal operands), every product through BLAS (``np.dot``,
 ``@``), and every inverse as NumPy's: LAPACK's ``gesv`` against the identity
 (``np.linalg.solve``). Step 5 (:func:`_checked`: the prediction of the period and its braking
 plan, and the cut where it passes a limit) has no NumPy original: it is written in plain loops
-for speed, its own small inverse included. Compiled with numba on first use and cached on disk
+for speed, its own small inverse included, and so is the rigid-body model it evaluates along
+the predicted path (:func:`_chain_poses`, :func:`_chain_bodies`, :func:`_chain_inertia` and
+:func:`_chain_bias`: ``B(q)`` by composite bodies and ``n(q, dq)`` by Newton-Euler, in the world
+frame, on the robot's tree of one-coordinate revolute and prismatic joints) and the plant's soft
+constraints (:func:`_constraint_forces`). Compiled with numba on first use and cached on disk
 next to this file (numba keys the cache on this file: an edit here recompiles it); works on
 checked inputs.
 """
@@ -154,7 +158,11 @@ def _chain_poses(
             sx, sy, sz = x * value, y * value, z * value
         base = CHAIN_ROTATION
         for a in range(3):
-            r0, r1, r2 = values[i, base + 3 * a], values[i, base + 3 * a + 1], values[i, base + 3 * a + 2]
+            r0, r1, r2 = (
+                values[i, base + 3 * a],
+                values[i, base + 3 * a + 1],
+                values[i, base + 3 * a + 2],
+            )
             local[3, a] = values[i, CHAIN_ORIGIN + a] + r0 * sx + r1 * sy + r2 * sz
             for b in range(3):
                 local[a, b] = r0 * motion[0, b] + r1 * motion[1, b] + r2 * motion[2, b]
@@ -166,8 +174,14 @@ def _chain_poses(
                     rotations[i, a, b] = local[a, b]
         else:
             for a in range(3):
-                p0, p1, p2 = rotations[parent, a, 0], rotations[parent, a, 1], rotations[parent, a, 2]
-                origins[i, a] = origins[parent, a] + p0 * local[3, 0] + p1 * local[3, 1] + p2 * local[3, 2]
+                p0, p1, p2 = (
+                    rotations[parent, a, 0],
+                    rotations[parent, a, 1],
+                    rotations[parent, a, 2],
+                )
+                origins[i, a] = (
+                    origins[parent, a] + p0 * local[3, 0] + p1 * local[3, 1] + p2 * local[3, 2]
+                )
                 for b in range(3):
                     rotations[i, a, b] = p0 * local[0, b] + p1 * local[1, b] + p2 * local[2, b]
 
@@ -366,7 +380,14 @@ def _chain_bias(
         acceleration[i, 5] += w0 * k1 - w1 * k0 + v0 * j1 - v1 * j0
         _spatial_momentum(masses[i], moments[i], inertias[i], acceleration[i], force[i])
         _spatial_momentum(masses[i], moments[i], inertias[i], velocity[i], momentum)
-        n0, n1, n2, f0, f1, f2 = momentum[0], momentum[1], momentum[2], momentum[3], momentum[4], momentum[5]
+        n0, n1, n2, f0, f1, f2 = (
+            momentum[0],
+            momentum[1],
+            momentum[2],
+            momentum[3],
+            momentum[4],
+            momentum[5],
+        )
         force[i, 0] += w1 * n2 - w2 * n1 + v1 * f2 - v2 * f1
         force[i, 1] += w2 * n0 - w0 * n2 + v2 * f0 - v0 * f2
         force[i, 2] += w0 * n1 - w1 * n0 + v0 * f1 - v1 * f0
@@ -910,16 +931,17 @@ def _impedance(violation: float, scalars: FloatArray) -> float:
     ``d0 + y(x) (d_max - d0)`` with ``x = r / width`` (at most 1) and ``y`` the two power
     halves meeting at the midpoint.
     """
-    low, high = scalars[SCALAR_STOP_IMPEDANCE], scalars[SCALAR_STOP_IMPEDANCE_MAX]
-    width, middle = scalars[SCALAR_STOP_WIDTH], scalars[SCALAR_STOP_MIDPOINT]
-    power = scalars[SCALAR_STOP_POWER]
+    low = float(scalars[SCALAR_STOP_IMPEDANCE])
+    high = float(scalars[SCALAR_STOP_IMPEDANCE_MAX])
+    width, middle = float(scalars[SCALAR_STOP_WIDTH]), float(scalars[SCALAR_STOP_MIDPOINT])
+    power = float(scalars[SCALAR_STOP_POWER])
     x = violation / width
     if x >= 1.0:
         return high
     if x <= middle:
-        y = x**power / middle ** (power - 1.0)
+        y = math.pow(x, power) / math.pow(middle, power - 1.0)
     else:
-        y = 1.0 - (1.0 - x) ** power / (1.0 - middle) ** (power - 1.0)
+        y = 1.0 - math.pow(1.0 - x, power) / math.pow(1.0 - middle, power - 1.0)
     return low + y * (high - low)
 
 

@@ -40,20 +40,28 @@ a joint that brakes for its position limit is pushed on by the others.
    passes a limit. Steps 1-4 hold for one period and for the decoupled lag's rest point; they
    miss what follows the period (a joint pressed against its limit by the others' coupling,
    a motor saturated while the others brake, the plant's own joint-limit stop). Step 5
-   predicts the period step by step with the efforts clipped (the bias ``g(q) + C(q, dq_0)
-   dq_k`` of every step), the plant's soft stop on a joint past its limit, and then a braking
-   plan: every command ramped to zero at :attr:`ServoGuard.braking_rates` (``ddq_max`` for
-   the arm), one control period at a time, ending at the lag's rest. The plan passes when no
-   joint passes a position limit by more than :data:`POSITION_SLACK` and no command the box's
-   speed. Else the fallback, the last reference ramped one period toward zero (the first
-   period of the braking plan the last check passed), is predicted too; each excess may then
-   be as large as the fallback's, and the commands that break their bound are moved toward
-   the fallback by the largest fraction that passes (bisection); where none does (a joint
-   dragged by the others), they are held at the fallback and the others scaled toward it.
+   predicts the period and then a braking plan (every command ramped to zero at
+   :attr:`ServoGuard.braking_rates`, ``ddq_max`` for the arm, one control period at a time)
+   physics step by physics step, on the robot's rigid-body dynamics along the predicted path:
+   ``B(q)`` at the start of every control period (the servos' gains with it), ``n(q, dq)`` at
+   every step (compiled composite-body and Newton-Euler passes on the robot's tree, the same
+   numbers as Pinocchio's), the drive torques clipped to the motors' limits, and the plant's
+   soft constraints, the joints' dry friction and their limit stops, solved together as MuJoCo
+   solves them. Once the commands are zero it follows the arm for as long as a motor is
+   saturated or a joint pressed against its stop (at most :data:`SETTLE_TIME_S`), and ends at
+   the servos' coupled rest. The plan passes when no joint passes a position limit by more than
+   :data:`POSITION_SLACK` and no command the box's speed. Else the fallback, the last
+   reference ramped one period toward zero (the first period of the braking plan the last
+   check passed), is predicted too; each excess may then be as large as the fallback's, and the
+   commands that break their bound are moved toward the fallback by the largest fraction that
+   passes (bisection); where none does (a joint dragged by the others), they are held at the
+   fallback and the others scaled toward it.
 
-The prediction holds ``B(q)``, ``g(q)`` and ``C(q, dq_0)`` fixed over the braking plan (up to
-0.2 s): with the whole arm at full speed near a limit it can be millimetres off, and some
-command sequences still pass a limit by a few mrad (``tests/test_orbit_servo_guard.py``).
+With ``B(q)``, ``g(q)`` and ``C(q, dq_0)`` held at the period's start over the whole plan, the
+plan ending where its commands reached zero and the friction taken as ``F_s sgn(dq)`` (in a
+reversal MuJoCo's soft friction resists the change of rate, not the rate), the prediction was
+off by up to 5 cm where a saturated motor let a joint be dragged toward its limit, and some
+command sequences passed a limit by a few mrad (``tests/test_orbit_servo_guard.py``).
 
 The reference is what the robot's drives receive (within the velocity limits); the box is what
 the controller's command is held to. Steps 1-5 run as compiled code
@@ -151,7 +159,11 @@ def _chain_tables(robot: MobileManipulator) -> tuple[npt.NDArray[np.int64], Floa
         ):
             index[i - 1, kernel.CHAIN_KIND] = kernel.CHAIN_REVOLUTE
             letter = kind[-1]
-            axis = _REVOLUTE_AXES.get(f"R{letter}", unaligned) if "Unaligned" not in kind else unaligned
+            axis = (
+                _REVOLUTE_AXES.get(f"R{letter}", unaligned)
+                if "Unaligned" not in kind
+                else unaligned
+            )
         else:
             raise ConfigurationError(
                 f"ServoGuard models revolute and prismatic joints only; joint {name!r} is {kind}"
@@ -330,10 +342,11 @@ class ServoGuard:
     ) -> tuple[FloatArray, bool]:
         """The servo reference to apply for the next period, and whether it differs from ``u``.
 
-        One inertia ``B(q)`` (CRBA), one ``n(q, dq)`` (RNEA), ``g(q)`` and ``C(q, dq)`` per
-        call; everything else is ``(n, n)`` products and solves run as compiled code
-        (:mod:`carote.teleop._servo_guard_kernel`): a handful for steps 1-4, and step 5's
-        prediction (one for a plan clear of the limits, up to sixteen where it cuts).
+        One inertia ``B(q)`` (CRBA) and one ``n(q, dq)`` (RNEA) from Pinocchio per call;
+        everything else runs as compiled code (:mod:`carote.teleop._servo_guard_kernel`): a
+        handful of ``(n, n)`` products and solves for steps 1-4, and step 5's prediction (one
+        for a plan clear of the limits, up to sixteen where it cuts), which evaluates the
+        rigid-body model itself along the predicted path.
 
         Args:
             q: Measured configuration ``(n,)`` [rad, m].
