@@ -1152,17 +1152,15 @@ def _predicted_excess(
     plan = _braking_periods(command, braking, period) + 1
     settle = plan + int(scalars[SCALAR_SETTLE_PERIODS])
     step = 0
-    held = True  # a motor saturated (or a joint past a limit) in the last period
     # Plain loops on preallocated rows: for (8, 8) products they cost a fraction of np.dot's
     # call overhead, and the prediction takes up to a few hundred steps.
     while step < settle:
-        if step >= plan:  # the commands are zero: follow the arm while a motor or stop holds it
+        if step >= plan:  # the commands are zero: follow the arm until it is nearly at rest
             still = True
             for i in range(n_a):
                 still = still and abs(dq[i]) < rest_rate
-            if still or not held:
+            if still:
                 break
-        held = False
         _ramped(command, braking, step * period, ramped)
         for i in range(n):
             total = 0.0
@@ -1218,9 +1216,7 @@ def _predicted_excess(
             )
             for i in range(n):
                 torque = bias[i] + feed[i] + gain[i] * (reference[i] - dq[i])
-                if torque > effort[i] or torque < -effort[i]:
-                    held = True
-                    torque = _min(_max(torque, -effort[i]), effort[i])
+                torque = _min(_max(torque, -effort[i]), effort[i])
                 drive[i] = torque - bias[i]
                 smooth[i] = drive[i] - viscous[i] * dq[i]
             _constraint_forces(
@@ -1252,7 +1248,6 @@ def _predicted_excess(
                 if excess > position_excess[i]:
                     position_excess[i] = excess
                 broken = broken or excess > position_bound[i]
-                held = held or excess > 0.0
             for j in range(n_u):
                 total = 0.0
                 for i in range(n):

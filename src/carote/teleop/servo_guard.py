@@ -99,10 +99,12 @@ _SHORTFALL_TOLERANCE = 1e-4
 _SHARES = (0.75, 0.5, 0.25, 0.0)
 #: Slope of a predicted rate in the step's fraction below which the rate counts as not moving.
 _SLOPE_THRESHOLD = 1e-12
-#: Predicted excess over a position limit [rad, m] that step 5 accepts: half the 1 mrad the
-#: limit measure (:data:`carote.experiments.orbit_measures.LIMIT_TOLERANCE`) counts as a
-#: violation, for a joint held against its stop (whose compliance the prediction models).
-POSITION_SLACK = 5e-4
+#: Predicted excess over a position limit [rad, m] that step 5 accepts, for a joint held against
+#: its stop (whose compliance the prediction models): the 1 mrad the limit measure
+#: (:data:`carote.experiments.orbit_measures.LIMIT_TOLERANCE`) counts as a violation, less
+#: 0.3 mrad for the prediction's error (at most 0.1 mrad over the adversarial sequences of
+#: ``tests/test_orbit_servo_guard.py``).
+POSITION_SLACK = 7e-4
 #: Time [s] in which the braking plan ramps a base command from its limit to zero (and an
 #: arm joint's, when no ``ddq_max`` is given).
 BRAKING_TIME_S = 0.2
