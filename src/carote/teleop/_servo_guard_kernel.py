@@ -1071,15 +1071,14 @@ def _predicted_excess(
     The robot's rigid-body dynamics along the predicted path: ``B(q)`` at the start of each
     control period (the servos' gains ``omega B_ii`` are set from it, as the plant's are), the
     bias ``n(q_k, dq_k)`` at every physics step, and the servo law with its Coulomb
-    feed-forward and the joint's friction, the effort clipped to the motor's limit:
+    feed-forward, the effort clipped to the motor's limit:
     ``tau_k = sat(n_k + F_v r + F_s tanh(r / w) + omega B_ii (r - dq_k), +-E)``,
-    ``(B + h F_v) dq_{k+1} = B dq_k + h (tau_k - n_k - F_s tanh(dq_k / w)) + h f_k``,
-    ``q_{k+1} = q_k + h dq_{k+1}``; ``f_k`` is the plant's soft joint-limit stop on a joint
-    past its limit, which sets that joint's acceleration to ``(1 - d) a_0 + d (-b dq - k r)``
-    (``a_0`` its acceleration without the stop, ``r`` how far it is past). After the period,
-    every command ramps to zero at its braking rate, one control period at a time; the servos
-    then hold a zero reference until every arm joint is nearly at rest (at most the settling
-    periods), and the arm ends at its lag's rest ``q + dq / omega``.
+    ``(B + h F_v) dq_{k+1} = B dq_k + h (tau_k - n_k + f_k)``, ``q_{k+1} = q_k + h dq_{k+1}``;
+    ``f_k`` the joints' dry friction and limit stops as the plant's soft constraints
+    (:func:`_constraint_forces`). After the period, every command ramps to zero at its braking
+    rate, one control period at a time; the servos then hold a zero reference until every arm
+    joint is nearly at rest (at most the settling periods), and the arm ends at the servos'
+    coupled rest ``q + (K^-1 (B + h F_v) - h) dq``.
 
     Args:
         q: Configuration ``(n,)``.
