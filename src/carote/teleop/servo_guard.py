@@ -40,20 +40,28 @@ a joint that brakes for its position limit is pushed on by the others.
    passes a limit. Steps 1-4 hold for one period and for the decoupled lag's rest point; they
    miss what follows the period (a joint pressed against its limit by the others' coupling,
    a motor saturated while the others brake, the plant's own joint-limit stop). Step 5
-   predicts the period step by step with the efforts clipped (the bias ``g(q) + C(q, dq_0)
-   dq_k`` of every step), the plant's soft stop on a joint past its limit, and then a braking
-   plan: every command ramped to zero at :attr:`ServoGuard.braking_rates` (``ddq_max`` for
-   the arm), one control period at a time, ending at the lag's rest. The plan passes when no
-   joint passes a position limit by more than :data:`POSITION_SLACK` and no command the box's
-   speed. Else the fallback, the last reference ramped one period toward zero (the first
-   period of the braking plan the last check passed), is predicted too; each excess may then
-   be as large as the fallback's, and the commands that break their bound are moved toward
-   the fallback by the largest fraction that passes (bisection); where none does (a joint
-   dragged by the others), they are held at the fallback and the others scaled toward it.
+   predicts the period and then a braking plan (every command ramped to zero at
+   :attr:`ServoGuard.braking_rates`, ``ddq_max`` for the arm, one control period at a time)
+   physics step by physics step, on the robot's rigid-body dynamics along the predicted path:
+   ``B(q)`` at the start of every control period (the servos' gains with it), ``n(q, dq)`` at
+   every step (compiled composite-body and Newton-Euler passes on the robot's tree, the same
+   numbers as Pinocchio's), the drive torques clipped to the motors' limits, and the plant's
+   soft constraints, the joints' dry friction and their limit stops, solved together as MuJoCo
+   solves them. Once the commands are zero it follows the arm for as long as a motor is
+   saturated or a joint pressed against its stop (at most :data:`SETTLE_TIME_S`), and ends at
+   the servos' coupled rest. The plan passes when no joint passes a position limit by more than
+   :data:`POSITION_SLACK` and no command the box's speed. Else the fallback, the last
+   reference ramped one period toward zero (the first period of the braking plan the last
+   check passed), is predicted too; each excess may then be as large as the fallback's, and the
+   commands that break their bound are moved toward the fallback by the largest fraction that
+   passes (bisection); where none does (a joint dragged by the others), they are held at the
+   fallback and the others scaled toward it.
 
-The prediction holds ``B(q)``, ``g(q)`` and ``C(q, dq_0)`` fixed over the braking plan (up to
-0.2 s): with the whole arm at full speed near a limit it can be millimetres off, and some
-command sequences still pass a limit by a few mrad (``tests/test_orbit_servo_guard.py``).
+With ``B(q)``, ``g(q)`` and ``C(q, dq_0)`` held at the period's start over the whole plan, the
+plan ending where its commands reached zero and the friction taken as ``F_s sgn(dq)`` (in a
+reversal MuJoCo's soft friction resists the change of rate, not the rate), the prediction was
+off by up to 5 cm where a saturated motor let a joint be dragged toward its limit, and some
+command sequences passed a limit by a few mrad (``tests/test_orbit_servo_guard.py``).
 
 The reference is what the robot's drives receive (within the velocity limits); the box is what
 the controller's command is held to. Steps 1-5 run as compiled code
@@ -70,6 +78,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from carote import validation as check
+from carote.dynamics import mass_matrix
 from carote.errors import ConfigurationError
 from carote.robots.mobile_manipulator import MobileManipulator
 from carote.teleop import _servo_guard_kernel as kernel
@@ -90,10 +99,12 @@ _SHORTFALL_TOLERANCE = 1e-4
 _SHARES = (0.75, 0.5, 0.25, 0.0)
 #: Slope of a predicted rate in the step's fraction below which the rate counts as not moving.
 _SLOPE_THRESHOLD = 1e-12
-#: Predicted excess over a position limit [rad, m] that step 5 accepts: half the 1 mrad the
-#: limit measure (:data:`carote.experiments.orbit_measures.LIMIT_TOLERANCE`) counts as a
-#: violation, for a joint held against its stop (whose compliance the prediction models).
-POSITION_SLACK = 5e-4
+#: Predicted excess over a position limit [rad, m] that step 5 accepts, for a joint held against
+#: its stop (whose compliance the prediction models): the 1 mrad the limit measure
+#: (:data:`carote.experiments.orbit_measures.LIMIT_TOLERANCE`) counts as a violation, less
+#: 0.3 mrad for the prediction's error (at most 0.1 mrad over the adversarial sequences of
+#: ``tests/test_orbit_servo_guard.py``).
+POSITION_SLACK = 7e-4
 #: Time [s] in which the braking plan ramps a base command from its limit to zero (and an
 #: arm joint's, when no ``ddq_max`` is given).
 BRAKING_TIME_S = 0.2
@@ -101,14 +112,75 @@ BRAKING_TIME_S = 0.2
 #: ``solimp = (0.9, 0.95, ...)`` make it: impedance ``d`` (its smaller end: more give),
 #: damping ``b = 2 / (d_max tau)`` [1/s] and stiffness ``k = d / (d_max^2 tau^2)`` [1/s^2].
 _STOP_TIME, _STOP_IMPEDANCE, _STOP_IMPEDANCE_MAX = 0.02, 0.9, 0.95
+_STOP_WIDTH, _STOP_MIDPOINT, _STOP_POWER = 0.001, 0.5, 2.0
 _STOP_DAMPING = 2.0 / (_STOP_IMPEDANCE_MAX * _STOP_TIME)
-_STOP_STIFFNESS = _STOP_IMPEDANCE / (_STOP_IMPEDANCE_MAX**2 * _STOP_TIME**2)
+#: Rate [rad/s, m/s] over which the servos' Coulomb feed-forward and the joints' friction change
+#: sign in step 5's model: the width of :class:`carote.sim.YoubotPlant`'s smooth sign.
+FRICTION_SIGN_WIDTH = 0.01
+#: Arm rate [rad/s] below which step 5's prediction counts a joint as at rest: once the braking
+#: plan's commands are zero it goes on until every arm joint is, at most :data:`SETTLE_TIME_S`.
+REST_RATE = 0.01
+#: Longest time [s] step 5 follows the arm after its braking plan (a motor saturated by the
+#: others' coupling can still be carrying a joint at speed when the commands reach zero).
+SETTLE_TIME_S = 0.3
 #: Halvings of the fraction in step 5's search.
 _BISECTIONS = 6
 #: How much more than the fallback's predicted excess a cut command may have [rad; rad/s, m/s]:
 #: without it, a joint pressed against its stop by the others' coupling freezes the whole arm
 #: for micro-radians of difference between two plans that brake the same way.
 _POSITION_GRACE, _VELOCITY_GRACE = 1e-5, 1e-4
+
+
+#: Pinocchio joint kinds the guard's prediction models: revolute about, or prismatic along, an
+#: axis of the joint's frame (or any axis, for the unaligned kinds).
+_REVOLUTE_AXES = {"RX": (1.0, 0.0, 0.0), "RY": (0.0, 1.0, 0.0), "RZ": (0.0, 0.0, 1.0)}
+_PRISMATIC_AXES = {"PX": (1.0, 0.0, 0.0), "PY": (0.0, 1.0, 0.0), "PZ": (0.0, 0.0, 1.0)}
+
+
+def _chain_tables(robot: MobileManipulator) -> tuple[npt.NDArray[np.int64], FloatArray]:
+    """The robot's kinematic tree as the compiled prediction reads it (``CHAIN_*`` columns).
+
+    Raises:
+        ConfigurationError: A joint is neither revolute nor prismatic with one coordinate.
+    """
+    model = robot.pinocchio_model
+    columns = [int(c) for c in robot.velocity_columns]
+    count = model.njoints - 1
+    index = np.zeros((count, 3), dtype=np.int64)
+    values = np.zeros((count, kernel.CHAIN_VALUES))
+    for i in range(1, model.njoints):
+        joint, name = model.joints[i], model.names[i]
+        kind = joint.shortname().removeprefix("JointModel")
+        unaligned = getattr(joint.extract(), "axis", None)
+        if kind in _PRISMATIC_AXES or kind == "PrismaticUnaligned":
+            index[i - 1, kernel.CHAIN_KIND] = kernel.CHAIN_PRISMATIC
+            axis = _PRISMATIC_AXES.get(kind, unaligned)
+        elif kind.removeprefix("RUB").removeprefix("R") in ("X", "Y", "Z") or kind in (
+            "RevoluteUnaligned",
+            "RevoluteUnboundedUnaligned",
+        ):
+            index[i - 1, kernel.CHAIN_KIND] = kernel.CHAIN_REVOLUTE
+            letter = kind[-1]
+            axis = (
+                _REVOLUTE_AXES.get(f"R{letter}", unaligned)
+                if "Unaligned" not in kind
+                else unaligned
+            )
+        else:
+            raise ConfigurationError(
+                f"ServoGuard models revolute and prismatic joints only; joint {name!r} is {kind}"
+            )
+        index[i - 1, kernel.CHAIN_PARENT] = model.parents[i] - 1
+        index[i - 1, kernel.CHAIN_COORDINATE] = columns.index(joint.idx_v)
+        placement, inertia = model.jointPlacements[i], model.inertias[i]
+        row = values[i - 1]
+        row[kernel.CHAIN_AXIS : kernel.CHAIN_AXIS + 3] = np.asarray(axis, dtype=np.float64)
+        row[kernel.CHAIN_ROTATION : kernel.CHAIN_ORIGIN] = placement.rotation.ravel()
+        row[kernel.CHAIN_ORIGIN : kernel.CHAIN_MASS] = placement.translation
+        row[kernel.CHAIN_MASS] = inertia.mass
+        row[kernel.CHAIN_COM : kernel.CHAIN_INERTIA] = inertia.lever
+        row[kernel.CHAIN_INERTIA :] = inertia.inertia.ravel()
+    return index, values
 
 
 class ServoGuard:
@@ -202,7 +274,15 @@ class ServoGuard:
         #: Rate at which step 5's braking plan ramps each command to zero ``(n_u,)``.
         self.braking_rates = braking
         table[kernel.ROW_BRAKING, :n_u] = braking
+        table[kernel.ROW_COULOMB, :n] = np.asarray(robot.joint_friction.coulomb, dtype=np.float64)
+        pinocchio_model = robot.pinocchio_model
+        table[kernel.ROW_ARMATURE, :n] = np.asarray(pinocchio_model.armature)[self._columns]
         self._table = table
+        # The soft constraints' weights: each coordinate's inverse inertia at MuJoCo's qpos0.
+        zero = np.zeros(n)
+        table[kernel.ROW_INVERSE_WEIGHT, :n] = np.diag(np.linalg.inv(mass_matrix(robot, zero)))
+        self._chain_index, self._chain_values = _chain_tables(robot)
+        self._gravity = np.array(pinocchio_model.gravity.linear, dtype=np.float64)
         self._matrices = np.stack([self.physics_dt * np.diag(self._viscous), np.eye(n)])
         scalars = np.empty(kernel.SCALAR_COUNT)
         scalars[kernel.SCALAR_BANDWIDTH] = self.bandwidth
@@ -217,10 +297,17 @@ class ServoGuard:
         scalars[kernel.SCALAR_CHECK_SPEED] = 1.0 - margin  # the box's speeds
         scalars[kernel.SCALAR_STOP_IMPEDANCE] = _STOP_IMPEDANCE
         scalars[kernel.SCALAR_STOP_DAMPING] = _STOP_DAMPING
-        scalars[kernel.SCALAR_STOP_STIFFNESS] = _STOP_STIFFNESS
         scalars[kernel.SCALAR_BISECTIONS] = _BISECTIONS
         scalars[kernel.SCALAR_POSITION_GRACE] = _POSITION_GRACE
         scalars[kernel.SCALAR_VELOCITY_GRACE] = _VELOCITY_GRACE
+        scalars[kernel.SCALAR_SIGN_WIDTH] = FRICTION_SIGN_WIDTH
+        scalars[kernel.SCALAR_REST_RATE] = REST_RATE
+        scalars[kernel.SCALAR_STOP_IMPEDANCE_MAX] = _STOP_IMPEDANCE_MAX
+        scalars[kernel.SCALAR_STOP_TIME] = _STOP_TIME
+        scalars[kernel.SCALAR_STOP_WIDTH] = _STOP_WIDTH
+        scalars[kernel.SCALAR_STOP_MIDPOINT] = _STOP_MIDPOINT
+        scalars[kernel.SCALAR_STOP_POWER] = _STOP_POWER
+        scalars[kernel.SCALAR_SETTLE_PERIODS] = math.ceil(SETTLE_TIME_S / self.control_dt - 1e-9)
         self._scalars = scalars
         self._shares = np.asarray(_SHARES, dtype=np.float64)
         # The box brakes on the motors' spare effort when both limits are known (else it is
@@ -257,10 +344,11 @@ class ServoGuard:
     ) -> tuple[FloatArray, bool]:
         """The servo reference to apply for the next period, and whether it differs from ``u``.
 
-        One inertia ``B(q)`` (CRBA), one ``n(q, dq)`` (RNEA), ``g(q)`` and ``C(q, dq)`` per
-        call; everything else is ``(n, n)`` products and solves run as compiled code
-        (:mod:`carote.teleop._servo_guard_kernel`): a handful for steps 1-4, and step 5's
-        prediction (one for a plan clear of the limits, up to sixteen where it cuts).
+        One inertia ``B(q)`` (CRBA) and one ``n(q, dq)`` (RNEA) from Pinocchio per call;
+        everything else runs as compiled code (:mod:`carote.teleop._servo_guard_kernel`): a
+        handful of ``(n, n)`` products and solves for steps 1-4, and step 5's prediction (one
+        for a plan clear of the limits, up to sixteen where it cuts), which evaluates the
+        rigid-body model itself along the predicted path.
 
         Args:
             q: Measured configuration ``(n,)`` [rad, m].
@@ -357,17 +445,13 @@ class ServoGuard:
                 safe,
             )
         planned = safe.copy()
-        columns = self._columns
-        self._pinocchio_rates[columns] = rates
-        gravity = pin.computeGeneralizedGravity(model, data, q_pin)[columns]
-        coriolis = pin.computeCoriolisMatrix(model, data, q_pin, self._pinocchio_rates)
         self.last_check = int(
             parts["_checked"](
                 q,
                 rates,
-                gravity,
-                coriolis,
-                columns,
+                self._chain_index,
+                self._chain_values,
+                self._gravity,
                 mapping,
                 inverse,
                 self.last_reference,
