@@ -405,7 +405,7 @@ def test_combined_course_compensation_recovers_what_the_delay_costs(
 @pytest.mark.xfail(
     reason="issue 13: with the trade's continuity term (scale_continuity_weight 16) the course's "
     "stretch at the edge of the reach (12.6-16 s, arm_joint_2 and arm_joint_4 at their limits) "
-    "keeps the sagittal level at scale 0 and the RCM error near 15 mm: RMS 5.9 mm after "
+    "keeps the sagittal level at scale 0 and the RCM error near 15 mm: RMS 5.75 mm after "
     "convergence (4.65 mm without the term, 7.9 mm on a clean link); rcm_first gives 1.3 mm",
     strict=True,
 )
