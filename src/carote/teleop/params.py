@@ -312,7 +312,9 @@ class OrbitParams:
         "saturation picks another set of joints, or leaves a level at scale 0), the trade then "
         "stays near the last command within what the levels above still ask, instead of "
         "jumping with it. Issue 13: two thirds of the battery's chatter periods have a level "
-        "scaled. See docs/orbit_battery.md.",
+        "scaled. With collision rows in the stack the term applies only where SNS met the "
+        "collision level whole, whose scale the trade then keeps (no push apart is traded for "
+        "smoothness); where SNS scaled it the term is off. See docs/orbit_battery.md.",
     )
     collision_release_rate: float = param(
         0.02,
