@@ -393,6 +393,7 @@ def test_combined_course_compensation_recovers_what_the_delay_costs(
     cost = operator["whole_run_rcm_rms_m"] - clean_whole
     assert cost > 0.005
     assert operator["whole_run_rcm_rms_m"] - predicted["whole_run_rcm_rms_m"] > 0.5 * cost
+    assert predicted["whole_run_rcm_rms_m"] < 0.5 * operator["whole_run_rcm_rms_m"]
     assert predicted["rcm_error_rms_m"] < 1.2 * clean["rcm_error_rms_m"]
     assert robot["rcm_error_rms_m"] < 1.2 * clean["rcm_error_rms_m"]
     assert predicted["convergence_time_s"] < 0.5 * operator["convergence_time_s"]

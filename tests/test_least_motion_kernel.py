@@ -113,7 +113,8 @@ def test_compiled_trade_matches_the_numpy_trade(index: int) -> None:
     original = StackSolver.trade_scale
 
     def record(self: StackSolver, *args: Any) -> Any:
-        calls.append((self, *args))
+        last = self._previous_dq  # the continuity term's memory at this call
+        calls.append((self, None if last is None else last.copy(), *args))
         return original(self, *args)
 
     StackSolver.trade_scale = record  # type: ignore[method-assign]
@@ -122,7 +123,8 @@ def test_compiled_trade_matches_the_numpy_trade(index: int) -> None:
     finally:
         StackSolver.trade_scale = original  # type: ignore[method-assign]
     assert len(calls) > 100
-    for solver, *args in calls[::7]:
+    for solver, last, *args in calls[::7]:
+        solver._previous_dq = last
         compiled = solver.trade_scale(*args)
         numpy = solver.trade_scale_reference(*args)
         np.testing.assert_allclose(compiled.dq, numpy.dq, rtol=0.0, atol=1e-9)

@@ -92,8 +92,9 @@ def test_playout_interpolates_stamped_references_then_extrapolates_and_holds() -
     for time in np.linspace(stamps[0] + 0.07, stamps[-1] + 0.07 + 0.05, 30):
         sampled = playout.sample(float(time))
         assert sampled is not None
-        assert sampled[0] <= stamps[-1]  # the age of what is played never hides a stale link
         play = time - 0.07
+        if play > stamps[-1]:  # continued past the newest: its stamp, so the age still grows
+            assert sampled[0] == stamps[-1]
         assert sampled[1].longitude_deg == pytest.approx(180.0 + 10.0 * play)
         assert sampled[1].latitude_deg == pytest.approx(-5.0 * play)
     late = playout.sample(5.0)  # nothing newer: continued for 0.05 s, then held, same stamp

@@ -244,3 +244,46 @@ def test_with_collision_rows_continuity_keeps_their_push_or_is_off() -> None:
     assert levels[0].name == "collision"
     assert remembered.scales[0] < 1.0
     np.testing.assert_allclose(remembered.dq, fresh.dq, atol=1e-15)
+
+
+def test_continuity_is_off_where_the_collision_rows_conflict() -> None:
+    """Rows met only in the least-squares sense (an arm pinched between two obstacles) keep a
+    free residual in the trade: with the last solution far away, the continuity term would
+    give up their push, so it is off: the result of a solver that never saw it."""
+    pinched = TaskLevel(
+        "collision", np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]]), np.array([0.5, -0.3])
+    )
+    level = TaskLevel("orbit", np.array([[0.0, 1.0, 1e-3]]), np.array([1.0]))
+    lower, upper = -np.ones(3), np.ones(3)
+    upper[1] = 0.1
+    previous = np.array([-0.9, 0.0, 0.0])
+
+    def trade(continuity: float) -> Any:
+        solver = StackSolver(None, 100.0, scale_continuity_weight=continuity)
+        box = (-np.ones(3), np.ones(3), np.zeros(3))
+        solver.solve([], [TaskLevel("p", np.eye(3), previous)], *box)
+        greedy = solver._sns([pinched, level], lower, upper, np.zeros(3))
+        assert np.abs(greedy.residuals[0]).max() > 0.05  # met in the least-squares sense
+        assert greedy.scales[1] < 1.0  # the orbit level is scaled: the trade runs
+        return solver.trade_scale(greedy, [pinched, level], [], lower, upper, np.zeros(3))
+
+    np.testing.assert_allclose(trade(16.0).dq, trade(0.0).dq, atol=1e-15)
+
+
+def test_new_parameters_keep_the_solvers_memory() -> None:
+    """A sweep assigns the parameters every period; the rebuilt solver keeps the last solution
+    (the continuity term acts) and the active collision rows (their hysteresis)."""
+    from carote.robots import youbot
+    from carote.teleop import OrbitCommand, OrbitParams
+
+    robot = youbot()
+    controller = OrbitController(robot, OrbitParams(split_task=True))
+    q, target = robot.home(), np.array([1.1, 0.0, 0.3])
+    controller.step(q, OrbitCommand(170.0, 10.0, 0.5), target, 0.01)
+    before = controller._solver
+    controller.params = dataclasses.replace(controller.params, position_gain=2.5)
+    assert controller._solver is not before
+    assert controller._solver._previous_dq is not None
+    np.testing.assert_array_equal(controller._solver._previous_dq, before._previous_dq)
+    controller.forget_solution()
+    assert controller._solver._previous_dq is None

@@ -241,6 +241,7 @@ class ContactAwareController:
         u = control.u
         if enabled and mapped and time_s - self._last_contact_s <= self.params.caution_s:
             u = self._cautious(u)
+            self.controller.forget_solution()  # the next trade must not pull back toward it
         removed = 0.0
         event = self.event
         since = time_s - self._reflex_since_s
@@ -255,6 +256,7 @@ class ContactAwareController:
             J = point_jacobian(robot, q, event.link, offset)  # (3, n_u)
             result = reflex_command(u, J, event.force_world_n, self.params.backoff_speed_m_s)
             u, removed = result.u, result.removed_speed_m_s
+            self.controller.forget_solution()
         phase = "reflex" if reflex else ("recovering" if mapped else "free")
         state = ReactionState(phase, in_contact, event, len(mapped), removed)
         return AwareOutput(u, control, state)

@@ -18,7 +18,11 @@ for speed, its own small inverse included, and so is the rigid-body model it eva
 the predicted path (:func:`_chain_poses`, :func:`_chain_bodies`, :func:`_chain_inertia` and
 :func:`_chain_bias`: ``B(q)`` by composite bodies and ``n(q, dq)`` by Newton-Euler, in the world
 frame, on the robot's tree of one-coordinate revolute and prismatic joints) and the plant's soft
-constraints (:func:`_constraint_forces`). Compiled with numba on first use and cached on disk
+constraints (:func:`_constraint_forces`). Pinocchio gives the same ``B(q)`` and ``n(q, dq)``
+(``tests/test_orbit_servo_guard.py`` checks them to 1e-12), but it cannot be called from
+compiled code, and a plan needs ``n`` at every physics step of up to 0.5 s, in up to a dozen
+plans a period: hundreds of Python-level calls of a few microseconds each per period, where
+the guard's whole period now costs 86-237 us. Compiled with numba on first use and cached on disk
 next to this file (numba keys the cache on this file: an edit here recompiles it); works on
 checked inputs.
 """

@@ -102,12 +102,15 @@ class OrbitController:
         fit = fit_to_robot(self.robot, params)  # the checks that need the robot
         self._params = params
         self._box = CommandBox(self.robot, params, fit.locked)
+        previous_solver = getattr(self, "_solver", None)
         self._solver = StackSolver(
             fit.metric,
             params.scale_motion_weight,
             params.collision_release_rate,
             params.scale_continuity_weight,
         )
+        if previous_solver is not None:  # new parameters keep the active set and last solution
+            self._solver.inherit(previous_solver)
         previous = getattr(self, "_orbit", None)
         self._orbit = OrbitTask(params, fit.moving, fit.metric)
         if previous is not None:  # new parameters keep the feed-forward's memory
@@ -127,6 +130,15 @@ class OrbitController:
         #: Whether a held command stops those terms (a contact-aware caller recovering around a
         #: mapped contact turns it off: its self-motion is what carries the arm clear).
         self.hold_self_motion = True
+
+    def forget_solution(self) -> None:
+        """Forget the last solved command: call it when the robot was sent another one.
+
+        The trade's continuity term (``scale_continuity_weight``) stays near the last solution;
+        a caller that overrides the command (a reflex, a stop of its own) tells the controller
+        so, and the next period starts afresh.
+        """
+        self._solver.forget_solution()
 
     def reset(self) -> None:
         """Forget the line parameter, the previous command and the previous orbit point."""

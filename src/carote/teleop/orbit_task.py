@@ -14,8 +14,9 @@ axis) and along that plane's normal. Near a singularity of a level it is damped 
 
 With ``rcm_first`` the three RCM rows are solved before the three tip-position rows, as the levels
 ``orbit-rcm`` and ``orbit-tip`` (with ``split_task`` too, which then only sets the sagittal-plane
-manipulability of the self-motion). Where every row can be met the solution is the same (SNS
-meets a stack of exact levels as it meets their union); where the arm runs out of freedom
+manipulability of the self-motion). Where every row can be met and no level is damped the
+solution is the same (SNS meets a stack of exact levels as it meets their union; each level's
+damping comes from its own rows' smallest singular value); where the arm runs out of freedom
 (joints at their limits, the edge of the reach) SNS scales the tip rows first and keeps the
 camera's axis on the target, instead of scaling both together (issue 13: on ``combined``,
 ``arm_joint_2`` and ``arm_joint_4`` at their limits for 4 s left the RCM error at 15 mm with

@@ -245,9 +245,9 @@ class OrbitParams:
         "freedom (joints at their limits, the edge of the reach) SNS then gives up the tip's "
         "position before the camera's pointing. Off (the default): the thesis's single level "
         "per plane (eqs. 3.3-3.4), whose scaling moves both together. On battery 2026 it "
-        "lowers the median RCM RMS (46 -> 33 mm) but raises the chatter (median 5.7 -> 7.2 %) "
-        "and the unreachable runs that do not hold still (63 -> 82 of about 160): see "
-        "docs/orbit_battery.md, session 16.",
+        "lowers the median RCM RMS (46 -> 33 mm) and the median chatter (0.057 -> 0.048) but "
+        "leaves more unreachable runs moving at the end (90 of 159 against 63 of 165) and "
+        "fewer runs within the bar (23 against 29): see docs/orbit_battery.md, session 16.",
     )
     level_gain: float = param(
         0.0,

@@ -101,8 +101,16 @@ class StackSolver:
         self._previous_dq = None
 
     def forget_solution(self) -> None:
-        """Forget the last solution only (a period that sent no solved command: a stop)."""
+        """Forget the last solution only (a period that sent another command: a stop, a reflex)."""
         self._previous_dq = None
+
+    def inherit(self, previous: StackSolver) -> None:
+        """Take over the memory of ``previous``: its last active collision rows and solution.
+
+        For new parameters mid-run (a sweep assigns them every period).
+        """
+        self._active_keys = previous._active_keys
+        self._previous_dq = previous._previous_dq
 
     def solve(
         self,
@@ -127,6 +135,21 @@ class StackSolver:
         Raises:
             NonFiniteError: a non-finite command (never sent to a robot).
         """
+        try:
+            return self._solve(inequalities, equalities, lower, upper, dq_null)
+        except Exception:
+            self._previous_dq = None  # no solution this period: none to stay near in the next
+            raise
+
+    def _solve(
+        self,
+        inequalities: Sequence[TaskLevel],
+        equalities: Sequence[TaskLevel],
+        lower: FloatArray,
+        upper: FloatArray,
+        dq_null: FloatArray,
+    ) -> tuple[SNSStackResult, list[TaskLevel]]:
+        """:meth:`solve`'s body."""
         levels = list(equalities)
         solution = self._sns(levels, lower, upper, dq_null)
         active: list[int] = []  # the rows that joined, in the order of the rows
@@ -178,45 +201,47 @@ class StackSolver:
         dq_null: FloatArray,
         S: FloatArray,
         levels: Sequence[TaskLevel],
-        scales: Sequence[float],
-    ) -> tuple[FloatArray, float, bool]:
-        r"""The trade's reference and scale weight with the last period's solution in the cost.
+        solution: SNSStackResult,
+    ) -> tuple[FloatArray, float, float, bool]:
+        r"""The trade's reference and weights with the last period's solution in the cost.
 
         .. math:: \tfrac12 \lVert y - y_0 \rVert^2 + \tfrac\lambda2 \lVert y - y_p \rVert^2
-           + \tfrac{c^2}2 \sum_k (s_k - s_k^*)^2
+           + \tfrac{c^2}2 \sum_k (s_k - s_k^*)^2 + \tfrac{w^2}2 \sum_k \lVert r_k \rVert^2
            = \tfrac{1+\lambda}2 \Bigl( \lVert y - \tfrac{y_0 + \lambda y_p}{1+\lambda}
-           \rVert^2 + \tfrac{c^2}{1+\lambda} \sum_k (s_k - s_k^*)^2 \Bigr) + \text{const}
+           \rVert^2 + \tfrac{c^2}{1+\lambda} \sum_k (s_k - s_k^*)^2
+           + \tfrac{w^2}{1+\lambda} \sum_k \lVert r_k \rVert^2 \Bigr) + \text{const}
 
         with ``y_0 = S dq_null`` the null-space reference and ``y_p = dq_prev / S`` the last
         period's solution in the metric: the same QP with the reference
-        ``dq_null' = (dq_null + lambda dq_prev / S^2) / (1 + lambda)`` and the weight
-        ``c' = c / sqrt(1 + lambda)``.
+        ``dq_null' = (dq_null + lambda dq_prev / S^2) / (1 + lambda)`` and the weights
+        ``c' = c / sqrt(1 + lambda)``, ``w' = w / sqrt(1 + lambda)``.
 
         With collision rows in the stack the last solution may be the one that drove the pair
-        together: the term then applies only where SNS met the collision level whole (scale
-        1), and that level's scale is kept (no push apart is traded for staying near the last
-        command; issue 15's contact reflex on ``unseen-box``: the longest contact 54 -> 234 ms
-        with the push tradeable). Where SNS scaled the collision level the term is off.
+        together: the term then applies only where SNS met the collision level whole (scale 1,
+        no residual), and that level's scale is kept (no push apart is traded for staying near
+        the last command; issue 15's contact reflex on ``unseen-box``: the longest contact
+        54 -> 234 ms with the push tradeable). Where SNS scaled the collision level, or met it
+        only in the least-squares sense (rows in conflict), the term is off.
 
         Returns:
-            ``(dq_null', c', keep the collision scale)``; ``(dq_null, c, False)`` without the
-            term.
+            ``(dq_null', c', w', keep the collision scale)``; ``(dq_null, c, w, False)``
+            without the term.
         """
         weight = self.scale_continuity_weight
         previous = self._previous_dq
-        c = self.scale_motion_weight
-        collision = [
-            s for s, level in zip(scales, levels, strict=True) if level.name == "collision"
-        ]
+        c, w = self.scale_motion_weight, RESIDUAL_WEIGHT
+        collision = [k for k, level in enumerate(levels) if level.name == "collision"]
         if (
             weight <= 0.0
             or previous is None
             or previous.shape != dq_null.shape
-            or any(s < 1.0 - SCALED for s in collision)
+            or any(solution.scales[k] < 1.0 - SCALED for k in collision)
+            or any(np.abs(solution.residuals[k]).max(initial=0.0) > RESIDUAL for k in collision)
         ):
-            return dq_null, c, False
+            return dq_null, c, w, False
         reference = (dq_null + weight * previous / (S * S)) / (1.0 + weight)
-        return reference, c / math.sqrt(1.0 + weight), bool(collision)
+        shrink = math.sqrt(1.0 + weight)
+        return reference, c / shrink, w / shrink, bool(collision)
 
     def _rounds(
         self,
@@ -309,7 +334,7 @@ class StackSolver:
         collision rows); :meth:`trade_scale_reference` is the same in NumPy.
         """
         S = np.ones(lower.size) if self.metric is None else self.metric
-        dq_null, c, keep = self._trade_weights(dq_null, S, levels, solution.scales)
+        dq_null, c, w, keep = self._trade_weights(dq_null, S, levels, solution)
         kept = [k for k, scale in enumerate(solution.scales) if scale > 0.0]
         n = lower.size
         soft = np.array(
@@ -344,7 +369,7 @@ class StackSolver:
             np.ascontiguousarray(S, dtype=np.float64),
             np.array([lower, upper, dq_null]),
             solution.dq,
-            np.array([c, RESIDUAL_WEIGHT, QP_TOLERANCE, QP_RANK_RATIO, ROW_TOLERANCE]),
+            np.array([c, w, QP_TOLERANCE, QP_RANK_RATIO, ROW_TOLERANCE]),
             np.ascontiguousarray(J_c),
             rates_c,
             4 * (n + len(kept) + sum(size for size, met in zip(sizes, soft, strict=True) if met))
@@ -387,7 +412,7 @@ class StackSolver:
             The solution with the new command and scales.
         """
         S = np.ones(lower.size) if self.metric is None else self.metric
-        dq_null, c, keep = self._trade_weights(dq_null, S, levels, solution.scales)
+        dq_null, c, w, keep = self._trade_weights(dq_null, S, levels, solution)
         kept = [k for k, scale in enumerate(solution.scales) if scale > 0.0]
         soft = [k for k in kept if np.abs(solution.residuals[k]).max(initial=0.0) > RESIDUAL]
         n = lower.size
@@ -399,11 +424,11 @@ class StackSolver:
             A[row : row + size, :n] = levels[k].jacobian * S
             A[row : row + size, n + column] = -levels[k].rate / c
             if k in soft:  # epsilon = w r: the residual, free, at a cost |epsilon|^2 / 2
-                A[row : row + size, extra : extra + size] = -np.eye(size) / RESIDUAL_WEIGHT
+                A[row : row + size, extra : extra + size] = -np.eye(size) / w
                 extra += size
             row += size
         sigma = np.array([c * solution.scales[k] for k in kept])
-        residuals = [RESIDUAL_WEIGHT * solution.residuals[k] for k in soft]
+        residuals = [w * solution.residuals[k] for k in soft]
         start = np.concatenate([solution.dq / S, sigma, *residuals])
         free = np.full(n_soft, np.inf)
         floors = [
