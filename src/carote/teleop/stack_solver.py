@@ -202,7 +202,7 @@ class StackSolver:
         S: FloatArray,
         levels: Sequence[TaskLevel],
         solution: SNSStackResult,
-    ) -> tuple[FloatArray, float, float, bool]:
+    ) -> tuple[FloatArray, float, float, frozenset[int]]:
         r"""The trade's reference and weights with the last period's solution in the cost.
 
         .. math:: \tfrac12 \lVert y - y_0 \rVert^2 + \tfrac\lambda2 \lVert y - y_p \rVert^2
@@ -224,7 +224,7 @@ class StackSolver:
         only in the least-squares sense (rows in conflict), the term is off.
 
         Returns:
-            ``(dq_null', c', w', keep the collision scale)``; ``(dq_null, c, w, False)``
+            ``(dq_null', c', w', the levels whose scale is kept)``; ``(dq_null, c, w, {})``
             without the term.
         """
         weight = self.scale_continuity_weight
@@ -238,10 +238,10 @@ class StackSolver:
             or any(solution.scales[k] < 1.0 - SCALED for k in collision)
             or any(np.abs(solution.residuals[k]).max(initial=0.0) > RESIDUAL for k in collision)
         ):
-            return dq_null, c, w, False
+            return dq_null, c, w, frozenset()
         reference = (dq_null + weight * previous / (S * S)) / (1.0 + weight)
         shrink = math.sqrt(1.0 + weight)
-        return reference, c / shrink, w / shrink, bool(collision)
+        return reference, c / shrink, w / shrink, frozenset(collision)
 
     def _rounds(
         self,
@@ -357,7 +357,7 @@ class StackSolver:
             J_c = np.vstack([level.jacobian for level in inequalities])
             rates_c = np.concatenate([level.rate for level in inequalities])
         traded = np.empty(len(kept))
-        fixed = np.array([keep and levels[k].name == "collision" for k in kept], dtype=bool)
+        fixed = np.array([k in keep for k in kept], dtype=bool)
         dq = trade_kernel()(
             J,
             rates,
@@ -431,9 +431,7 @@ class StackSolver:
         residuals = [w * solution.residuals[k] for k in soft]
         start = np.concatenate([solution.dq / S, sigma, *residuals])
         free = np.full(n_soft, np.inf)
-        floors = [
-            sigma[i] if keep and levels[k].name == "collision" else 0.0 for i, k in enumerate(kept)
-        ]
+        floors = [sigma[i] if k in keep else 0.0 for i, k in enumerate(kept)]
         z = least_motion_reference(
             A,
             start,
